@@ -1,0 +1,1058 @@
+"""Numba kernels of the bonded-particle DEM (MODEL.md sections 3-6).
+
+Every jitted function of the project lives in this module, because Numba's
+on-disk cache does not notice when a helper in another module changes: a
+kernel's whole call graph must sit in one file. Nothing here does I/O or knows
+about YAML; the Python layer (`simulation.py`) owns the arrays and calls these.
+
+Conventions (shared by every kernel):
+- N particles, arrays C-contiguous; vectors as (N, 3) float64.
+- Bonds are stored with ``bond_i < bond_j`` and sorted by ``bond_i``, so the bonds
+  whose first particle is p are ``bond_start[p]:bond_start[p + 1]``; the bonds
+  whose second particle is p are ``bond_jlist[bond_jstart[p]:bond_jstart[p + 1]]``.
+  Contact pairs use the same two-sided CSR layout (``pair_*``).
+- Forces are computed per interaction into per-interaction arrays (force on the
+  second particle j, torque on i, torque on j) and then *gathered* per particle.
+  No loop writes to an index other than its own, so there are no races and the
+  sums are taken in the same order whatever the number of threads: results are
+  bit-for-bit identical with 1 or many threads.
+- A rotation of a point at arm ``a`` by the small rotation vector ``dtheta`` moves
+  it by ``dtheta x a`` (MODEL.md section 3 convention; the paper prints the
+  reverse order of the cross product).
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# Bond states. Negative values: broken during the current step and not yet
+# written to the break log; the bond loop treats every non-zero state as broken.
+BOND_INTACT = 0
+BOND_BROKEN_TENSION = 1
+BOND_BROKEN_SHEAR = 2
+BOND_JUST_BROKEN_TENSION = -1
+BOND_JUST_BROKEN_SHEAR = -2
+
+# Columns of the per-family bond parameter table ``family`` (n_families, 9).
+FAM_MODULUS = 0  # E_b [Pa]
+FAM_SHEAR_RATIO = 1  # alpha = k_s / k_n [-]
+FAM_TENSILE_STRENGTH = 2  # sigma_t [Pa]
+FAM_COHESION = 3  # c [Pa]
+FAM_TAN_FRICTION = 4  # tan(phi) [-]
+FAM_SOFTENING_RATIO = 5  # opening at full damage / onset opening - 1 [-]
+FAM_MOMENT_FACTOR = 6  # beta in [0, 1]
+FAM_TENSILE_STRAIN = 7  # sigma_t / E_b [-]
+FAM_COHESION_STRAIN = 8  # c / E_b [-]
+N_FAMILY_COLUMNS = 9
+
+# Codes a step chunk returns with.
+CHUNK_DONE = 0
+CHUNK_NEEDS_REBUILD = 1
+CHUNK_LOG_FULL = 2
+
+# Slots of the small ``platen`` state array.
+PLATEN_Z_BOTTOM = 0
+PLATEN_Z_TOP = 1
+PLATEN_Z_BOTTOM_AT_BUILD = 2
+PLATEN_Z_TOP_AT_BUILD = 3
+PLATEN_FORCE_BOTTOM = 4  # compressive reaction on the bottom platen [N], >= 0
+PLATEN_FORCE_TOP = 5
+PLATEN_WORK = 6  # accumulated work done by both platens on the particles [J]
+N_PLATEN_SLOTS = 7
+
+
+# --------------------------------------------------------------------------
+# Cohesive bonds (Eqs. 1-6, MODEL.md section 3)
+# --------------------------------------------------------------------------
+# The bond law runs block by block: a gather pass copies what a block of bonds
+# needs from the particle arrays into a small scratch array, a compute pass
+# evaluates the law over the block (branch-free, so the compiler vectorises it),
+# and a final pass applies the results. The scratch is flat, each quantity a
+# row of BLOCK numbers, so that the compiler sees every access as a fixed
+# offset from one pointer.
+BLOCK = 64
+# rows of the gather scratch ``tin``
+IN_DX = 0  # d_ij = x_j - x_i, 3 rows
+IN_THI = 3  # theta_i, 3 rows
+IN_THJ = 6  # theta_j, 3 rows
+IN_GEOM = 9  # the bond's constants (GEOM_*), N_GEOM rows
+N_IN = 17
+# columns of ``bond_geom`` (B, 8), the constants of each bond, one 64-byte row:
+GEOM_D0 = 0  # d_ij(0) at creation, 3 columns
+GEOM_L0 = 3  # L0 = |d_ij(0)|
+GEOM_RHO = 4  # r_i / (r_i + r_j)
+GEOM_KN = 5  # k_n = E_b pi Rb^2 / L0
+GEOM_RB = 6  # Rb = min(r_i, r_j) (Eq. 3)
+GEOM_U0 = 7  # onset opening of softening, (sigma_t / E_b) L0
+N_GEOM = 8
+# columns of the packed particle mirror ``pstate`` (N, 8) that the bond gather reads
+# (one cache line per particle instead of one per array)
+PS_X = 0
+PS_THETA = 3
+N_PS = 8
+# rows of the result scratch ``tout``
+OUT_CODE = 0  # 0 intact, or BOND_JUST_BROKEN_*
+OUT_FJ = 1  # force on j, 3 rows
+OUT_TI = 4  # torque on i, 3 rows
+OUT_TJ = 7  # torque on j, 3 rows
+OUT_KAPPA = 10  # updated largest equivalent opening
+N_OUT = 11
+
+
+@njit(cache=True)
+def _pack_particles(x, theta, pstate):
+    for p in range(x.shape[0]):
+        for k in range(3):
+            pstate[p, PS_X + k] = x[p, k]
+            pstate[p, PS_THETA + k] = theta[p, k]
+
+
+@njit(cache=True, error_model="numpy")
+def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
+    for k in range(n):
+        b = start + k
+        i = bond_i[b]
+        j = bond_j[b]
+        for c in range(3):
+            tin[(IN_DX + c) * BLOCK + k] = pstate[j, PS_X + c] - pstate[i, PS_X + c]
+            tin[(IN_THI + c) * BLOCK + k] = pstate[i, PS_THETA + c]
+            tin[(IN_THJ + c) * BLOCK + k] = pstate[j, PS_THETA + c]
+        for c in range(N_GEOM):
+            tin[(IN_GEOM + c) * BLOCK + k] = bond_geom[b, c]
+
+
+@njit(cache=True, error_model="numpy")
+def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor, tin, tout):
+    """The bond law (total formulation) for the bonds start..start+n-1.
+
+    Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
+    d_cj = -rho_j d with rho_i = r_i / (r_i + r_j); a rotation dtheta moves a
+    point at arm a by dtheta x a (theta is counted from bond creation), so
+    du = (dx_j + theta_j x d_cj) - (dx_i + theta_i x d_ci);
+    u_n = |d| - L0 (objective, tension positive), u_s = du - (du . n) n;
+    the relative rotation theta_j - theta_i splits into twist (along n) and
+    bending.
+    Elastic law: k_n = E_b pi Rb^2 / L0, k_s = alpha k_n, k_b = f_rot k_n Rb^2 / 4
+    (= E_b I_b / L0), k_t = f_rot alpha k_n Rb^2 / 2 (= alpha E_b J_b / L0), each
+    times (1 - D); F_j = -(F_n n + F_s), T_i = d_ci x (-F_j) + M,
+    T_j = d_cj x F_j - M, M = M_b + M_t.
+    Strength, per unit k_n (so it needs no division): sigma A / k_n =
+    u_n + beta f_rot Rb |th_b| is the equivalent opening that drives the damage
+    D (onset u0 = (sigma_t / E_b) L0, full at (1 + softening_ratio) u0);
+    tau A / k_n = (1 - D) alpha (|u_s| + beta f_rot Rb |th_t|) breaks the bond
+    when it reaches tau_c A / k_n = max(0, (c / E_b) L0 - (1 - D) u_n tan(phi)).
+    Bonds of state != 0 are evaluated too; the caller ignores their result.
+    """
+    # two families: their parameters are picked per bond with a select
+    a0 = family[0, FAM_SHEAR_RATIO]
+    a1 = family[1, FAM_SHEAR_RATIO]
+    m0 = family[0, FAM_MOMENT_FACTOR] * rotational_factor
+    m1 = family[1, FAM_MOMENT_FACTOR] * rotational_factor
+    s0 = 1.0 + family[0, FAM_SOFTENING_RATIO]
+    s1 = 1.0 + family[1, FAM_SOFTENING_RATIO]
+    c0 = family[0, FAM_COHESION_STRAIN]
+    c1 = family[1, FAM_COHESION_STRAIN]
+    p0 = family[0, FAM_TAN_FRICTION]
+    p1 = family[1, FAM_TAN_FRICTION]
+    for k in range(n):
+        b = start + k
+        first = bond_family[b] == 0
+        dx = tin[(IN_DX + 0) * BLOCK + k]
+        dy = tin[(IN_DX + 1) * BLOCK + k]
+        dz = tin[(IN_DX + 2) * BLOCK + k]
+        rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
+        rho_j = 1.0 - rho_i
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / dist
+        nx = dx * inv
+        ny = dy * inv
+        nz = dz * inv
+        aix = rho_i * dx
+        aiy = rho_i * dy
+        aiz = rho_i * dz
+        ajx = -rho_j * dx
+        ajy = -rho_j * dy
+        ajz = -rho_j * dz
+        tix = tin[(IN_THI + 0) * BLOCK + k]
+        tiy = tin[(IN_THI + 1) * BLOCK + k]
+        tiz = tin[(IN_THI + 2) * BLOCK + k]
+        tjx = tin[(IN_THJ + 0) * BLOCK + k]
+        tjy = tin[(IN_THJ + 1) * BLOCK + k]
+        tjz = tin[(IN_THJ + 2) * BLOCK + k]
+        # dx_j - dx_i = d - d(0)
+        dux = (dx - tin[(IN_GEOM + GEOM_D0) * BLOCK + k]) + (tjy * ajz - tjz * ajy) - (
+            tiy * aiz - tiz * aiy)
+        duy = (dy - tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k]) + (tjz * ajx - tjx * ajz) - (
+            tiz * aix - tix * aiz)
+        duz = (dz - tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k]) + (tjx * ajy - tjy * ajx) - (
+            tix * aiy - tiy * aix)
+        l0 = tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
+        rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+        un = dist - l0
+        dun = dux * nx + duy * ny + duz * nz
+        usx = dux - dun * nx
+        usy = duy - dun * ny
+        usz = duz - dun * nz
+        rx = tjx - tix
+        ry = tjy - tiy
+        rz = tjz - tiz
+        rn = rx * nx + ry * ny + rz * nz
+        ttx = rn * nx
+        tty = rn * ny
+        ttz = rn * nz
+        tbx = rx - ttx
+        tby = ry - tty
+        tbz = rz - ttz
+        kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
+        alpha = a0 if first else a1
+        beta_rb = (m0 if first else m1) * rb
+        # tension softening, irreversible through kappa
+        kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
+        u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+        uf = (s0 if first else s1) * u0
+        softened = u0 * (uf - kappa) / (kappa * (uf - u0))
+        g = 1.0 if kappa <= u0 else softened
+        # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
+        tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
+        tau_c = max((c0 if first else c1) * l0 - g * un * (p0 if first else p1), 0.0)
+        sheared = (tau > 0.0) & (tau >= tau_c)
+        code = BOND_JUST_BROKEN_TENSION if kappa >= uf else (
+            BOND_JUST_BROKEN_SHEAR if sheared else 0)
+        gkn = g * kn
+        gks = gkn * alpha
+        rb2 = rotational_factor * rb * rb
+        gkb = gkn * rb2 * 0.25
+        gkt = gks * rb2 * 0.5
+        fn = gkn * un
+        fjx = -(fn * nx + gks * usx)
+        fjy = -(fn * ny + gks * usy)
+        fjz = -(fn * nz + gks * usz)
+        mx = gkb * tbx + gkt * ttx
+        my = gkb * tby + gkt * tty
+        mz = gkb * tbz + gkt * ttz
+        tout[OUT_CODE * BLOCK + k] = code
+        tout[OUT_KAPPA * BLOCK + k] = kappa
+        tout[(OUT_FJ + 0) * BLOCK + k] = fjx
+        tout[(OUT_FJ + 1) * BLOCK + k] = fjy
+        tout[(OUT_FJ + 2) * BLOCK + k] = fjz
+        tout[(OUT_TI + 0) * BLOCK + k] = -(aiy * fjz - aiz * fjy) + mx
+        tout[(OUT_TI + 1) * BLOCK + k] = -(aiz * fjx - aix * fjz) + my
+        tout[(OUT_TI + 2) * BLOCK + k] = -(aix * fjy - aiy * fjx) + mz
+        tout[(OUT_TJ + 0) * BLOCK + k] = (ajy * fjz - ajz * fjy) - mx
+        tout[(OUT_TJ + 1) * BLOCK + k] = (ajz * fjx - ajx * fjz) - my
+        tout[(OUT_TJ + 2) * BLOCK + k] = (ajx * fjy - ajy * fjx) - mz
+
+
+@njit(cache=True, error_model="numpy")
+def _bond_damage(kappa, u0, uf):
+    """Damage D of the linear softening law at the largest opening kappa."""
+    if kappa <= u0:
+        return 0.0
+    return 1.0 - u0 * (uf - kappa) / (kappa * (uf - u0))
+
+
+@njit(cache=True, error_model="numpy")
+def bond_elastic_energy(x, theta, radius, bond_i, bond_j, bond_geom, bond_family,
+                        bond_kappa, bond_state, family, rotational_factor):
+    """Elastic energy stored in the intact bonds [J] (serial, for diagnostics):
+    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2."""
+    energy = 0.0
+    for b in range(bond_i.shape[0]):
+        if bond_state[b] != BOND_INTACT:
+            continue
+        i = bond_i[b]
+        j = bond_j[b]
+        rho_i = radius[i] / (radius[i] + radius[j])
+        rho_j = 1.0 - rho_i
+        d = x[j] - x[i]
+        dist = math.sqrt(_dot(d, d))
+        n = d / dist
+        du = (d - bond_geom[b, :3]) + _cross(theta[j], -rho_j * d) - _cross(theta[i], rho_i * d)
+        us = du - _dot(du, n) * n
+        un = dist - bond_geom[b, GEOM_L0]
+        r = theta[j] - theta[i]
+        tt = _dot(r, n)
+        tb = r - tt * n
+        f = bond_family[b]
+        alpha = family[f, FAM_SHEAR_RATIO]
+        rb = bond_geom[b, GEOM_RB]
+        kn = family[f, FAM_MODULUS] * math.pi * rb * rb / bond_geom[b, GEOM_L0]
+        kb = rotational_factor * kn * rb * rb * 0.25
+        kt = rotational_factor * alpha * kn * rb * rb * 0.5
+        u0 = family[f, FAM_TENSILE_STRAIN] * bond_geom[b, GEOM_L0]
+        uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
+        g = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
+        energy += 0.5 * g * (kn * un * un + alpha * kn * _dot(us, us)
+                             + kb * _dot(tb, tb) + kt * tt * tt)
+    return energy
+
+
+@njit(cache=True)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+# --------------------------------------------------------------------------
+# Contacts (MODEL.md section 4)
+# --------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
+                 us_hist, p):
+    """Linear spring-Coulomb contact between spheres i and j.
+
+    Normal force k_n delta (no tension), k_n = pi Rb^2 / (r_i / E_i + r_j / E_j);
+    tangential spring k_t = shear_ratio k_n on the accumulated tangential
+    displacement ``us_hist[p]`` (updated here), carried into the current tangent
+    plane with its length kept, and capped at mu |F_n|, mu the smaller friction
+    of the two phases. Contact-point arms as for bonds (Eq. 2).
+    Returns (F_j, T_i, T_j) as 9 numbers, like the bond law."""
+    ri = radius[i]
+    rj = radius[j]
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    reach = ri + rj
+    if d2 >= reach * reach:
+        us_hist[p, 0] = 0.0
+        us_hist[p, 1] = 0.0
+        us_hist[p, 2] = 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dist = math.sqrt(d2)
+    delta = reach - dist
+    inv = 1.0 / dist
+    nx = dx * inv
+    ny = dy * inv
+    nz = dz * inv
+    rho_i = ri / reach
+    rho_j = 1.0 - rho_i
+    aix = rho_i * dx
+    aiy = rho_i * dy
+    aiz = rho_i * dz
+    ajx = -rho_j * dx
+    ajy = -rho_j * dy
+    ajz = -rho_j * dz
+    rb = min(ri, rj)
+    kn = math.pi * rb * rb / (ri / phase_modulus[phase[i]] + rj / phase_modulus[phase[j]])
+    kt = shear_ratio * kn
+    mu = min(phase_friction[phase[i]], phase_friction[phase[j]])
+    # relative velocity of the contact points
+    dvx = (v[j, 0] + w[j, 1] * ajz - w[j, 2] * ajy) - (v[i, 0] + w[i, 1] * aiz - w[i, 2] * aiy)
+    dvy = (v[j, 1] + w[j, 2] * ajx - w[j, 0] * ajz) - (v[i, 1] + w[i, 2] * aix - w[i, 0] * aiz)
+    dvz = (v[j, 2] + w[j, 0] * ajy - w[j, 1] * ajx) - (v[i, 2] + w[i, 0] * aiy - w[i, 1] * aix)
+    dvn = dvx * nx + dvy * ny + dvz * nz
+    sx = us_hist[p, 0]
+    sy = us_hist[p, 1]
+    sz = us_hist[p, 2]
+    s2 = sx * sx + sy * sy + sz * sz
+    if s2 > 0.0:
+        sn = sx * nx + sy * ny + sz * nz
+        sx -= sn * nx
+        sy -= sn * ny
+        sz -= sn * nz
+        st2 = sx * sx + sy * sy + sz * sz
+        if st2 > 0.0:
+            scale = math.sqrt(s2 / st2)
+            sx *= scale
+            sy *= scale
+            sz *= scale
+    sx += (dvx - dvn * nx) * dt
+    sy += (dvy - dvn * ny) * dt
+    sz += (dvz - dvn * nz) * dt
+    fn = kn * delta
+    ft = kt * math.sqrt(sx * sx + sy * sy + sz * sz)
+    cap = mu * fn
+    if ft > cap:
+        scale = cap / ft
+        sx *= scale
+        sy *= scale
+        sz *= scale
+    us_hist[p, 0] = sx
+    us_hist[p, 1] = sy
+    us_hist[p, 2] = sz
+    fjx = fn * nx - kt * sx
+    fjy = fn * ny - kt * sy
+    fjz = fn * nz - kt * sz
+    return (fjx, fjy, fjz,
+            -(aiy * fjz - aiz * fjy), -(aiz * fjx - aix * fjz), -(aix * fjy - aiy * fjx),
+            ajy * fjz - ajz * fjy, ajz * fjx - ajx * fjz, ajx * fjy - ajy * fjx)
+
+
+@njit(cache=True, error_model="numpy")
+def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i, pair_j,
+                           pair_us):
+    """Elastic energy of the contact springs [J]: (k_n delta^2 + k_t |u_s|^2) / 2."""
+    energy = 0.0
+    for p in range(pair_i.shape[0]):
+        i = pair_i[p]
+        j = pair_j[p]
+        d = x[j] - x[i]
+        delta = radius[i] + radius[j] - math.sqrt(_dot(d, d))
+        if delta <= 0.0:
+            continue
+        rb = min(radius[i], radius[j])
+        kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
+                                  + radius[j] / phase_modulus[phase[j]])
+        energy += 0.5 * kn * (delta * delta + shear_ratio * _dot(pair_us[p], pair_us[p]))
+    return energy
+
+
+# --------------------------------------------------------------------------
+# All interaction forces, two equivalent ways
+# --------------------------------------------------------------------------
+# Serial (one thread): each interaction adds its force to its particles as it
+# goes. Parallel: each interaction stores its force in its own slot, then each
+# particle sums its slots. Interactions are sorted by their first particle i,
+# and the second particle j > i, so every contribution to particle p in which p
+# is second comes before those in which p is first. Both ways therefore add,
+# for every particle: the bonds in which it is second (one by one, by bond
+# index), then the sum of the bonds in which it is first (summed apart, then
+# added), then the same for its contacts. The same numbers are added in the
+# same order, so the two ways give bit-for-bit the same forces.
+
+@njit(cache=True, error_model="numpy")
+def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
+                 contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us):
+    """The interaction of a bond pair that is broken, or just failed (code != 0):
+    mark it broken, and evaluate the contact law instead (a broken bond is a
+    contact from that step on). ``bond_us[b, :3]`` holds its tangential
+    history; the caller passes the bond constants there, whose d_ij(0) columns
+    a broken bond no longer needs. Returns (newly broken, F_j, T_i, T_j)."""
+    fresh = 0
+    if bond_state[b] == BOND_INTACT:
+        bond_state[b] = np.int8(code)
+        fresh = 1
+        # the new contact starts with no tangential spring
+        bond_us[b, 0] = 0.0
+        bond_us[b, 1] = 0.0
+        bond_us[b, 2] = 0.0
+    c = _contact_law(bond_i[b], bond_j[b], x, v, w, radius, phase_modulus, phase_friction,
+                     phase, contact_shear_ratio, dt, bond_us, b)
+    return fresh, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]
+
+
+@njit(cache=True, error_model="numpy")
+def forces_serial(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+                  contact_shear_ratio, rotational_factor, dt, force, torque,
+                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
+                  bond_us, family, pair_i, pair_j, pair_us):
+    """Bond and contact forces into ``force``/``torque`` (overwritten), in one
+    pass over the interactions. Returns the number of bonds broken."""
+    force[:] = 0.0
+    torque[:] = 0.0
+    _pack_particles(x, theta, pstate)
+    tin = np.empty(N_IN * BLOCK)
+    tout = np.empty(N_OUT * BLOCK)
+    n_broken = 0
+    n_bonds = bond_i.shape[0]
+    owner = -1
+    fx = fy = fz = tx = ty = tz = 0.0
+    for start in range(0, n_bonds, BLOCK):
+        n = min(BLOCK, n_bonds - start)
+        _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
+        _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
+                        tin, tout)
+        for k in range(n):
+            b = start + k
+            i = bond_i[b]
+            j = bond_j[b]
+            code = tout[OUT_CODE * BLOCK + k]
+            if bond_state[b] == BOND_INTACT and code == 0.0:
+                bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
+                fjx = tout[(OUT_FJ + 0) * BLOCK + k]
+                fjy = tout[(OUT_FJ + 1) * BLOCK + k]
+                fjz = tout[(OUT_FJ + 2) * BLOCK + k]
+                tix = tout[(OUT_TI + 0) * BLOCK + k]
+                tiy = tout[(OUT_TI + 1) * BLOCK + k]
+                tiz = tout[(OUT_TI + 2) * BLOCK + k]
+                tjx = tout[(OUT_TJ + 0) * BLOCK + k]
+                tjy = tout[(OUT_TJ + 1) * BLOCK + k]
+                tjz = tout[(OUT_TJ + 2) * BLOCK + k]
+            else:
+                fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz = _broken_pair(
+                    b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
+                    contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us)
+                n_broken += fresh
+            if i != owner:
+                if owner >= 0:
+                    _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+                owner = i
+                fx = fy = fz = tx = ty = tz = 0.0
+            fx -= fjx
+            fy -= fjy
+            fz -= fjz
+            tx += tix
+            ty += tiy
+            tz += tiz
+            _add6(force, torque, j, fjx, fjy, fjz, tjx, tjy, tjz)
+    if owner >= 0:
+        _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+    owner = -1
+    for p in range(pair_i.shape[0]):
+        i = pair_i[p]
+        j = pair_j[p]
+        c = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
+                         contact_shear_ratio, dt, pair_us, p)
+        if i != owner:
+            if owner >= 0:
+                _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+            owner = i
+            fx = fy = fz = tx = ty = tz = 0.0
+        fx -= c[0]
+        fy -= c[1]
+        fz -= c[2]
+        tx += c[3]
+        ty += c[4]
+        tz += c[5]
+        _add6(force, torque, j, c[0], c[1], c[2], c[6], c[7], c[8])
+    if owner >= 0:
+        _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+    return n_broken
+
+
+@njit(cache=True)
+def _add6(force, torque, p, fx, fy, fz, tx, ty, tz):
+    force[p, 0] += fx
+    force[p, 1] += fy
+    force[p, 2] += fz
+    torque[p, 0] += tx
+    torque[p, 1] += ty
+    torque[p, 2] += tz
+
+
+@njit(cache=True)
+def _store9(slot_force, slot_torque_i, slot_torque_j, s, fx, fy, fz, tix, tiy, tiz, tjx, tjy,
+            tjz):
+    slot_force[s, 0] = fx
+    slot_force[s, 1] = fy
+    slot_force[s, 2] = fz
+    slot_torque_i[s, 0] = tix
+    slot_torque_i[s, 1] = tiy
+    slot_torque_i[s, 2] = tiz
+    slot_torque_j[s, 0] = tjx
+    slot_torque_j[s, 1] = tjy
+    slot_torque_j[s, 2] = tjz
+
+
+SUPER_BLOCK = 16  # bond blocks per parallel task
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def bond_forces_stored(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+                       contact_shear_ratio, rotational_factor, dt, bond_i, bond_j, bond_geom,
+                       pstate, bond_family, bond_kappa, bond_state, bond_us, family,
+                       slot_force, slot_torque_i, slot_torque_j):
+    """Every bond pair's (F_j, T_i, T_j) into its own slot. Returns the bonds broken."""
+    n_bonds = bond_i.shape[0]
+    _pack_particles(x, theta, pstate)
+    span = SUPER_BLOCK * BLOCK
+    n_tasks = (n_bonds + span - 1) // span
+    n_broken = 0
+    for task in prange(n_tasks):
+        tin = np.empty(N_IN * BLOCK)
+        tout = np.empty(N_OUT * BLOCK)
+        end = min(n_bonds, (task + 1) * span)
+        for start in range(task * span, end, BLOCK):
+            n = min(BLOCK, end - start)
+            _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
+            _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
+                            tin, tout)
+            for k in range(n):
+                b = start + k
+                code = tout[OUT_CODE * BLOCK + k]
+                if bond_state[b] == BOND_INTACT and code == 0.0:
+                    bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
+                    for c in range(3):
+                        slot_force[b, c] = tout[(OUT_FJ + c) * BLOCK + k]
+                        slot_torque_i[b, c] = tout[(OUT_TI + c) * BLOCK + k]
+                        slot_torque_j[b, c] = tout[(OUT_TJ + c) * BLOCK + k]
+                else:
+                    r = _broken_pair(b, code, x, v, w, radius, phase, phase_modulus,
+                                     phase_friction, contact_shear_ratio, dt, bond_i, bond_j,
+                                     bond_state, bond_us)
+                    n_broken += r[0]
+                    _store9(slot_force, slot_torque_i, slot_torque_j, b, r[1], r[2], r[3],
+                            r[4], r[5], r[6], r[7], r[8], r[9])
+    return n_broken
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def contact_forces_stored(x, v, w, radius, phase, phase_modulus, phase_friction,
+                          contact_shear_ratio, dt, pair_i, pair_j, pair_us, offset,
+                          slot_force, slot_torque_i, slot_torque_j):
+    """Every contact pair's (F_j, T_i, T_j) into slot offset + p."""
+    for p in prange(pair_i.shape[0]):
+        c = _contact_law(pair_i[p], pair_j[p], x, v, w, radius, phase_modulus, phase_friction,
+                         phase, contact_shear_ratio, dt, pair_us, p)
+        _store9(slot_force, slot_torque_i, slot_torque_j, offset + p, c[0], c[1], c[2], c[3],
+                c[4], c[5], c[6], c[7], c[8])
+
+
+@njit(cache=True, parallel=True)
+def gather_forces(force, torque, slot_force, slot_torque_i, slot_torque_j, bond_start,
+                  bond_jstart, bond_jlist, pair_start, pair_jstart, pair_jlist, pair_offset):
+    """force[p], torque[p] = the sum of p's slots, in the order of `forces_serial`."""
+    for p in prange(force.shape[0]):
+        fx = fy = fz = tx = ty = tz = 0.0
+        for stage in range(2):
+            if stage == 0:
+                jstart, jlist, istart, offset = bond_jstart, bond_jlist, bond_start, 0
+            else:
+                jstart, jlist, istart, offset = pair_jstart, pair_jlist, pair_start, pair_offset
+            for e in range(jstart[p], jstart[p + 1]):
+                s = offset + jlist[e]
+                fx += slot_force[s, 0]
+                fy += slot_force[s, 1]
+                fz += slot_force[s, 2]
+                tx += slot_torque_j[s, 0]
+                ty += slot_torque_j[s, 1]
+                tz += slot_torque_j[s, 2]
+            if istart[p + 1] > istart[p]:
+                gx = gy = gz = sx = sy = sz = 0.0
+                for s in range(offset + istart[p], offset + istart[p + 1]):
+                    gx -= slot_force[s, 0]
+                    gy -= slot_force[s, 1]
+                    gz -= slot_force[s, 2]
+                    sx += slot_torque_i[s, 0]
+                    sy += slot_torque_i[s, 1]
+                    sz += slot_torque_i[s, 2]
+                fx += gx
+                fy += gy
+                fz += gz
+                tx += sx
+                ty += sy
+                tz += sz
+        force[p, 0] = fx
+        force[p, 1] = fy
+        force[p, 2] = fz
+        torque[p, 0] = tx
+        torque[p, 1] = ty
+        torque[p, 2] = tz
+
+
+# --------------------------------------------------------------------------
+# Platens (MODEL.md section 5)
+# --------------------------------------------------------------------------
+@njit(cache=True)
+def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
+                  candidates, side, z_platen, platen_us, force, torque):
+    """Contacts of the particles in ``candidates`` with one rigid platen.
+
+    ``side`` is +1 for the bottom platen (its normal points up, into the
+    specimen) and -1 for the top one. Normal stiffness pi r E_i (rigid platen),
+    tangential spring shear_ratio k_n capped at end_friction |F_n|;
+    end_friction = inf means no slip and 0 means frictionless (no tangential
+    history is kept). Adds to ``force``/``torque``; returns the compressive
+    reaction on the platen [N]. Serial: the candidates are few, and the sum is
+    then taken in a fixed order."""
+    reaction = 0.0
+    frictional = end_friction > 0.0
+    for c in range(candidates.shape[0]):
+        i = candidates[c]
+        r = radius[i]
+        if side > 0:
+            delta = z_platen - (x[i, 2] - r)
+        else:
+            delta = (x[i, 2] + r) - z_platen
+        if delta <= 0.0:
+            platen_us[i, 0] = 0.0
+            platen_us[i, 1] = 0.0
+            continue
+        kn = math.pi * r * phase_modulus[phase[i]]
+        fn = kn * delta
+        force[i, 2] += side * fn
+        reaction += fn
+        if not frictional:
+            continue
+        arm_z = -side * r  # from the centre to the contact point
+        # velocity of the contact point, v + w x (0, 0, arm_z); the platen does not slide
+        vcx = v[i, 0] + w[i, 1] * arm_z
+        vcy = v[i, 1] - w[i, 0] * arm_z
+        sx = platen_us[i, 0] + vcx * dt
+        sy = platen_us[i, 1] + vcy * dt
+        kt = shear_ratio * kn
+        ft = kt * math.sqrt(sx * sx + sy * sy)
+        cap = end_friction * fn
+        if ft > cap:
+            scale = cap / ft
+            sx *= scale
+            sy *= scale
+        platen_us[i, 0] = sx
+        platen_us[i, 1] = sy
+        ftx = -kt * sx
+        fty = -kt * sy
+        force[i, 0] += ftx
+        force[i, 1] += fty
+        # (0, 0, arm_z) x (ftx, fty, 0)
+        torque[i, 0] += -arm_z * fty
+        torque[i, 1] += arm_z * ftx
+    return reaction
+
+
+@njit(cache=True)
+def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidates, side,
+                          z_platen, platen_us):
+    """Elastic energy of one platen's contacts [J]."""
+    energy = 0.0
+    for c in range(candidates.shape[0]):
+        i = candidates[c]
+        r = radius[i]
+        if side > 0:
+            delta = z_platen - (x[i, 2] - r)
+        else:
+            delta = (x[i, 2] + r) - z_platen
+        if delta <= 0.0:
+            continue
+        kn = math.pi * r * phase_modulus[phase[i]]
+        energy += 0.5 * kn * (delta * delta
+                              + shear_ratio * (platen_us[i, 0] ** 2 + platen_us[i, 1] ** 2))
+    return energy
+
+
+# --------------------------------------------------------------------------
+# Motion (MODEL.md section 6)
+# --------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _damped(f, v_mid, damping):
+    """Local non-viscous damping: F - alpha_d |F| sign(v'), v' the mid-step
+    velocity estimate v + a dt / 2 (as in YADE's NewtonIntegrator)."""
+    sign = 1.0 if v_mid > 0.0 else (-1.0 if v_mid < 0.0 else 0.0)
+    return f - damping * abs(f) * sign
+
+
+@njit(cache=True, parallel=True)
+def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref, damping, dt,
+               half_skin, do_kick, do_drift):
+    """Leapfrog update of every particle: the kick v += dt F_d / m,
+    w += dt T_d / I (with the damped force F_d written back into ``force`` and
+    ``torque``: it is what the velocity really felt), then the drift x += dt v,
+    theta += dt w. Returns how many particles are, after the drift, more than
+    half the Verlet skin away from where the neighbour list was built."""
+    half = 0.5 * dt
+    limit = half_skin * half_skin
+    n_moved = 0
+    for p in prange(x.shape[0]):
+        if do_kick:
+            im = inv_mass[p]
+            ii = inv_inertia[p]
+            for k in range(3):
+                f = _damped(force[p, k], v[p, k] + half * force[p, k] * im, damping)
+                force[p, k] = f
+                v[p, k] += dt * f * im
+                t = _damped(torque[p, k], w[p, k] + half * torque[p, k] * ii, damping)
+                torque[p, k] = t
+                w[p, k] += dt * t * ii
+        if do_drift:
+            d2 = 0.0
+            for k in range(3):
+                x[p, k] += dt * v[p, k]
+                theta[p, k] += dt * w[p, k]
+                d = x[p, k] - x_ref[p, k]
+                d2 += d * d
+            if d2 > limit:
+                n_moved += 1
+    return n_moved
+
+
+@njit(cache=True)
+def kinetic_energy(v, w, force, torque, inv_mass, inv_inertia, dt):
+    """Kinetic energy [J] at the synchronous time t_n, from the mid-step
+    velocities v_{n+1/2} and the damped forces of step n:
+    v_n = v_{n+1/2} - dt F_n / (2 m)."""
+    energy = 0.0
+    half = 0.5 * dt
+    for p in range(v.shape[0]):
+        m = 1.0 / inv_mass[p]
+        inertia = 1.0 / inv_inertia[p]
+        for k in range(3):
+            vn = v[p, k] - half * force[p, k] * inv_mass[p]
+            wn = w[p, k] - half * torque[p, k] * inv_inertia[p]
+            energy += 0.5 * (m * vn * vn + inertia * wn * wn)
+    return energy
+
+
+@njit(cache=True)
+def collect_breaks(x, radius, bond_i, bond_j, bond_state, step, log_step, log_bond,
+                   log_position, n_logged):
+    """Move the bonds that broke in this step into the break log (serial, in bond
+    order), with the position of their contact point. Returns the new log
+    length; stops early when the log is full, leaving the rest marked as just
+    broken for the next call."""
+    cap = log_step.shape[0]
+    for b in range(bond_i.shape[0]):
+        s = bond_state[b]
+        if s >= 0:
+            continue
+        if n_logged >= cap:
+            return n_logged
+        i = bond_i[b]
+        j = bond_j[b]
+        rho_i = radius[i] / (radius[i] + radius[j])
+        for k in range(3):
+            log_position[n_logged, k] = x[i, k] + rho_i * (x[j, k] - x[i, k])
+        log_step[n_logged] = step
+        log_bond[n_logged] = b
+        bond_state[b] = -s
+        n_logged += 1
+    return n_logged
+
+
+@njit(cache=True)
+def _any_just_broken(bond_state):
+    for b in range(bond_state.shape[0]):
+        if bond_state[b] < 0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def all_forces(parallel, x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+               contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
+               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
+               family, bond_start, bond_jstart, bond_jlist,
+               pair_i, pair_j, pair_us, pair_start, pair_jstart, pair_jlist,
+               slot_force, slot_torque_i, slot_torque_j,
+               bottom_candidates, top_candidates, platen, platen_us):
+    """Forces and torques of every interaction at the current positions, the
+    platen reactions into ``platen``; returns the number of bonds broken.
+    ``parallel`` picks the slot-and-gather way (the slot arrays must then hold
+    one row per bond and per pair); both give identical numbers."""
+    if parallel:
+        n_broken = bond_forces_stored(x, v, w, theta, radius, phase, phase_modulus,
+                                      phase_friction, contact_shear_ratio, rotational_factor,
+                                      dt, bond_i, bond_j, bond_geom, pstate, bond_family,
+                                      bond_kappa, bond_state, bond_us, family,
+                                      slot_force, slot_torque_i, slot_torque_j)
+        contact_forces_stored(x, v, w, radius, phase, phase_modulus, phase_friction,
+                              contact_shear_ratio, dt, pair_i, pair_j, pair_us,
+                              bond_i.shape[0], slot_force, slot_torque_i, slot_torque_j)
+        gather_forces(force, torque, slot_force, slot_torque_i, slot_torque_j, bond_start,
+                      bond_jstart, bond_jlist, pair_start, pair_jstart, pair_jlist,
+                      bond_i.shape[0])
+    else:
+        n_broken = forces_serial(x, v, w, theta, radius, phase, phase_modulus,
+                                 phase_friction, contact_shear_ratio, rotational_factor, dt,
+                                 force, torque, bond_i, bond_j, bond_geom, pstate, bond_family,
+                                 bond_kappa, bond_state, bond_us, family, pair_i, pair_j,
+                                 pair_us)
+    platen[PLATEN_FORCE_BOTTOM] = platen_forces(
+        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
+        bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
+    platen[PLATEN_FORCE_TOP] = platen_forces(
+        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
+        top_candidates, -1, platen[PLATEN_Z_TOP], platen_us, force, torque)
+    return n_broken
+
+
+@njit(cache=True)
+def run_chunk(n_steps, step0, drifted, parallel, dt, damping, half_skin, platen_velocity,
+              end_friction, contact_shear_ratio, rotational_factor,
+              x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
+              phase, phase_modulus, phase_friction,
+              bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
+              family, bond_start, bond_jstart, bond_jlist,
+              pair_i, pair_j, pair_us, pair_start, pair_jstart, pair_jlist,
+              slot_force, slot_torque_i, slot_torque_j,
+              bottom_candidates, top_candidates, platen, platen_us,
+              log_step, log_bond, log_position, n_logged):
+    """Advance the state by up to ``n_steps`` leapfrog steps.
+
+    Between steps the state is (x_n, v_{n+1/2}, F_n): positions, mid-step
+    velocities and the damped forces that produced them. One step: drift
+    x_{n+1} = x_n + dt v_{n+1/2} (the platens move with it), forces at x_{n+1},
+    kick v_{n+3/2} = v_{n+1/2} + dt F_{n+1} / m. Inside a chunk the kick of one
+    step and the drift of the next run as one pass over the particles.
+
+    Returns (steps done, code, log length). When a drift has moved a particle or
+    a platen more than half the skin since the neighbour list was built, the
+    chunk returns CHUNK_NEEDS_REBUILD with that step's drift done; the caller
+    rebuilds the list and calls again with ``drifted=True`` to finish the step.
+    After a step whose breaks overflowed the log it returns CHUNK_LOG_FULL."""
+    dz = platen_velocity * dt
+    n_moved = 0
+    if not drifted:
+        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref,
+                             damping, dt, half_skin, False, True)
+        platen[PLATEN_Z_BOTTOM] += dz
+        platen[PLATEN_Z_TOP] -= dz
+    for s in range(n_steps):
+        if (n_moved > 0
+                or abs(platen[PLATEN_Z_BOTTOM] - platen[PLATEN_Z_BOTTOM_AT_BUILD]) > half_skin
+                or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
+            return s, CHUNK_NEEDS_REBUILD, n_logged
+        step = step0 + s + 1
+        n_broken = all_forces(parallel, x, v, w, theta, radius, phase, phase_modulus,
+                              phase_friction, contact_shear_ratio, rotational_factor,
+                              end_friction, dt, force, torque, bond_i, bond_j, bond_geom,
+                              pstate, bond_family, bond_kappa, bond_state, bond_us, family,
+                              bond_start, bond_jstart, bond_jlist, pair_i, pair_j, pair_us,
+                              pair_start, pair_jstart, pair_jlist, slot_force,
+                              slot_torque_i, slot_torque_j, bottom_candidates,
+                              top_candidates, platen, platen_us)
+        # the platens advance into the specimen against their reactions
+        platen[PLATEN_WORK] += (platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]) * dz
+        log_full = False
+        if n_broken > 0:
+            n_logged = collect_breaks(x, radius, bond_i, bond_j, bond_state, step,
+                                      log_step, log_bond, log_position, n_logged)
+            log_full = n_logged >= log_step.shape[0] and _any_just_broken(bond_state)
+        last = s == n_steps - 1 or log_full
+        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref,
+                             damping, dt, half_skin, True, not last)
+        if log_full:
+            return s + 1, CHUNK_LOG_FULL, n_logged
+        if not last:
+            platen[PLATEN_Z_BOTTOM] += dz
+            platen[PLATEN_Z_TOP] -= dz
+    return n_steps, CHUNK_DONE, n_logged
+
+
+# --------------------------------------------------------------------------
+# Neighbour search: cell lists (MODEL.md section 4)
+# --------------------------------------------------------------------------
+@njit(cache=True)
+def _cell_grid(x, cell_size, max_cells):
+    """Bin particles into a regular grid of cubic cells of at least ``cell_size``.
+
+    Returns (origin, cell size, dims, cell_start, cell_particles) with the
+    particles of cell c in ``cell_particles[cell_start[c]:cell_start[c + 1]]``."""
+    n = x.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = x[:, k].min()
+        hi[k] = x[:, k].max()
+    size = cell_size
+    dims = np.empty(3, dtype=np.int64)
+    while True:
+        total = 1
+        for k in range(3):
+            dims[k] = max(1, int((hi[k] - lo[k]) / size) + 1)
+            total *= dims[k]
+        if total <= max_cells:
+            break
+        size *= 1.25
+    cell_of = np.empty(n, dtype=np.int64)
+    counts = np.zeros(total + 1, dtype=np.int64)
+    for p in range(n):
+        cx = min(int((x[p, 0] - lo[0]) / size), dims[0] - 1)
+        cy = min(int((x[p, 1] - lo[1]) / size), dims[1] - 1)
+        cz = min(int((x[p, 2] - lo[2]) / size), dims[2] - 1)
+        c = (cz * dims[1] + cy) * dims[0] + cx
+        cell_of[p] = c
+        counts[c + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    cell_particles = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        c = cell_of[p]
+        cell_particles[fill[c]] = p
+        fill[c] += 1
+    return lo, size, dims, cell_start, cell_particles
+
+
+@njit(cache=True)
+def _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
+                     bond_start, bond_j, out, n_out, write):
+    """Visit the particles j > p within scale (r_p + r_j) + skin of p that are not
+    bonded to p; count them, and store them in ``out[n_out:]`` if ``write``."""
+    cx = min(int((x[p, 0] - lo[0]) / size), dims[0] - 1)
+    cy = min(int((x[p, 1] - lo[1]) / size), dims[1] - 1)
+    cz = min(int((x[p, 2] - lo[2]) / size), dims[2] - 1)
+    count = 0
+    for iz in range(max(cz - 1, 0), min(cz + 2, dims[2])):
+        for iy in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+            for ix in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+                c = (iz * dims[1] + iy) * dims[0] + ix
+                for e in range(cell_start[c], cell_start[c + 1]):
+                    q = cell_particles[e]
+                    if q <= p:
+                        continue
+                    dx = x[q, 0] - x[p, 0]
+                    dy = x[q, 1] - x[p, 1]
+                    dz = x[q, 2] - x[p, 2]
+                    cut = scale * (radius[p] + radius[q]) + skin
+                    if dx * dx + dy * dy + dz * dz > cut * cut:
+                        continue
+                    bonded = False
+                    for b in range(bond_start[p], bond_start[p + 1]):
+                        if bond_j[b] == q:
+                            bonded = True
+                            break
+                    if bonded:
+                        continue
+                    if write:
+                        out[n_out + count] = q
+                    count += 1
+    return count
+
+
+@njit(cache=True, parallel=True)
+def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
+    """Pairs (i < j) with |x_j - x_i| <= scale (r_i + r_j) + skin that are not
+    bonded, grouped by i: returns (pair_start (N+1,), pair_j (P,)) with the
+    partners of i in ``pair_j[pair_start[i]:pair_start[i + 1]]``, each group in
+    increasing cell order. ``bond_start``/``bond_j`` give the pairs to exclude
+    (pass an empty bond list to exclude nothing)."""
+    n = x.shape[0]
+    r_max = radius.max()
+    lo, size, dims, cell_start, cell_particles = _cell_grid(
+        x, 2.0 * scale * r_max + skin, 4 * n + 64)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    dummy = np.empty(0, dtype=np.int64)
+    for p in prange(n):
+        counts[p + 1] = _scan_neighbours(p, x, radius, scale, skin, lo, size, dims,
+                                         cell_start, cell_particles, bond_start, bond_j,
+                                         dummy, 0, False)
+    pair_start = np.cumsum(counts)
+    pair_j = np.empty(pair_start[n], dtype=np.int64)
+    for p in prange(n):
+        _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start,
+                         cell_particles, bond_start, bond_j, pair_j, pair_start[p], True)
+    # sort each group so the list does not depend on the grid
+    for p in prange(n):
+        pair_j[pair_start[p]:pair_start[p + 1]].sort()
+    return pair_start, pair_j
+
+
+@njit(cache=True)
+def transpose_csr(n, first, second):
+    """Second-side CSR of a pair list: for every particle p, the indices of the
+    pairs whose second particle is p, in increasing pair order."""
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for e in range(second.shape[0]):
+        counts[second[e] + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    lst = np.empty(second.shape[0], dtype=np.int64)
+    for e in range(second.shape[0]):
+        q = second[e]
+        lst[fill[q]] = e
+        fill[q] += 1
+    return start, lst
+
+
+@njit(cache=True, parallel=True)
+def carry_history(new_start, new_j, old_start, old_j, old_us, new_us):
+    """Copy the tangential history of every pair that was in the old list into
+    its slot of the new list (pairs not found start from zero)."""
+    n = new_start.shape[0] - 1
+    for p in prange(n):
+        for e in range(new_start[p], new_start[p + 1]):
+            q = new_j[e]
+            new_us[e, 0] = 0.0
+            new_us[e, 1] = 0.0
+            new_us[e, 2] = 0.0
+            for o in range(old_start[p], old_start[p + 1]):
+                if old_j[o] == q:
+                    new_us[e, 0] = old_us[o, 0]
+                    new_us[e, 1] = old_us[o, 1]
+                    new_us[e, 2] = old_us[o, 2]
+                    break

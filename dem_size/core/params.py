@@ -1,0 +1,116 @@
+"""Model parameters of the DEM core, in SI units (MODEL.md sections 1, 3-6).
+
+These are the numbers the kernels need, already resolved; the material files a
+person writes (with units in their key names) are turned into these by
+`dem_size.config`. Defaults are a first estimate of a normal-strength concrete.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import kernels
+
+MORTAR = 0
+AGGREGATE = 1
+PHASE_NAMES = ("mortar", "aggregate")
+
+FAMILY_MM = 0  # mortar-mortar bonds
+FAMILY_ITZ = 1  # mortar-aggregate bonds: the interfacial transition zone
+FAMILY_NAMES = ("mm", "itz")
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A particle phase: density [kg/m^3], contact modulus E [Pa] (used in series
+    for particle-particle contacts, alone against a rigid platen), and
+    particle-particle friction coefficient [-]."""
+
+    density: float
+    contact_modulus: float
+    friction: float
+
+
+@dataclass(frozen=True)
+class BondFamily:
+    """Parameters of one bond family (MODEL.md section 3).
+
+    modulus: bond modulus E_b [Pa], k_n = E_b A / L0.
+    shear_ratio: alpha = k_s / k_n [-] (also scales the twisting stiffness).
+    tensile_strength: sigma_t [Pa], onset of tension softening.
+    cohesion: c [Pa] and friction_angle_deg: phi [deg] of the Mohr-Coulomb shear
+        strength tau_c = max(0, c - (F_n / A) tan(phi)).
+    softening_ratio: opening at full damage / onset opening - 1 (0 = brittle).
+    moment_factor: beta in [0, 1], weight of the moments in sigma and tau.
+    """
+
+    modulus: float
+    shear_ratio: float
+    tensile_strength: float
+    cohesion: float
+    friction_angle_deg: float
+    softening_ratio: float
+    moment_factor: float = 1.0
+
+    def row(self) -> np.ndarray:
+        r = np.empty(kernels.N_FAMILY_COLUMNS)
+        r[kernels.FAM_MODULUS] = self.modulus
+        r[kernels.FAM_SHEAR_RATIO] = self.shear_ratio
+        r[kernels.FAM_TENSILE_STRENGTH] = self.tensile_strength
+        r[kernels.FAM_COHESION] = self.cohesion
+        r[kernels.FAM_TAN_FRICTION] = math.tan(math.radians(self.friction_angle_deg))
+        r[kernels.FAM_SOFTENING_RATIO] = self.softening_ratio
+        r[kernels.FAM_MOMENT_FACTOR] = self.moment_factor
+        r[kernels.FAM_TENSILE_STRAIN] = self.tensile_strength / self.modulus
+        r[kernels.FAM_COHESION_STRAIN] = self.cohesion / self.modulus
+        return r
+
+
+def _default_phases() -> tuple[Phase, Phase]:
+    return (Phase(density=2200.0, contact_modulus=25e9, friction=0.5),
+            Phase(density=2700.0, contact_modulus=60e9, friction=0.5))
+
+
+def _default_families() -> tuple[BondFamily, BondFamily]:
+    return (BondFamily(modulus=30e9, shear_ratio=0.3, tensile_strength=4e6, cohesion=12e6,
+                       friction_angle_deg=30.0, softening_ratio=3.0),
+            BondFamily(modulus=25e9, shear_ratio=0.3, tensile_strength=2.5e6, cohesion=8e6,
+                       friction_angle_deg=30.0, softening_ratio=2.0))
+
+
+@dataclass(frozen=True)
+class ModelParameters:
+    """Everything the DEM core needs besides the particles.
+
+    phases: indexed by MORTAR / AGGREGATE. families: indexed by FAMILY_MM /
+    FAMILY_ITZ. gamma: bond distance factor of Eq. 1. contact_shear_ratio:
+    k_t / k_n of contacts (particle and platen). local_damping: alpha_d of the
+    local non-viscous damping. dt_safety: dt = dt_safety * dt_crit.
+    rotational_stiffness_factor: scales k_b and k_t (0 = no bending/twisting
+    springs, as in YADE's CPM). verlet_skin_ratio: Verlet skin as a fraction of
+    the smallest radius.
+    """
+
+    phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
+    families: tuple[BondFamily, BondFamily] = field(default_factory=_default_families)
+    gamma: float = 0.5
+    contact_shear_ratio: float = 0.3
+    local_damping: float = 0.4
+    dt_safety: float = 0.5
+    rotational_stiffness_factor: float = 1.0
+    verlet_skin_ratio: float = 0.3
+
+    def family_table(self) -> np.ndarray:
+        return np.ascontiguousarray(np.vstack([f.row() for f in self.families]))
+
+    def phase_modulus(self) -> np.ndarray:
+        return np.array([p.contact_modulus for p in self.phases])
+
+    def phase_friction(self) -> np.ndarray:
+        return np.array([p.friction for p in self.phases])
+
+    def phase_density(self) -> np.ndarray:
+        return np.array([p.density for p in self.phases])

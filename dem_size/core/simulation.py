@@ -1,0 +1,411 @@
+"""The DEM scene: state arrays and the step loop around the kernels.
+
+A `Simulation` owns the structure-of-arrays state of N spheres, their bonds, the
+neighbour list and the two platens, and advances it with `run(n_steps)`. It does
+no I/O; the experiment layer reads its state between calls.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import kernels
+from .bonds import BondSet, bond_csr
+from .params import FAMILY_NAMES, ModelParameters
+
+
+class InstabilityError(RuntimeError):
+    """The integration blew up (non-finite state, energy growing without bound,
+    particles flying off). The message says what to change."""
+
+
+@dataclass(frozen=True)
+class Platens:
+    """Two rigid planes normal to z under displacement control.
+
+    z_bottom, z_top: initial positions [m]. speed: speed of each platen towards
+    the other [m/s] (the axial strain rate is 2 speed / H). end_friction:
+    Coulomb coefficient of the particle-platen contacts; 0 = frictionless,
+    math.inf = fixed (no slip)."""
+
+    z_bottom: float
+    z_top: float
+    speed: float = 0.0
+    end_friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class BreakLog:
+    """Every bond break: step (K,) int64, bond index (K,) int64, position of the
+    bond's contact point (K, 3) [m], family (K,) int8 and mode (K,) int8
+    (kernels.BOND_BROKEN_TENSION or BOND_BROKEN_SHEAR)."""
+
+    step: np.ndarray
+    bond: np.ndarray
+    position: np.ndarray
+    family: np.ndarray
+    mode: np.ndarray
+
+
+class Simulation:
+    """A bonded-particle assembly between two platens.
+
+    Arrays (N particles, B bonds, P contact candidates), all C-contiguous:
+    x, v, theta, w, force, torque: (N, 3) float64 position [m], mid-step velocity
+        [m/s], accumulated rotation [rad], mid-step angular velocity [rad/s], and
+        the damped force [N] / torque [N m] of the last step.
+    x0: (N, 3) positions when the bonds were created; theta counts from then.
+    radius, inv_mass, inv_inertia: (N,) float64; phase: (N,) int8.
+    bond_*: per-bond state (see `BondSet`), plus kappa (B,) the largest
+        equivalent opening reached [m], state (B,) int8, us (B, 3) the contact
+        history of broken bonds, and the per-bond force/torque outputs.
+    pair_*: the neighbour list (candidate contacts of unbonded pairs).
+    """
+
+    def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,
+                 params: ModelParameters, platens: Platens | None = None,
+                 threads: int | None = None, log_capacity: int = 4096):
+        self.params = params
+        self.threads = threads
+        # one thread: each interaction adds its force to its particles at once;
+        # several: per-interaction slots gathered per particle (same numbers)
+        self.parallel = (threads if threads is not None else numba.get_num_threads()) > 1
+        n = x.shape[0]
+        self.n = n
+        self.x = np.ascontiguousarray(x, dtype=np.float64).copy()
+        self.radius = np.ascontiguousarray(radius, dtype=np.float64)
+        self.phase = np.ascontiguousarray(phase, dtype=np.int8)
+        mass = 4.0 / 3.0 * math.pi * self.radius ** 3 * params.phase_density()[self.phase]
+        self.mass = mass
+        self.inv_mass = 1.0 / mass
+        self.inv_inertia = 1.0 / (0.4 * mass * self.radius ** 2)
+        self.v = np.zeros((n, 3))
+        self.w = np.zeros((n, 3))
+        self.theta = np.zeros((n, 3))
+        self.force = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+        self.x0 = self.x.copy()
+        self.x_ref = self.x.copy()
+        self.platen_us = np.zeros((n, 2))
+
+        nb = len(bonds)
+        self.family = params.family_table()
+        self.bond_geom = self._bond_geometry(bonds)
+        # keep one copy of L0 and Rb: the bond set's arrays become views of the constants
+        self.bonds = BondSet(bonds.i, bonds.j, self.bond_geom[:, kernels.GEOM_L0],
+                             self.bond_geom[:, kernels.GEOM_RB], bonds.family)
+        self.pstate = np.zeros((n, kernels.N_PS))
+        self.bond_kappa = np.zeros(nb)
+        self.bond_state = np.zeros(nb, dtype=np.int8)
+        self.bond_start, self.bond_jstart, self.bond_jlist = bond_csr(n, self.bonds)
+
+        self.phase_modulus = params.phase_modulus()
+        self.phase_friction = params.phase_friction()
+        self.skin = params.verlet_skin_ratio * float(self.radius.min())
+
+        p = platens or Platens(z_bottom=-math.inf, z_top=math.inf)
+        self.platens = p
+        self.platen = np.zeros(kernels.N_PLATEN_SLOTS)
+        self.platen[kernels.PLATEN_Z_BOTTOM] = p.z_bottom
+        self.platen[kernels.PLATEN_Z_TOP] = p.z_top
+        self.end_friction = float(p.end_friction)
+        self.platen_speed = float(p.speed)
+
+        self.log_step = np.zeros(log_capacity, dtype=np.int64)
+        self.log_bond = np.zeros(log_capacity, dtype=np.int64)
+        self.log_position = np.zeros((log_capacity, 3))
+        self.n_logged = 0
+        self._breaks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+        self.step_count = 0
+        self.n_rebuilds = 0
+        self._drifted = False
+        self.pair_start = np.zeros(n + 1, dtype=np.int64)
+        self.pair_j = np.zeros(0, dtype=np.int64)
+        self.pair_us = np.zeros((0, 3))
+        self.rebuild()
+
+        self.dt_crit = self.critical_time_step()
+        self.dt = params.dt_safety * self.dt_crit
+        self.evaluate_forces()
+        # start the leapfrog from rest: v_{1/2} = v_0 + dt F_0 / (2 m)
+        self.v += 0.5 * self.dt * self.force * self.inv_mass[:, None]
+        self.w += 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
+        self.initial_energy = self.total_energy()
+        self._extent = float(np.max(np.ptp(self.x, axis=0))) + 2.0 * float(self.radius.max())
+
+    def evaluate_forces(self) -> int:
+        """Forces and torques of every interaction at the current state into
+        ``force``/``torque`` (undamped), as the step would compute them; updates
+        the history (damage, breaks, tangential springs) like a step does.
+        Returns the number of bonds that broke."""
+        return self._with_threads(lambda: kernels.all_forces(*self._force_args()))
+
+    def _bond_geometry(self, bonds: BondSet) -> np.ndarray:
+        """The constants of every bond, one row each (kernels.GEOM_*)."""
+        g = np.zeros((len(bonds), kernels.N_GEOM))
+        d = self.x[bonds.j] - self.x[bonds.i]
+        g[:, kernels.GEOM_D0:kernels.GEOM_D0 + 3] = d
+        # L0 with the kernels' own arithmetic, so that u_n is exactly 0 at creation
+        l0 = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+        g[:, kernels.GEOM_L0] = l0
+        ri, rj = self.radius[bonds.i], self.radius[bonds.j]
+        g[:, kernels.GEOM_RHO] = ri / (ri + rj)
+        fam = self.family[bonds.family]
+        rb = np.minimum(ri, rj)
+        g[:, kernels.GEOM_KN] = fam[:, kernels.FAM_MODULUS] * math.pi * rb ** 2 / l0
+        g[:, kernels.GEOM_RB] = rb
+        g[:, kernels.GEOM_U0] = fam[:, kernels.FAM_TENSILE_STRAIN] * l0
+        return g
+
+    def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
+        """Give the particles velocities v [m/s] and w [rad/s] at the current step
+        (the mid-step values are derived from them) and take the energy now as
+        the reference of the stability check."""
+        self.v[:] = v + 0.5 * self.dt * self.force * self.inv_mass[:, None]
+        if w is not None:
+            self.w[:] = w + 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
+        self.initial_energy = self.total_energy()
+
+    # ------------------------------------------------------------------
+    def _with_threads(self, fn):
+        if self.threads is None:
+            return fn()
+        old = numba.get_num_threads()
+        numba.set_num_threads(self.threads)
+        try:
+            return fn()
+        finally:
+            numba.set_num_threads(old)
+
+    def rebuild(self) -> None:
+        """Rebuild the neighbour list and the platen candidates at the current
+        positions, carrying the tangential history of surviving contacts."""
+        n = self.n
+        start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, self.skin,
+                                            self.bond_start, self.bonds.j)
+        us = np.empty((pj.shape[0], 3))
+        kernels.carry_history(start, pj, self.pair_start, self.pair_j, self.pair_us, us)
+        self.pair_start, self.pair_j, self.pair_us = start, pj, us
+        self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
+        self.pair_jstart, self.pair_jlist = kernels.transpose_csr(n, self.pair_i, pj)
+        n_slots = len(self.bonds) + pj.shape[0] if self.parallel else 0
+        if not hasattr(self, "slot_force") or self.slot_force.shape[0] != n_slots:
+            self.slot_force = np.zeros((n_slots, 3))
+            self.slot_torque_i = np.zeros((n_slots, 3))
+            self.slot_torque_j = np.zeros((n_slots, 3))
+        self.x_ref[:] = self.x
+        zb = self.platen[kernels.PLATEN_Z_BOTTOM]
+        zt = self.platen[kernels.PLATEN_Z_TOP]
+        self.platen[kernels.PLATEN_Z_BOTTOM_AT_BUILD] = zb
+        self.platen[kernels.PLATEN_Z_TOP_AT_BUILD] = zt
+        z = self.x[:, 2]
+        self.bottom_candidates = np.flatnonzero(z - self.radius < zb + self.skin)
+        self.top_candidates = np.flatnonzero(z + self.radius > zt - self.skin)
+        self.n_rebuilds += 1
+
+    def critical_time_step(self) -> float:
+        """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
+        section 6), with K_i the sum of the normal stiffnesses of the bonds, the
+        candidate contacts and the platen acting on i, and K_i^rot the sum of
+        the bending/twisting stiffnesses and of the shear stiffnesses times the
+        squared arm."""
+        b = self.bonds
+        prm = self.params
+        k_trans = np.zeros(self.n)
+        k_rot = np.zeros(self.n)
+        if len(b):
+            fam = self.family[b.family]
+            kn = fam[:, kernels.FAM_MODULUS] * math.pi * b.rb ** 2 / b.l0
+            ks = fam[:, kernels.FAM_SHEAR_RATIO] * kn
+            kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(
+                0.5, fam[:, kernels.FAM_SHEAR_RATIO])
+            ri, rj = self.radius[b.i], self.radius[b.j]
+            arm_i = b.l0 * ri / (ri + rj)
+            arm_j = b.l0 * rj / (ri + rj)
+            np.add.at(k_trans, b.i, kn)
+            np.add.at(k_trans, b.j, kn)
+            np.add.at(k_rot, b.i, kbt + ks * arm_i ** 2)
+            np.add.at(k_rot, b.j, kbt + ks * arm_j ** 2)
+        if self.pair_j.shape[0]:
+            i, j = self.pair_i, self.pair_j
+            ri, rj = self.radius[i], self.radius[j]
+            e = self.phase_modulus
+            kn = math.pi * np.minimum(ri, rj) ** 2 / (ri / e[self.phase[i]] + rj / e[self.phase[j]])
+            ks = prm.contact_shear_ratio * kn
+            np.add.at(k_trans, i, kn)
+            np.add.at(k_trans, j, kn)
+            np.add.at(k_rot, i, ks * ri ** 2)
+            np.add.at(k_rot, j, ks * rj ** 2)
+        for cand in (self.bottom_candidates, self.top_candidates):
+            kn = math.pi * self.radius[cand] * self.phase_modulus[self.phase[cand]]
+            k_trans[cand] += kn
+            k_rot[cand] += prm.contact_shear_ratio * kn * self.radius[cand] ** 2
+        with np.errstate(divide="ignore"):
+            dt_t = np.sqrt(self.mass / k_trans)
+            dt_r = np.sqrt(1.0 / (self.inv_inertia * k_rot))
+        dt = float(min(dt_t.min(initial=math.inf), dt_r.min(initial=math.inf)))
+        if not math.isfinite(dt):
+            raise ValueError("no stiffness acts on any particle: nothing to integrate")
+        return dt
+
+    def _force_args(self):
+        prm = self.params
+        return (self.parallel, self.x, self.v, self.w, self.theta, self.radius,
+                self.phase, self.phase_modulus, self.phase_friction, prm.contact_shear_ratio,
+                prm.rotational_stiffness_factor, self.end_friction, self.dt,
+                self.force, self.torque, *self._interaction_args(),
+                self.bottom_candidates, self.top_candidates, self.platen, self.platen_us)
+
+    def _interaction_args(self):
+        b = self.bonds
+        return (b.i, b.j, self.bond_geom, self.pstate, b.family, self.bond_kappa, self.bond_state,
+                self.bond_geom, self.family, self.bond_start, self.bond_jstart, self.bond_jlist,
+                self.pair_i, self.pair_j, self.pair_us, self.pair_start, self.pair_jstart,
+                self.pair_jlist, self.slot_force, self.slot_torque_i, self.slot_torque_j)
+
+    # ------------------------------------------------------------------
+    def run(self, n_steps: int) -> None:
+        """Advance by n_steps steps, then check that the state is sane."""
+        self._with_threads(lambda: self._run(n_steps))
+        self.check_stability()
+
+    def _run(self, n_steps: int) -> None:
+        prm = self.params
+        remaining = int(n_steps)
+        while remaining > 0:
+            done, code, self.n_logged = kernels.run_chunk(
+                remaining, self.step_count, self._drifted, self.parallel, self.dt,
+                prm.local_damping, 0.5 * self.skin, self.platen_speed, self.end_friction,
+                prm.contact_shear_ratio, prm.rotational_stiffness_factor,
+                self.x, self.v, self.theta, self.w, self.force, self.torque,
+                self.x_ref, self.radius, self.inv_mass, self.inv_inertia,
+                self.phase, self.phase_modulus, self.phase_friction,
+                *self._interaction_args(), self.bottom_candidates, self.top_candidates, self.platen, self.platen_us,
+                self.log_step, self.log_bond, self.log_position, self.n_logged)
+            self._drifted = False
+            self.step_count += done
+            remaining -= done
+            if code == kernels.CHUNK_NEEDS_REBUILD:
+                self.rebuild()
+                self._drifted = True
+            elif code == kernels.CHUNK_LOG_FULL:
+                while True:
+                    self._drain_log()
+                    self.n_logged = kernels.collect_breaks(
+                        self.x, self.radius, self.bonds.i, self.bonds.j, self.bond_state,
+                        self.step_count, self.log_step, self.log_bond, self.log_position, 0)
+                    if self.n_logged < self.log_step.shape[0]:
+                        break
+        self._drain_log()
+
+    def _drain_log(self) -> None:
+        k = self.n_logged
+        if k:
+            self._breaks.append((self.log_step[:k].copy(), self.log_bond[:k].copy(),
+                                 self.log_position[:k].copy()))
+        self.n_logged = 0
+
+    def check_stability(self) -> None:
+        """Raise InstabilityError if the state is non-finite, the kinetic energy
+        exceeds what the platens and the initial state could have supplied, or
+        particles have flown off."""
+        hint = (f"The time step is too large for these stiffnesses: lower dt_safety "
+                f"(now {self.params.dt_safety:g}; 0.5 or less is stable) or check the bond "
+                f"and contact moduli against the particle densities.")
+        where = f"at step {self.step_count} (dt = {self.dt:.3e} s)"
+        if not (np.isfinite(self.x).all() and np.isfinite(self.v).all()
+                and np.isfinite(self.w).all()):
+            raise InstabilityError(f"Unstable run: non-finite positions or velocities {where}. "
+                                   + hint)
+        ke = self.kinetic_energy()
+        budget = self.initial_energy + max(self.platen[kernels.PLATEN_WORK], 0.0)
+        if ke > 2.0 * budget + 1e-12 * max(1.0, budget):
+            raise InstabilityError(
+                f"Unstable run: kinetic energy {ke:.3e} J exceeds the {budget:.3e} J the "
+                f"platens and the initial state supplied {where}. " + hint)
+        drift = np.abs(self.x - self.x0).max(initial=0.0)
+        if drift > self._extent:
+            raise InstabilityError(
+                f"Unstable run: a particle moved {drift:.3e} m, more than the specimen size "
+                f"{self._extent:.3e} m, {where}. " + hint)
+
+    # ------------------------------------------------------------------
+    def kinetic_energy(self) -> float:
+        """Translational + rotational kinetic energy at the current step [J]."""
+        return kernels.kinetic_energy(self.v, self.w, self.force, self.torque, self.inv_mass,
+                                      self.inv_inertia, self.dt)
+
+    def elastic_energy(self) -> float:
+        """Energy stored in the bonds, contacts and platen contacts [J]."""
+        b = self.bonds
+        e = kernels.bond_elastic_energy(self.x, self.theta, self.radius,
+                                        b.i, b.j, self.bond_geom, b.family, self.bond_kappa,
+                                        self.bond_state, self.family,
+                                        self.params.rotational_stiffness_factor)
+        e += kernels.contact_elastic_energy(self.x, self.radius, self.phase_modulus,
+                                            self.phase, self.params.contact_shear_ratio,
+                                            self.pair_i, self.pair_j, self.pair_us)
+        for cand, side, slot in ((self.bottom_candidates, 1, kernels.PLATEN_Z_BOTTOM),
+                                 (self.top_candidates, -1, kernels.PLATEN_Z_TOP)):
+            e += kernels.platen_elastic_energy(self.x, self.radius, self.phase_modulus,
+                                               self.phase, self.params.contact_shear_ratio,
+                                               cand, side, self.platen[slot], self.platen_us)
+        return e
+
+    def total_energy(self) -> float:
+        return self.kinetic_energy() + self.elastic_energy()
+
+    @property
+    def platen_work(self) -> float:
+        """Work done by the platens on the particles so far [J]."""
+        return float(self.platen[kernels.PLATEN_WORK])
+
+    @property
+    def platen_reactions(self) -> tuple[float, float]:
+        """(bottom, top) compressive reactions of the last step [N]."""
+        return (float(self.platen[kernels.PLATEN_FORCE_BOTTOM]),
+                float(self.platen[kernels.PLATEN_FORCE_TOP]))
+
+    @property
+    def platen_gap(self) -> float:
+        return float(self.platen[kernels.PLATEN_Z_TOP] - self.platen[kernels.PLATEN_Z_BOTTOM])
+
+    def broken_count(self) -> dict[str, int]:
+        """Broken bonds so far, per family and mode ('mm_tension', ...)."""
+        out = {}
+        for f, name in enumerate(FAMILY_NAMES):
+            in_f = self.bonds.family == f
+            out[f"{name}_tension"] = int(np.count_nonzero(
+                in_f & (np.abs(self.bond_state) == kernels.BOND_BROKEN_TENSION)))
+            out[f"{name}_shear"] = int(np.count_nonzero(
+                in_f & (np.abs(self.bond_state) == kernels.BOND_BROKEN_SHEAR)))
+        return out
+
+    def break_log(self) -> BreakLog:
+        """Every break so far, in the order they happened."""
+        if self._breaks:
+            step = np.concatenate([b[0] for b in self._breaks])
+            bond = np.concatenate([b[1] for b in self._breaks])
+            pos = np.concatenate([b[2] for b in self._breaks])
+        else:
+            step = np.zeros(0, dtype=np.int64)
+            bond = np.zeros(0, dtype=np.int64)
+            pos = np.zeros((0, 3))
+        return BreakLog(step, bond, pos, self.bonds.family[bond].copy(),
+                        np.abs(self.bond_state[bond]).astype(np.int8))
+
+    def state_nbytes(self) -> int:
+        """Bytes held by the arrays of the scene (particles, bonds, lists),
+        each buffer counted once."""
+        roots = {}
+        for v in list(vars(self).values()) + list(vars(self.bonds).values()):
+            if isinstance(v, np.ndarray):
+                while isinstance(v.base, np.ndarray):
+                    v = v.base
+                roots[id(v)] = v.nbytes
+        return sum(roots.values())

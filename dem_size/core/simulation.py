@@ -143,7 +143,13 @@ class Simulation:
         ``force``/``torque`` (undamped), as the step would compute them; updates
         the history (damage, breaks, tangential springs) like a step does.
         Returns the number of bonds that broke."""
-        return self._with_threads(lambda: kernels.all_forces(*self._force_args()))
+        n_broken = self._with_threads(lambda: kernels.all_forces(*self._force_args()))
+        if n_broken:
+            self.n_logged = kernels.collect_breaks(
+                self.x, self.radius, self.bonds.i, self.bonds.j, self.bond_state,
+                self.step_count, self.log_step, self.log_bond, self.log_position, self.n_logged)
+            self._drain_log()
+        return n_broken
 
     def _bond_geometry(self, bonds: BondSet) -> np.ndarray:
         """The constants of every bond, one row each (kernels.GEOM_*)."""
@@ -269,10 +275,19 @@ class Simulation:
                 self.pair_jlist, self.slot_force, self.slot_torque_i, self.slot_torque_j)
 
     # ------------------------------------------------------------------
+    #: steps between two stability checks inside `run` (a check costs about one step)
+    check_interval = 200
+
     def run(self, n_steps: int) -> None:
-        """Advance by n_steps steps, then check that the state is sane."""
-        self._with_threads(lambda: self._run(n_steps))
-        self.check_stability()
+        """Advance by n_steps steps, checking every `check_interval` steps and at
+        the end that the state is sane (raises InstabilityError otherwise)."""
+        remaining = int(n_steps)
+        while remaining > 0:
+            # an unstable step size shows within tens of steps: check early, then less often
+            chunk = min(remaining, max(10, min(self.step_count, self.check_interval)))
+            self._with_threads(lambda: self._run(chunk))
+            self.check_stability()
+            remaining -= chunk
 
     def _run(self, n_steps: int) -> None:
         prm = self.params
@@ -322,12 +337,16 @@ class Simulation:
                 and np.isfinite(self.w).all()):
             raise InstabilityError(f"Unstable run: non-finite positions or velocities {where}. "
                                    + hint)
+        # damping, friction and breakage only take energy out: the mechanical
+        # energy can never exceed what the initial state and the platens supplied
         ke = self.kinetic_energy()
+        mechanical = ke + self.elastic_energy()
         budget = self.initial_energy + max(self.platen[kernels.PLATEN_WORK], 0.0)
-        if ke > 2.0 * budget + 1e-12 * max(1.0, budget):
+        if mechanical > 1.5 * budget + 1e-300:
             raise InstabilityError(
-                f"Unstable run: kinetic energy {ke:.3e} J exceeds the {budget:.3e} J the "
-                f"platens and the initial state supplied {where}. " + hint)
+                f"Unstable run: the kinetic and elastic energy {mechanical:.3e} J exceed the "
+                f"{budget:.3e} J that the platens and the initial state supplied {where}. "
+                + hint)
         drift = np.abs(self.x - self.x0).max(initial=0.0)
         if drift > self._extent:
             raise InstabilityError(

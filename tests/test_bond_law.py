@@ -254,3 +254,23 @@ def test_forces_balance_and_torques_conserve_angular_momentum(r_i, r_j, gap, du,
     lever = np.abs(x).max() + r_i + r_j
     moment = np.cross(x[0], f[0]) + np.cross(x[1], f[1]) + t[0] + t[1]
     assert np.abs(moment).max() <= 1e-9 * (fmag * lever + np.abs(t).max()) + 1e-300
+
+
+# Eq. 1 and the phase rule ------------------------------------------------------
+def test_bonds_follow_eq1_and_never_join_two_aggregates():
+    from dem_size.core import create_bonds
+    from helpers import lattice
+    x, radius, phase = lattice((5, 5, 5), jitter=0.02, seed=7, aggregate_fraction=0.4)
+    radius = radius * np.random.default_rng(2).uniform(0.8, 1.0, len(radius))
+    gamma = 0.3
+    bonds = create_bonds(x, radius, phase, gamma)
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1) / (radius[:, None] + radius[None])
+    agg = phase == AGGREGATE
+    want = {(i, j) for i, j in zip(*np.nonzero(d <= 1 + gamma))
+            if i < j and not (agg[i] and agg[j])}
+    assert set(zip(bonds.i.tolist(), bonds.j.tolist())) == want
+    both_mortar = (~agg[bonds.i]) & (~agg[bonds.j])
+    np.testing.assert_array_equal(bonds.family == 0, both_mortar)
+    np.testing.assert_allclose(bonds.rb, np.minimum(radius[bonds.i], radius[bonds.j]))
+    with pytest.raises(ValueError, match="gamma"):
+        create_bonds(x, radius, phase, 0.0)

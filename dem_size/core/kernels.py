@@ -256,35 +256,47 @@ def _bond_damage(kappa, u0, uf):
 def bond_elastic_energy(x, theta, radius, bond_i, bond_j, bond_geom, bond_family,
                         bond_kappa, bond_state, family, rotational_factor):
     """Elastic energy stored in the intact bonds [J] (serial, for diagnostics):
-    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2."""
+    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2, with the
+    kinematics of `_bond_law_block`."""
     energy = 0.0
+    d = np.empty(3)
+    du = np.empty(3)
+    r = np.empty(3)
     for b in range(bond_i.shape[0]):
         if bond_state[b] != BOND_INTACT:
             continue
         i = bond_i[b]
         j = bond_j[b]
-        rho_i = radius[i] / (radius[i] + radius[j])
+        rho_i = bond_geom[b, GEOM_RHO]
         rho_j = 1.0 - rho_i
-        d = x[j] - x[i]
-        dist = math.sqrt(_dot(d, d))
-        n = d / dist
-        du = (d - bond_geom[b, :3]) + _cross(theta[j], -rho_j * d) - _cross(theta[i], rho_i * d)
-        us = du - _dot(du, n) * n
+        for c in range(3):
+            d[c] = x[j, c] - x[i, c]
+        dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         un = dist - bond_geom[b, GEOM_L0]
-        r = theta[j] - theta[i]
-        tt = _dot(r, n)
-        tb = r - tt * n
+        for c in range(3):
+            r[c] = theta[j, c] - theta[i, c]
+        # du = (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
+        for c in range(3):
+            c1 = (c + 1) % 3
+            c2 = (c + 2) % 3
+            cross_j = theta[j, c1] * d[c2] - theta[j, c2] * d[c1]
+            cross_i = theta[i, c1] * d[c2] - theta[i, c2] * d[c1]
+            du[c] = (d[c] - bond_geom[b, GEOM_D0 + c]) - rho_j * cross_j - rho_i * cross_i
+        dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
+        us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
+        rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
+        tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
         f = bond_family[b]
         alpha = family[f, FAM_SHEAR_RATIO]
         rb = bond_geom[b, GEOM_RB]
-        kn = family[f, FAM_MODULUS] * math.pi * rb * rb / bond_geom[b, GEOM_L0]
+        kn = bond_geom[b, GEOM_KN]
         kb = rotational_factor * kn * rb * rb * 0.25
         kt = rotational_factor * alpha * kn * rb * rb * 0.5
-        u0 = family[f, FAM_TENSILE_STRAIN] * bond_geom[b, GEOM_L0]
+        u0 = bond_geom[b, GEOM_U0]
         uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
         g = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
-        energy += 0.5 * g * (kn * un * un + alpha * kn * _dot(us, us)
-                             + kb * _dot(tb, tb) + kt * tt * tt)
+        energy += 0.5 * g * (kn * un * un + alpha * kn * max(us2, 0.0)
+                             + kb * max(tb2, 0.0) + kt * rn * rn)
     return energy
 
 

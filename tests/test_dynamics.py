@@ -124,11 +124,16 @@ def test_non_finite_state_is_reported():
 
 
 # determinism ------------------------------------------------------------------------
-def breaking_block(threads):
+def breaking_block(threads, chunk_particles=50):
     weak = family(tensile_strength=0.5e6, cohesion=1.0e6, softening_ratio=1.0, moment_factor=0.5)
     prm = params(families=(weak, weak), local_damping=0.2)
-    sim = lattice_sim((6, 6, 10), prm=prm, platens=True, end_friction=0.4, strain_rate=200.0,
-                      jitter=0.02, seed=5, aggregate_fraction=0.3, threads=threads)
+    from helpers import lattice
+    x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
+    bonds = create_bonds(x, radius, phase, prm.gamma)
+    zb, zt = float((x[:, 2] - radius).min()), float((x[:, 2] + radius).max())
+    sim = Simulation(x, radius, phase, bonds, prm,
+                     platens=Platens(zb, zt, speed=100.0 * (zt - zb), end_friction=0.4),
+                     threads=threads, chunk_particles=chunk_particles)
     sim.run(4000)
     return sim
 
@@ -136,7 +141,8 @@ def breaking_block(threads):
 def test_one_and_two_threads_give_identical_results():
     one = breaking_block(1)
     two = breaking_block(2)
-    assert not one.parallel and two.parallel
+    assert one.chunk_first.shape[0] > 4  # several chunks, buffers overlapping
+    assert np.any(one.chunk_end > one.chunk_first[1:])
     assert (one.bond_state != 0).sum() > 20  # bonds broke, broken pairs became contacts
     assert one.n_rebuilds > 1 and one.pair_j.shape[0] > 0
     for name in ("x", "v", "theta", "w", "force", "torque", "bond_kappa", "bond_state",

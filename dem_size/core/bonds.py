@@ -68,11 +68,9 @@ def create_bonds(x: np.ndarray, radius: np.ndarray, phase: np.ndarray, gamma: fl
     return BondSet.from_pairs(x, radius, phase, first[keep], partner[keep])
 
 
-def bond_csr(n: int, bonds: BondSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(bond_start, bond_jstart, bond_jlist): the first-side offsets (bonds are
-    sorted by i) and the second-side CSR of the bond list."""
+def bond_csr(n: int, bonds: BondSet) -> np.ndarray:
+    """bond_start (n + 1,): the bonds whose first particle is p are
+    bond_start[p]:bond_start[p + 1] (bonds are sorted by i)."""
     bond_start = np.zeros(n + 1, dtype=np.int64)
     np.add.at(bond_start, bonds.i + 1, 1)
-    bond_start = np.cumsum(bond_start)
-    jstart, jlist = kernels.transpose_csr(n, bonds.i, bonds.j)
-    return bond_start, jstart, jlist
+    return np.cumsum(bond_start)

@@ -8,14 +8,12 @@ about YAML; the Python layer (`simulation.py`) owns the arrays and calls these.
 Conventions (shared by every kernel):
 - N particles, arrays C-contiguous; vectors as (N, 3) float64.
 - Bonds are stored with ``bond_i < bond_j`` and sorted by ``bond_i``, so the bonds
-  whose first particle is p are ``bond_start[p]:bond_start[p + 1]``; the bonds
-  whose second particle is p are ``bond_jlist[bond_jstart[p]:bond_jstart[p + 1]]``.
-  Contact pairs use the same two-sided CSR layout (``pair_*``).
-- Forces are computed per interaction into per-interaction arrays (force on the
-  second particle j, torque on i, torque on j) and then *gathered* per particle.
-  No loop writes to an index other than its own, so there are no races and the
-  sums are taken in the same order whatever the number of threads: results are
-  bit-for-bit identical with 1 or many threads.
+  whose first particle is p are ``bond_start[p]:bond_start[p + 1]``; contact
+  pairs the same way (``pair_start``).
+- No loop writes where another iteration of a parallel loop may write: forces
+  are summed per fixed chunk of particles, then per particle in a fixed order
+  (see `interaction_forces`), so results are bit-for-bit identical on any
+  number of threads.
 - A rotation of a point at arm ``a`` by the small rotation vector ``dtheta`` moves
   it by ``dtheta x a`` (MODEL.md section 3 convention; the paper prints the
   reverse order of the cross product).
@@ -98,14 +96,6 @@ OUT_TI = 4  # torque on i, 3 rows
 OUT_TJ = 7  # torque on j, 3 rows
 OUT_KAPPA = 10  # updated largest equivalent opening
 N_OUT = 11
-
-
-@njit(cache=True)
-def _pack_particles(x, theta, pstate):
-    for p in range(x.shape[0]):
-        for k in range(3):
-            pstate[p, PS_X + k] = x[p, k]
-            pstate[p, PS_THETA + k] = theta[p, k]
 
 
 @njit(cache=True, error_model="numpy")
@@ -417,17 +407,16 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
 
 
 # --------------------------------------------------------------------------
-# All interaction forces, two equivalent ways
+# All interaction forces: fixed chunks, each summed on its own
 # --------------------------------------------------------------------------
-# Serial (one thread): each interaction adds its force to its particles as it
-# goes. Parallel: each interaction stores its force in its own slot, then each
-# particle sums its slots. Interactions are sorted by their first particle i,
-# and the second particle j > i, so every contribution to particle p in which p
-# is second comes before those in which p is first. Both ways therefore add,
-# for every particle: the bonds in which it is second (one by one, by bond
-# index), then the sum of the bonds in which it is first (summed apart, then
-# added), then the same for its contacts. The same numbers are added in the
-# same order, so the two ways give bit-for-bit the same forces.
+# The particles are cut into fixed chunks of consecutive indices (the cut does
+# not depend on the number of threads). A chunk owns the bonds and contacts
+# whose first particle i lies in it (both lists are sorted by i, with j > i) and
+# adds their forces, as it goes, into a buffer of its own that covers the
+# particles from its first one to the largest j it touches. The chunks run in
+# parallel; then each particle sums, in chunk order, the buffers that cover it.
+# Every particle therefore receives the same numbers in the same order on any
+# number of threads: results are bit-for-bit identical with 1 or many.
 
 @njit(cache=True, error_model="numpy")
 def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
@@ -450,24 +439,41 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
     return fresh, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]
 
 
+@njit(cache=True)
+def _add6(force, torque, p, fx, fy, fz, tx, ty, tz):
+    force[p, 0] += fx
+    force[p, 1] += fy
+    force[p, 2] += fz
+    torque[p, 0] += tx
+    torque[p, 1] += ty
+    torque[p, 2] += tz
+
+
 @njit(cache=True, error_model="numpy")
-def forces_serial(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                  contact_shear_ratio, rotational_factor, dt, force, torque,
+def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
+                  contact_shear_ratio, rotational_factor, dt,
                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                  bond_us, family, pair_i, pair_j, pair_us):
-    """Bond and contact forces into ``force``/``torque`` (overwritten), in one
-    pass over the interactions. Returns the number of bonds broken."""
-    force[:] = 0.0
-    torque[:] = 0.0
-    _pack_particles(x, theta, pstate)
+                  bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
+                  chunk_first, chunk_offset, chunk_force, chunk_torque):
+    """Forces of chunk c's bonds and contacts into its buffer. Within the chunk,
+    the contributions of a particle's own interactions (it is i) are summed in
+    registers and added once; those where it is j are added one by one.
+    Returns the number of bonds that broke."""
+    p0 = chunk_first[c]
+    p1 = chunk_first[c + 1]
+    base = chunk_offset[c] - p0  # buffer row of particle p: base + p
+    for s in range(chunk_offset[c], chunk_offset[c + 1]):
+        for k in range(3):
+            chunk_force[s, k] = 0.0
+            chunk_torque[s, k] = 0.0
     tin = np.empty(N_IN * BLOCK)
     tout = np.empty(N_OUT * BLOCK)
     n_broken = 0
-    n_bonds = bond_i.shape[0]
     owner = -1
     fx = fy = fz = tx = ty = tz = 0.0
-    for start in range(0, n_bonds, BLOCK):
-        n = min(BLOCK, n_bonds - start)
+    b_end = bond_start[p1]
+    for start in range(bond_start[p0], b_end, BLOCK):
+        n = min(BLOCK, b_end - start)
         _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
         _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
                         tin, tout)
@@ -494,7 +500,7 @@ def forces_serial(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                 n_broken += fresh
             if i != owner:
                 if owner >= 0:
-                    _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+                    _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
                 owner = i
                 fx = fy = fz = tx = ty = tz = 0.0
             fx -= fjx
@@ -503,150 +509,76 @@ def forces_serial(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
             tx += tix
             ty += tiy
             tz += tiz
-            _add6(force, torque, j, fjx, fjy, fjz, tjx, tjy, tjz)
+            _add6(chunk_force, chunk_torque, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
     if owner >= 0:
-        _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+        _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
     owner = -1
-    for p in range(pair_i.shape[0]):
-        i = pair_i[p]
-        j = pair_j[p]
-        c = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
-                         contact_shear_ratio, dt, pair_us, p)
+    for q in range(pair_start[p0], pair_start[p1]):
+        i = pair_i[q]
+        j = pair_j[q]
+        r = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
+                         contact_shear_ratio, dt, pair_us, q)
         if i != owner:
             if owner >= 0:
-                _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+                _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
             owner = i
             fx = fy = fz = tx = ty = tz = 0.0
-        fx -= c[0]
-        fy -= c[1]
-        fz -= c[2]
-        tx += c[3]
-        ty += c[4]
-        tz += c[5]
-        _add6(force, torque, j, c[0], c[1], c[2], c[6], c[7], c[8])
+        fx -= r[0]
+        fy -= r[1]
+        fz -= r[2]
+        tx += r[3]
+        ty += r[4]
+        tz += r[5]
+        _add6(chunk_force, chunk_torque, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
     if owner >= 0:
-        _add6(force, torque, owner, fx, fy, fz, tx, ty, tz)
+        _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
     return n_broken
 
 
-@njit(cache=True)
-def _add6(force, torque, p, fx, fy, fz, tx, ty, tz):
-    force[p, 0] += fx
-    force[p, 1] += fy
-    force[p, 2] += fz
-    torque[p, 0] += tx
-    torque[p, 1] += ty
-    torque[p, 2] += tz
-
-
-@njit(cache=True)
-def _store9(slot_force, slot_torque_i, slot_torque_j, s, fx, fy, fz, tix, tiy, tiz, tjx, tjy,
-            tjz):
-    slot_force[s, 0] = fx
-    slot_force[s, 1] = fy
-    slot_force[s, 2] = fz
-    slot_torque_i[s, 0] = tix
-    slot_torque_i[s, 1] = tiy
-    slot_torque_i[s, 2] = tiz
-    slot_torque_j[s, 0] = tjx
-    slot_torque_j[s, 1] = tjy
-    slot_torque_j[s, 2] = tjz
-
-
-SUPER_BLOCK = 16  # bond blocks per parallel task
-
-
 @njit(cache=True, parallel=True, error_model="numpy")
-def bond_forces_stored(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                       contact_shear_ratio, rotational_factor, dt, bond_i, bond_j, bond_geom,
-                       pstate, bond_family, bond_kappa, bond_state, bond_us, family,
-                       slot_force, slot_torque_i, slot_torque_j):
-    """Every bond pair's (F_j, T_i, T_j) into its own slot. Returns the bonds broken."""
-    n_bonds = bond_i.shape[0]
-    _pack_particles(x, theta, pstate)
-    span = SUPER_BLOCK * BLOCK
-    n_tasks = (n_bonds + span - 1) // span
+def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+                       contact_shear_ratio, rotational_factor, dt, force, torque,
+                       bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
+                       bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
+                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force,
+                       chunk_torque):
+    """Bond and contact forces and torques into ``force``/``torque``
+    (overwritten). Chunk c covers particles chunk_first[c] <= p < chunk_end[c]
+    in buffer rows from chunk_offset[c]; chunk_cover[c] is the first chunk whose
+    buffer reaches into chunk c. Returns the number of bonds that broke."""
+    n = x.shape[0]
+    for p in prange(n):
+        for k in range(3):
+            pstate[p, PS_X + k] = x[p, k]
+            pstate[p, PS_THETA + k] = theta[p, k]
+    n_chunks = chunk_end.shape[0]
     n_broken = 0
-    for task in prange(n_tasks):
-        tin = np.empty(N_IN * BLOCK)
-        tout = np.empty(N_OUT * BLOCK)
-        end = min(n_bonds, (task + 1) * span)
-        for start in range(task * span, end, BLOCK):
-            n = min(BLOCK, end - start)
-            _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-            _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
-                            tin, tout)
-            for k in range(n):
-                b = start + k
-                code = tout[OUT_CODE * BLOCK + k]
-                if bond_state[b] == BOND_INTACT and code == 0.0:
-                    bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
-                    for c in range(3):
-                        slot_force[b, c] = tout[(OUT_FJ + c) * BLOCK + k]
-                        slot_torque_i[b, c] = tout[(OUT_TI + c) * BLOCK + k]
-                        slot_torque_j[b, c] = tout[(OUT_TJ + c) * BLOCK + k]
-                else:
-                    r = _broken_pair(b, code, x, v, w, radius, phase, phase_modulus,
-                                     phase_friction, contact_shear_ratio, dt, bond_i, bond_j,
-                                     bond_state, bond_us)
-                    n_broken += r[0]
-                    _store9(slot_force, slot_torque_i, slot_torque_j, b, r[1], r[2], r[3],
-                            r[4], r[5], r[6], r[7], r[8], r[9])
+    for c in prange(n_chunks):
+        n_broken += _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
+                                  contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
+                                  bond_geom, pstate, bond_family, bond_kappa, bond_state,
+                                  bond_us, family, bond_start, pair_i, pair_j, pair_us,
+                                  pair_start, chunk_first, chunk_offset, chunk_force,
+                                  chunk_torque)
+    for c in prange(n_chunks):
+        for p in range(chunk_first[c], chunk_first[c + 1]):
+            fx = fy = fz = tx = ty = tz = 0.0
+            for e in range(chunk_cover[c], c + 1):
+                if p < chunk_end[e]:
+                    s = chunk_offset[e] + p - chunk_first[e]
+                    fx += chunk_force[s, 0]
+                    fy += chunk_force[s, 1]
+                    fz += chunk_force[s, 2]
+                    tx += chunk_torque[s, 0]
+                    ty += chunk_torque[s, 1]
+                    tz += chunk_torque[s, 2]
+            force[p, 0] = fx
+            force[p, 1] = fy
+            force[p, 2] = fz
+            torque[p, 0] = tx
+            torque[p, 1] = ty
+            torque[p, 2] = tz
     return n_broken
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def contact_forces_stored(x, v, w, radius, phase, phase_modulus, phase_friction,
-                          contact_shear_ratio, dt, pair_i, pair_j, pair_us, offset,
-                          slot_force, slot_torque_i, slot_torque_j):
-    """Every contact pair's (F_j, T_i, T_j) into slot offset + p."""
-    for p in prange(pair_i.shape[0]):
-        c = _contact_law(pair_i[p], pair_j[p], x, v, w, radius, phase_modulus, phase_friction,
-                         phase, contact_shear_ratio, dt, pair_us, p)
-        _store9(slot_force, slot_torque_i, slot_torque_j, offset + p, c[0], c[1], c[2], c[3],
-                c[4], c[5], c[6], c[7], c[8])
-
-
-@njit(cache=True, parallel=True)
-def gather_forces(force, torque, slot_force, slot_torque_i, slot_torque_j, bond_start,
-                  bond_jstart, bond_jlist, pair_start, pair_jstart, pair_jlist, pair_offset):
-    """force[p], torque[p] = the sum of p's slots, in the order of `forces_serial`."""
-    for p in prange(force.shape[0]):
-        fx = fy = fz = tx = ty = tz = 0.0
-        for stage in range(2):
-            if stage == 0:
-                jstart, jlist, istart, offset = bond_jstart, bond_jlist, bond_start, 0
-            else:
-                jstart, jlist, istart, offset = pair_jstart, pair_jlist, pair_start, pair_offset
-            for e in range(jstart[p], jstart[p + 1]):
-                s = offset + jlist[e]
-                fx += slot_force[s, 0]
-                fy += slot_force[s, 1]
-                fz += slot_force[s, 2]
-                tx += slot_torque_j[s, 0]
-                ty += slot_torque_j[s, 1]
-                tz += slot_torque_j[s, 2]
-            if istart[p + 1] > istart[p]:
-                gx = gy = gz = sx = sy = sz = 0.0
-                for s in range(offset + istart[p], offset + istart[p + 1]):
-                    gx -= slot_force[s, 0]
-                    gy -= slot_force[s, 1]
-                    gz -= slot_force[s, 2]
-                    sx += slot_torque_i[s, 0]
-                    sy += slot_torque_i[s, 1]
-                    sz += slot_torque_i[s, 2]
-                fx += gx
-                fy += gy
-                fz += gz
-                tx += sx
-                ty += sy
-                tz += sz
-        force[p, 0] = fx
-        force[p, 1] = fy
-        force[p, 2] = fz
-        torque[p, 0] = tx
-        torque[p, 1] = ty
-        torque[p, 2] = tz
 
 
 # --------------------------------------------------------------------------
@@ -825,35 +757,20 @@ def _any_just_broken(bond_state):
 
 
 @njit(cache=True)
-def all_forces(parallel, x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
                bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-               family, bond_start, bond_jstart, bond_jlist,
-               pair_i, pair_j, pair_us, pair_start, pair_jstart, pair_jlist,
-               slot_force, slot_torque_i, slot_torque_j,
+               family, bond_start, pair_i, pair_j, pair_us, pair_start,
+               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force, chunk_torque,
                bottom_candidates, top_candidates, platen, platen_us):
-    """Forces and torques of every interaction at the current positions, the
-    platen reactions into ``platen``; returns the number of bonds broken.
-    ``parallel`` picks the slot-and-gather way (the slot arrays must then hold
-    one row per bond and per pair); both give identical numbers."""
-    if parallel:
-        n_broken = bond_forces_stored(x, v, w, theta, radius, phase, phase_modulus,
-                                      phase_friction, contact_shear_ratio, rotational_factor,
-                                      dt, bond_i, bond_j, bond_geom, pstate, bond_family,
-                                      bond_kappa, bond_state, bond_us, family,
-                                      slot_force, slot_torque_i, slot_torque_j)
-        contact_forces_stored(x, v, w, radius, phase, phase_modulus, phase_friction,
-                              contact_shear_ratio, dt, pair_i, pair_j, pair_us,
-                              bond_i.shape[0], slot_force, slot_torque_i, slot_torque_j)
-        gather_forces(force, torque, slot_force, slot_torque_i, slot_torque_j, bond_start,
-                      bond_jstart, bond_jlist, pair_start, pair_jstart, pair_jlist,
-                      bond_i.shape[0])
-    else:
-        n_broken = forces_serial(x, v, w, theta, radius, phase, phase_modulus,
-                                 phase_friction, contact_shear_ratio, rotational_factor, dt,
-                                 force, torque, bond_i, bond_j, bond_geom, pstate, bond_family,
-                                 bond_kappa, bond_state, bond_us, family, pair_i, pair_j,
-                                 pair_us)
+    """Forces and torques of every interaction at the current positions, and the
+    platen reactions into ``platen``; returns the number of bonds broken."""
+    n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+                                  contact_shear_ratio, rotational_factor, dt, force, torque,
+                                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
+                                  bond_state, bond_us, family, bond_start, pair_i, pair_j,
+                                  pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
+                                  chunk_offset, chunk_force, chunk_torque)
     platen[PLATEN_FORCE_BOTTOM] = platen_forces(
         x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
         bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
@@ -864,14 +781,13 @@ def all_forces(parallel, x, v, w, theta, radius, phase, phase_modulus, phase_fri
 
 
 @njit(cache=True)
-def run_chunk(n_steps, step0, drifted, parallel, dt, damping, half_skin, platen_velocity,
+def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
               end_friction, contact_shear_ratio, rotational_factor,
               x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
               phase, phase_modulus, phase_friction,
               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-              family, bond_start, bond_jstart, bond_jlist,
-              pair_i, pair_j, pair_us, pair_start, pair_jstart, pair_jlist,
-              slot_force, slot_torque_i, slot_torque_j,
+              family, bond_start, pair_i, pair_j, pair_us, pair_start,
+              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force, chunk_torque,
               bottom_candidates, top_candidates, platen, platen_us,
               log_step, log_bond, log_position, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
@@ -900,13 +816,12 @@ def run_chunk(n_steps, step0, drifted, parallel, dt, damping, half_skin, platen_
                 or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
             return s, CHUNK_NEEDS_REBUILD, n_logged
         step = step0 + s + 1
-        n_broken = all_forces(parallel, x, v, w, theta, radius, phase, phase_modulus,
-                              phase_friction, contact_shear_ratio, rotational_factor,
-                              end_friction, dt, force, torque, bond_i, bond_j, bond_geom,
-                              pstate, bond_family, bond_kappa, bond_state, bond_us, family,
-                              bond_start, bond_jstart, bond_jlist, pair_i, pair_j, pair_us,
-                              pair_start, pair_jstart, pair_jlist, slot_force,
-                              slot_torque_i, slot_torque_j, bottom_candidates,
+        n_broken = all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
+                              contact_shear_ratio, rotational_factor, end_friction, dt, force,
+                              torque, bond_i, bond_j, bond_geom, pstate, bond_family,
+                              bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
+                              pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
+                              chunk_offset, chunk_force, chunk_torque, bottom_candidates,
                               top_candidates, platen, platen_us)
         # the platens advance into the specimen against their reactions
         platen[PLATEN_WORK] += (platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]) * dz
@@ -1032,23 +947,6 @@ def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
     for p in prange(n):
         pair_j[pair_start[p]:pair_start[p + 1]].sort()
     return pair_start, pair_j
-
-
-@njit(cache=True)
-def transpose_csr(n, first, second):
-    """Second-side CSR of a pair list: for every particle p, the indices of the
-    pairs whose second particle is p, in increasing pair order."""
-    counts = np.zeros(n + 1, dtype=np.int64)
-    for e in range(second.shape[0]):
-        counts[second[e] + 1] += 1
-    start = np.cumsum(counts)
-    fill = start[:-1].copy()
-    lst = np.empty(second.shape[0], dtype=np.int64)
-    for e in range(second.shape[0]):
-        q = second[e]
-        lst[fill[q]] = e
-        fill[q] += 1
-    return start, lst
 
 
 @njit(cache=True, parallel=True)

@@ -68,12 +68,13 @@ class Simulation:
 
     def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,
                  params: ModelParameters, platens: Platens | None = None,
-                 threads: int | None = None, log_capacity: int = 4096):
+                 threads: int | None = None, log_capacity: int = 4096,
+                 chunk_particles: int = 2048):
         self.params = params
         self.threads = threads
-        # one thread: each interaction adds its force to its particles at once;
-        # several: per-interaction slots gathered per particle (same numbers)
-        self.parallel = (threads if threads is not None else numba.get_num_threads()) > 1
+        # the force sums run per chunk of this many particles (see kernels); the
+        # cut is one of the inputs, independent of the number of threads
+        self.chunk_particles = int(chunk_particles)
         n = x.shape[0]
         self.n = n
         self.x = np.ascontiguousarray(x, dtype=np.float64).copy()
@@ -101,7 +102,7 @@ class Simulation:
         self.pstate = np.zeros((n, kernels.N_PS))
         self.bond_kappa = np.zeros(nb)
         self.bond_state = np.zeros(nb, dtype=np.int8)
-        self.bond_start, self.bond_jstart, self.bond_jlist = bond_csr(n, self.bonds)
+        self.bond_start = bond_csr(n, self.bonds)
 
         self.phase_modulus = params.phase_modulus()
         self.phase_friction = params.phase_friction()
@@ -198,12 +199,7 @@ class Simulation:
         kernels.carry_history(start, pj, self.pair_start, self.pair_j, self.pair_us, us)
         self.pair_start, self.pair_j, self.pair_us = start, pj, us
         self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
-        self.pair_jstart, self.pair_jlist = kernels.transpose_csr(n, self.pair_i, pj)
-        n_slots = len(self.bonds) + pj.shape[0] if self.parallel else 0
-        if not hasattr(self, "slot_force") or self.slot_force.shape[0] != n_slots:
-            self.slot_force = np.zeros((n_slots, 3))
-            self.slot_torque_i = np.zeros((n_slots, 3))
-            self.slot_torque_j = np.zeros((n_slots, 3))
+        self._build_chunks()
         self.x_ref[:] = self.x
         zb = self.platen[kernels.PLATEN_Z_BOTTOM]
         zt = self.platen[kernels.PLATEN_Z_TOP]
@@ -213,6 +209,29 @@ class Simulation:
         self.bottom_candidates = np.flatnonzero(z - self.radius < zb + self.skin)
         self.top_candidates = np.flatnonzero(z + self.radius > zt - self.skin)
         self.n_rebuilds += 1
+
+    def _build_chunks(self) -> None:
+        """Cut the particles into chunks for the force sums: chunk c owns particles
+        first[c]..first[c+1]-1 and the interactions whose i is one of them; its
+        buffer covers particles up to the largest j of those (end[c], exclusive);
+        cover[c] is the first chunk whose buffer reaches into chunk c."""
+        n = self.n
+        first = np.unique(np.minimum(
+            np.arange(0, n + self.chunk_particles, self.chunk_particles, dtype=np.int64), n))
+        end = first[1:].copy()
+        for partners, starts in ((self.bonds.j, self.bond_start), (self.pair_j, self.pair_start)):
+            for c in range(end.shape[0]):
+                lo, hi = starts[first[c]], starts[first[c + 1]]
+                if hi > lo:
+                    end[c] = max(end[c], int(partners[lo:hi].max()) + 1)
+        cover = np.array([int(np.flatnonzero(end[:c + 1] > first[c])[0])
+                          for c in range(end.shape[0])], dtype=np.int64)
+        offset = np.concatenate([[0], np.cumsum(end - first[:-1])]).astype(np.int64)
+        self.chunk_first, self.chunk_end, self.chunk_cover = first, end, cover
+        self.chunk_offset = offset
+        if getattr(self, "chunk_force", np.zeros((0, 3))).shape[0] != offset[-1]:
+            self.chunk_force = np.zeros((offset[-1], 3))
+            self.chunk_torque = np.zeros((offset[-1], 3))
 
     def critical_time_step(self) -> float:
         """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
@@ -261,7 +280,7 @@ class Simulation:
 
     def _force_args(self):
         prm = self.params
-        return (self.parallel, self.x, self.v, self.w, self.theta, self.radius,
+        return (self.x, self.v, self.w, self.theta, self.radius,
                 self.phase, self.phase_modulus, self.phase_friction, prm.contact_shear_ratio,
                 prm.rotational_stiffness_factor, self.end_friction, self.dt,
                 self.force, self.torque, *self._interaction_args(),
@@ -269,10 +288,12 @@ class Simulation:
 
     def _interaction_args(self):
         b = self.bonds
-        return (b.i, b.j, self.bond_geom, self.pstate, b.family, self.bond_kappa, self.bond_state,
-                self.bond_geom, self.family, self.bond_start, self.bond_jstart, self.bond_jlist,
-                self.pair_i, self.pair_j, self.pair_us, self.pair_start, self.pair_jstart,
-                self.pair_jlist, self.slot_force, self.slot_torque_i, self.slot_torque_j)
+        # bond_us: a broken bond keeps its contact history in its d_ij(0) columns
+        return (b.i, b.j, self.bond_geom, self.pstate, b.family, self.bond_kappa,
+                self.bond_state, self.bond_geom, self.family, self.bond_start,
+                self.pair_i, self.pair_j, self.pair_us, self.pair_start,
+                self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
+                self.chunk_force, self.chunk_torque)
 
     # ------------------------------------------------------------------
     #: steps between two stability checks inside `run` (a check costs about one step)
@@ -294,7 +315,7 @@ class Simulation:
         remaining = int(n_steps)
         while remaining > 0:
             done, code, self.n_logged = kernels.run_chunk(
-                remaining, self.step_count, self._drifted, self.parallel, self.dt,
+                remaining, self.step_count, self._drifted, self.dt,
                 prm.local_damping, 0.5 * self.skin, self.platen_speed, self.end_friction,
                 prm.contact_shear_ratio, prm.rotational_stiffness_factor,
                 self.x, self.v, self.theta, self.w, self.force, self.torque,

@@ -3,12 +3,12 @@
 # threads, three sizes spanning 10x on 1 thread, and the largest on 2 threads.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-P=${PACKING:-../shared/bench/cylinder_d50_h100_r1.5mm.csv}
+P=${PACKING:-benchmarks/data/cylinder_d50_h100_r1.5mm.csv}
 OUT=${OUT:-benchmarks/throughput.jsonl}
 : > "$OUT"
 run() { python scripts/bench_throughput.py --packing "$P" --json "$@" | tee -a "$OUT"; }
-run --tile 1 --steps 2000 --repeats 5 --threads 1
-run --tile 1 --steps 2000 --repeats 5 --threads 2
-run --tile 3 --steps 700 --repeats 5 --threads 1
-run --tile 10 --steps 200 --repeats 5 --threads 1
-run --tile 10 --steps 200 --repeats 5 --threads 2
+run --tile 1 --steps 500 --repeats 15 --threads 1
+run --tile 1 --steps 500 --repeats 15 --threads 2
+run --tile 3 --steps 200 --repeats 15 --threads 1
+run --tile 10 --steps 60 --repeats 15 --threads 1
+run --tile 10 --steps 60 --repeats 15 --threads 2

@@ -8,8 +8,7 @@ that no bond breaks during the timed steps. The first Numba compile and a
 warm-up are excluded from the timing; the timed steps are repeated and the
 median and best repeat are reported, with the memory the scene holds.
 
-    python scripts/bench_throughput.py --packing ../shared/bench/cylinder_d50_h100_r1.5mm.csv \
-        --steps 2000 --threads 1 --json
+    python scripts/bench_throughput.py --steps 2000 --threads 1 --json
 """
 
 from __future__ import annotations
@@ -26,6 +25,10 @@ from pathlib import Path
 
 import numba
 import numpy as np
+
+
+DEFAULT_PACKING = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / (
+    "cylinder_d50_h100_r1.5mm.csv")
 
 
 def current_rss_bytes() -> int:
@@ -50,7 +53,9 @@ def warm_up(threads: int) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--packing", required=True, type=Path, help="packing CSV (metres)")
+    ap.add_argument("--packing", type=Path, default=DEFAULT_PACKING,
+                    help="packing CSV (metres); default: the reference packing of 6,711 "
+                         "spheres in a 50 x 100 mm cylinder, benchmarks/data/")
     ap.add_argument("--steps", type=int, default=2000, help="timed steps per repeat")
     ap.add_argument("--threads", type=int, default=1, help="Numba threads")
     ap.add_argument("--tile", type=int, default=1,
@@ -61,7 +66,6 @@ def main(argv=None) -> int:
 
     numba.set_num_threads(args.threads)
     warm_up(args.threads)
-    rss_before = current_rss_bytes()
 
     from dem_size.core import ModelParameters, Platens, Simulation, create_bonds
     from dem_size.specimen.packing import Packing, read_packing_csv
@@ -76,17 +80,20 @@ def main(argv=None) -> int:
                      np.tile(pk.radius, args.tile), np.tile(pk.phase, args.tile))
     pk = pk.sorted_spatially()
     zb, zt = pk.bounds_z()
+    rss_before = current_rss_bytes()  # the scene's memory counts from here
     prm = ModelParameters(gamma=0.5)
     bonds = create_bonds(pk.x, pk.radius, pk.phase, prm.gamma)
     n_bonds = len(bonds)
 
-    # strain rate: 2e-5 of axial strain over all steps, far below the first break
+    # platen speed: 2e-5 of strain of one packing height over all the steps, far
+    # below the first break (and the same speed at every --tile, so that the strain
+    # next to the platens, v / c_p, is the same too)
     total_steps = args.steps * (args.repeats + 1)
     sim = Simulation(pk.x, pk.radius, pk.phase, bonds, prm,
                      platens=Platens(zb, zt, speed=0.0, end_friction=0.2),
                      threads=args.threads)
     del bonds, pk
-    speed = 0.5 * 2e-5 * (zt - zb) / (total_steps * sim.dt)
+    speed = 0.5 * 2e-5 * height / (total_steps * sim.dt)
     sim.platen_speed = speed
 
     sim.run(args.steps)  # warm-up on the real scene (caches, first neighbour list)

@@ -112,7 +112,7 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
             tin[(IN_GEOM + c) * BLOCK + k] = bond_geom[b, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor, tin, tout):
     """The bond law (total formulation) for the bonds start..start+n-1.
 
@@ -440,13 +440,13 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True)
-def _add6(force, torque, p, fx, fy, fz, tx, ty, tz):
-    force[p, 0] += fx
-    force[p, 1] += fy
-    force[p, 2] += fz
-    torque[p, 0] += tx
-    torque[p, 1] += ty
-    torque[p, 2] += tz
+def _add6(buf, p, fx, fy, fz, tx, ty, tz):
+    buf[p, 0] += fx
+    buf[p, 1] += fy
+    buf[p, 2] += fz
+    buf[p, 3] += tx
+    buf[p, 4] += ty
+    buf[p, 5] += tz
 
 
 @njit(cache=True, error_model="numpy")
@@ -454,8 +454,9 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                   contact_shear_ratio, rotational_factor, dt,
                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
                   bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                  chunk_first, chunk_offset, chunk_force, chunk_torque):
-    """Forces of chunk c's bonds and contacts into its buffer. Within the chunk,
+                  chunk_first, chunk_offset, chunk_buffer):
+    """Forces of chunk c's bonds and contacts into its buffer (rows of force and
+    torque side by side, one cache line per particle). Within the chunk,
     the contributions of a particle's own interactions (it is i) are summed in
     registers and added once; those where it is j are added one by one.
     Returns the number of bonds that broke."""
@@ -463,9 +464,8 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
     p1 = chunk_first[c + 1]
     base = chunk_offset[c] - p0  # buffer row of particle p: base + p
     for s in range(chunk_offset[c], chunk_offset[c + 1]):
-        for k in range(3):
-            chunk_force[s, k] = 0.0
-            chunk_torque[s, k] = 0.0
+        for k in range(6):
+            chunk_buffer[s, k] = 0.0
     tin = np.empty(N_IN * BLOCK)
     tout = np.empty(N_OUT * BLOCK)
     n_broken = 0
@@ -500,7 +500,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                 n_broken += fresh
             if i != owner:
                 if owner >= 0:
-                    _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
+                    _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
                 owner = i
                 fx = fy = fz = tx = ty = tz = 0.0
             fx -= fjx
@@ -509,9 +509,9 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
             tx += tix
             ty += tiy
             tz += tiz
-            _add6(chunk_force, chunk_torque, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
+            _add6(chunk_buffer, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
     if owner >= 0:
-        _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
+        _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
     owner = -1
     for q in range(pair_start[p0], pair_start[p1]):
         i = pair_i[q]
@@ -520,7 +520,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                          contact_shear_ratio, dt, pair_us, q)
         if i != owner:
             if owner >= 0:
-                _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
+                _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
             owner = i
             fx = fy = fz = tx = ty = tz = 0.0
         fx -= r[0]
@@ -529,9 +529,9 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
         tx += r[3]
         ty += r[4]
         tz += r[5]
-        _add6(chunk_force, chunk_torque, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
+        _add6(chunk_buffer, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
     if owner >= 0:
-        _add6(chunk_force, chunk_torque, base + owner, fx, fy, fz, tx, ty, tz)
+        _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
     return n_broken
 
 
@@ -540,8 +540,7 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
                        contact_shear_ratio, rotational_factor, dt, force, torque,
                        bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
                        bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force,
-                       chunk_torque):
+                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer):
     """Bond and contact forces and torques into ``force``/``torque``
     (overwritten). Chunk c covers particles chunk_first[c] <= p < chunk_end[c]
     in buffer rows from chunk_offset[c]; chunk_cover[c] is the first chunk whose
@@ -558,20 +557,19 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
                                   contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
                                   bond_geom, pstate, bond_family, bond_kappa, bond_state,
                                   bond_us, family, bond_start, pair_i, pair_j, pair_us,
-                                  pair_start, chunk_first, chunk_offset, chunk_force,
-                                  chunk_torque)
+                                  pair_start, chunk_first, chunk_offset, chunk_buffer)
     for c in prange(n_chunks):
         for p in range(chunk_first[c], chunk_first[c + 1]):
             fx = fy = fz = tx = ty = tz = 0.0
             for e in range(chunk_cover[c], c + 1):
                 if p < chunk_end[e]:
                     s = chunk_offset[e] + p - chunk_first[e]
-                    fx += chunk_force[s, 0]
-                    fy += chunk_force[s, 1]
-                    fz += chunk_force[s, 2]
-                    tx += chunk_torque[s, 0]
-                    ty += chunk_torque[s, 1]
-                    tz += chunk_torque[s, 2]
+                    fx += chunk_buffer[s, 0]
+                    fy += chunk_buffer[s, 1]
+                    fz += chunk_buffer[s, 2]
+                    tx += chunk_buffer[s, 3]
+                    ty += chunk_buffer[s, 4]
+                    tz += chunk_buffer[s, 5]
             force[p, 0] = fx
             force[p, 1] = fy
             force[p, 2] = fz
@@ -666,9 +664,11 @@ def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidat
 @njit(cache=True, inline="always")
 def _damped(f, v_mid, damping):
     """Local non-viscous damping: F - alpha_d |F| sign(v'), v' the mid-step
-    velocity estimate v + a dt / 2 (as in YADE's NewtonIntegrator)."""
-    sign = 1.0 if v_mid > 0.0 else (-1.0 if v_mid < 0.0 else 0.0)
-    return f - damping * abs(f) * sign
+    velocity estimate v + a dt / 2 (as in YADE's NewtonIntegrator). Written
+    with copysign, which has no branch to mispredict (it takes the sign of a
+    zero v' too, where the damping force is then alpha_d |F|; v' is exactly
+    zero only at rest with F = 0)."""
+    return f - math.copysign(damping * abs(f), v_mid)
 
 
 @njit(cache=True, parallel=True)
@@ -761,7 +761,7 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
                bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
                family, bond_start, pair_i, pair_j, pair_us, pair_start,
-               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force, chunk_torque,
+               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
                bottom_candidates, top_candidates, platen, platen_us):
     """Forces and torques of every interaction at the current positions, and the
     platen reactions into ``platen``; returns the number of bonds broken."""
@@ -770,7 +770,7 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
                                   bond_state, bond_us, family, bond_start, pair_i, pair_j,
                                   pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                                  chunk_offset, chunk_force, chunk_torque)
+                                  chunk_offset, chunk_buffer)
     platen[PLATEN_FORCE_BOTTOM] = platen_forces(
         x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
         bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
@@ -787,7 +787,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
               phase, phase_modulus, phase_friction,
               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
               family, bond_start, pair_i, pair_j, pair_us, pair_start,
-              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_force, chunk_torque,
+              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
               bottom_candidates, top_candidates, platen, platen_us,
               log_step, log_bond, log_position, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
@@ -821,7 +821,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
                               torque, bond_i, bond_j, bond_geom, pstate, bond_family,
                               bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
                               pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                              chunk_offset, chunk_force, chunk_torque, bottom_candidates,
+                              chunk_offset, chunk_buffer, bottom_candidates,
                               top_candidates, platen, platen_us)
         # the platens advance into the specimen against their reactions
         platen[PLATEN_WORK] += (platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]) * dz

@@ -162,11 +162,11 @@ class Simulation:
         g[:, kernels.GEOM_L0] = l0
         ri, rj = self.radius[bonds.i], self.radius[bonds.j]
         g[:, kernels.GEOM_RHO] = ri / (ri + rj)
-        fam = self.family[bonds.family]
         rb = np.minimum(ri, rj)
-        g[:, kernels.GEOM_KN] = fam[:, kernels.FAM_MODULUS] * math.pi * rb ** 2 / l0
+        g[:, kernels.GEOM_KN] = (self.family[:, kernels.FAM_MODULUS][bonds.family]
+                                 * math.pi * rb ** 2 / l0)
         g[:, kernels.GEOM_RB] = rb
-        g[:, kernels.GEOM_U0] = fam[:, kernels.FAM_TENSILE_STRAIN] * l0
+        g[:, kernels.GEOM_U0] = self.family[:, kernels.FAM_TENSILE_STRAIN][bonds.family] * l0
         return g
 
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
@@ -229,9 +229,9 @@ class Simulation:
         offset = np.concatenate([[0], np.cumsum(end - first[:-1])]).astype(np.int64)
         self.chunk_first, self.chunk_end, self.chunk_cover = first, end, cover
         self.chunk_offset = offset
-        if getattr(self, "chunk_force", np.zeros((0, 3))).shape[0] != offset[-1]:
-            self.chunk_force = np.zeros((offset[-1], 3))
-            self.chunk_torque = np.zeros((offset[-1], 3))
+        if getattr(self, "chunk_buffer", np.zeros((0, 8))).shape[0] != offset[-1]:
+            # force and torque of a particle side by side, padded to 64 bytes
+            self.chunk_buffer = np.zeros((offset[-1], 8))
 
     def critical_time_step(self) -> float:
         """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
@@ -244,11 +244,10 @@ class Simulation:
         k_trans = np.zeros(self.n)
         k_rot = np.zeros(self.n)
         if len(b):
-            fam = self.family[b.family]
-            kn = fam[:, kernels.FAM_MODULUS] * math.pi * b.rb ** 2 / b.l0
-            ks = fam[:, kernels.FAM_SHEAR_RATIO] * kn
-            kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(
-                0.5, fam[:, kernels.FAM_SHEAR_RATIO])
+            kn = self.bond_geom[:, kernels.GEOM_KN]
+            alpha = self.family[:, kernels.FAM_SHEAR_RATIO][b.family]
+            ks = alpha * kn
+            kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
             ri, rj = self.radius[b.i], self.radius[b.j]
             arm_i = b.l0 * ri / (ri + rj)
             arm_j = b.l0 * rj / (ri + rj)
@@ -293,7 +292,7 @@ class Simulation:
                 self.bond_state, self.bond_geom, self.family, self.bond_start,
                 self.pair_i, self.pair_j, self.pair_us, self.pair_start,
                 self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
-                self.chunk_force, self.chunk_torque)
+                self.chunk_buffer)
 
     # ------------------------------------------------------------------
     #: steps between two stability checks inside `run` (a check costs about one step)

@@ -197,3 +197,28 @@ def test_loading_starts_from_rest_and_stores_the_platen_work():
     # without breaks the work went into elastic and kinetic energy and damping
     stored = sim.elastic_energy() + sim.kinetic_energy()
     assert 0.3 * sim.platen_work < stored <= sim.platen_work * (1 + 1e-6)
+
+
+def test_infinite_position_stops_with_a_clear_error_not_a_crash():
+    sim = compressed_block(0.5, steps=10)
+    sim.x[5, 0] = np.inf
+    with pytest.raises(InstabilityError, match="non-finite"):
+        sim.run(5)
+
+
+def test_unsorted_or_reversed_bonds_are_refused():
+    from helpers import bonded_pair
+    sim = bonded_pair()
+    bad = BondSet(np.array([1]), np.array([0]), np.array([2e-3]), np.array([1e-3]),
+                  np.array([0], dtype=np.int8))
+    with pytest.raises(ValueError, match="i < j"):
+        Simulation(sim.x0, sim.radius, sim.phase, bad, params())
+
+
+@pytest.mark.parametrize("kw, key", [({"gamma": 0.0}, "gamma"), ({"dt_safety": -1.0}, "dt_safety"),
+                                     ({"local_damping": 1.0}, "local_damping")])
+def test_impossible_parameters_are_refused(kw, key):
+    with pytest.raises(ValueError, match=key):
+        params(**kw)
+    with pytest.raises(ValueError, match="softening_ratio"):
+        family(softening_ratio=-1.0)

@@ -43,7 +43,7 @@ class BondSet:
         order = np.lexsort((hi, lo))
         lo, hi = lo[order], hi[order]
         d = x[hi] - x[lo]
-        # the same arithmetic as the kernels, so that u_n is exactly 0 at creation
+        # the same arithmetic as the kernels, so that u_n is 0 at creation (to an ulp)
         l0 = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
         rb = np.minimum(radius[lo], radius[hi])
         both_mortar = (phase[lo] == MORTAR) & (phase[hi] == MORTAR)

@@ -700,7 +700,7 @@ def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref, damp
                 theta[p, k] += dt * w[p, k]
                 d = x[p, k] - x_ref[p, k]
                 d2 += d * d
-            if d2 > limit:
+            if not d2 <= limit:  # a NaN position asks for a rebuild too, which stops it
                 n_moved += 1
     return n_moved
 
@@ -845,6 +845,18 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
 # Neighbour search: cell lists (MODEL.md section 4)
 # --------------------------------------------------------------------------
 @njit(cache=True)
+def _cell_index(coordinate, lo, size, dim):
+    """Cell of a coordinate, clamped into the grid (callers reject non-finite
+    positions first; the clamp keeps every index in bounds regardless)."""
+    c = (coordinate - lo) / size
+    if not c >= 0.0:
+        return 0
+    if c >= dim - 1:
+        return dim - 1
+    return int(c)
+
+
+@njit(cache=True)
 def _cell_grid(x, cell_size, max_cells):
     """Bin particles into a regular grid of cubic cells of at least ``cell_size``.
 
@@ -869,9 +881,9 @@ def _cell_grid(x, cell_size, max_cells):
     cell_of = np.empty(n, dtype=np.int64)
     counts = np.zeros(total + 1, dtype=np.int64)
     for p in range(n):
-        cx = min(int((x[p, 0] - lo[0]) / size), dims[0] - 1)
-        cy = min(int((x[p, 1] - lo[1]) / size), dims[1] - 1)
-        cz = min(int((x[p, 2] - lo[2]) / size), dims[2] - 1)
+        cx = _cell_index(x[p, 0], lo[0], size, dims[0])
+        cy = _cell_index(x[p, 1], lo[1], size, dims[1])
+        cz = _cell_index(x[p, 2], lo[2], size, dims[2])
         c = (cz * dims[1] + cy) * dims[0] + cx
         cell_of[p] = c
         counts[c + 1] += 1
@@ -890,9 +902,9 @@ def _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start, cell
                      bond_start, bond_j, out, n_out, write):
     """Visit the particles j > p within scale (r_p + r_j) + skin of p that are not
     bonded to p; count them, and store them in ``out[n_out:]`` if ``write``."""
-    cx = min(int((x[p, 0] - lo[0]) / size), dims[0] - 1)
-    cy = min(int((x[p, 1] - lo[1]) / size), dims[1] - 1)
-    cz = min(int((x[p, 2] - lo[2]) / size), dims[2] - 1)
+    cx = _cell_index(x[p, 0], lo[0], size, dims[0])
+    cy = _cell_index(x[p, 1], lo[1], size, dims[1])
+    cz = _cell_index(x[p, 2], lo[2], size, dims[2])
     count = 0
     for iz in range(max(cz - 1, 0), min(cz + 2, dims[2])):
         for iy in range(max(cy - 1, 0), min(cy + 2, dims[1])):

@@ -51,6 +51,19 @@ class BreakLog:
     mode: np.ndarray
 
 
+def _check_bonds(bonds: BondSet, n: int) -> None:
+    """The kernels rely on bonds sorted by (i, j) with i < j < n."""
+    i, j = bonds.i, bonds.j
+    if len(bonds) == 0:
+        return
+    if not (np.all(i < j) and i.min() >= 0 and j.max() < n):
+        raise ValueError("bonds must join particles i < j of the specimen "
+                         "(build them with create_bonds or BondSet.from_pairs)")
+    if not np.all((np.diff(i) > 0) | ((np.diff(i) == 0) & (np.diff(j) > 0))):
+        raise ValueError("bonds must be sorted by (i, j) without repeats "
+                         "(build them with create_bonds or BondSet.from_pairs)")
+
+
 class Simulation:
     """A bonded-particle assembly between two platens.
 
@@ -70,6 +83,9 @@ class Simulation:
                  params: ModelParameters, platens: Platens | None = None,
                  threads: int | None = None, log_capacity: int = 4096,
                  chunk_particles: int = 2048):
+        _check_bonds(bonds, x.shape[0])
+        if log_capacity < 1 or chunk_particles < 1:
+            raise ValueError("log_capacity and chunk_particles must be >= 1")
         self.params = params
         self.threads = threads
         # the force sums run per chunk of this many particles (see kernels); the
@@ -146,18 +162,27 @@ class Simulation:
         Returns the number of bonds that broke."""
         n_broken = self._with_threads(lambda: kernels.all_forces(*self._force_args()))
         if n_broken:
+            self._log_all_breaks()
+        return n_broken
+
+    def _log_all_breaks(self) -> None:
+        """Move every bond marked as just broken into the break log, draining the
+        log as often as it fills."""
+        while True:
             self.n_logged = kernels.collect_breaks(
                 self.x, self.radius, self.bonds.i, self.bonds.j, self.bond_state,
                 self.step_count, self.log_step, self.log_bond, self.log_position, self.n_logged)
+            full = self.n_logged >= self.log_step.shape[0]
             self._drain_log()
-        return n_broken
+            if not full:
+                return
 
     def _bond_geometry(self, bonds: BondSet) -> np.ndarray:
         """The constants of every bond, one row each (kernels.GEOM_*)."""
         g = np.zeros((len(bonds), kernels.N_GEOM))
         d = self.x[bonds.j] - self.x[bonds.i]
         g[:, kernels.GEOM_D0:kernels.GEOM_D0 + 3] = d
-        # L0 with the kernels' own arithmetic, so that u_n is exactly 0 at creation
+        # L0 with the kernels' arithmetic, so that u_n is 0 at creation (to an ulp)
         l0 = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
         g[:, kernels.GEOM_L0] = l0
         ri, rj = self.radius[bonds.i], self.radius[bonds.j]
@@ -193,6 +218,11 @@ class Simulation:
         """Rebuild the neighbour list and the platen candidates at the current
         positions, carrying the tangential history of surviving contacts."""
         n = self.n
+        if not np.isfinite(self.x).all():
+            raise InstabilityError(
+                f"Unstable run: non-finite positions at step {self.step_count}. "
+                f"The time step is too large for these stiffnesses: lower dt_safety "
+                f"(now {self.params.dt_safety:g}; 0.5 or less is stable).")
         start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, self.skin,
                                             self.bond_start, self.bonds.j)
         us = np.empty((pj.shape[0], 3))
@@ -244,11 +274,15 @@ class Simulation:
         k_trans = np.zeros(self.n)
         k_rot = np.zeros(self.n)
         if len(b):
-            kn = self.bond_geom[:, kernels.GEOM_KN]
-            alpha = self.family[:, kernels.FAM_SHEAR_RATIO][b.family]
+            # a bonded pair is a contact once broken: take the stiffer of the two
+            e = self.phase_modulus
+            ri, rj = self.radius[b.i], self.radius[b.j]
+            kn_contact = math.pi * b.rb ** 2 / (ri / e[self.phase[b.i]] + rj / e[self.phase[b.j]])
+            kn = np.maximum(self.bond_geom[:, kernels.GEOM_KN], kn_contact)
+            alpha = np.maximum(self.family[:, kernels.FAM_SHEAR_RATIO][b.family],
+                               prm.contact_shear_ratio)
             ks = alpha * kn
             kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
-            ri, rj = self.radius[b.i], self.radius[b.j]
             arm_i = b.l0 * ri / (ri + rj)
             arm_j = b.l0 * rj / (ri + rj)
             np.add.at(k_trans, b.i, kn)
@@ -329,13 +363,8 @@ class Simulation:
                 self.rebuild()
                 self._drifted = True
             elif code == kernels.CHUNK_LOG_FULL:
-                while True:
-                    self._drain_log()
-                    self.n_logged = kernels.collect_breaks(
-                        self.x, self.radius, self.bonds.i, self.bonds.j, self.bond_state,
-                        self.step_count, self.log_step, self.log_bond, self.log_position, 0)
-                    if self.n_logged < self.log_step.shape[0]:
-                        break
+                self._drain_log()
+                self._log_all_breaks()
         self._drain_log()
 
     def _drain_log(self) -> None:
@@ -389,6 +418,12 @@ class Simulation:
         e += kernels.contact_elastic_energy(self.x, self.radius, self.phase_modulus,
                                             self.phase, self.params.contact_shear_ratio,
                                             self.pair_i, self.pair_j, self.pair_us)
+        broken = np.flatnonzero(self.bond_state)
+        if broken.shape[0]:  # broken bonds are contacts, their history in bond_geom
+            e += kernels.contact_elastic_energy(
+                self.x, self.radius, self.phase_modulus, self.phase,
+                self.params.contact_shear_ratio, b.i[broken], b.j[broken],
+                np.ascontiguousarray(self.bond_geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]))
         for cand, side, slot in ((self.bottom_candidates, 1, kernels.PLATEN_Z_BOTTOM),
                                  (self.top_candidates, -1, kernels.PLATEN_Z_TOP)):
             e += kernels.platen_elastic_energy(self.x, self.radius, self.phase_modulus,

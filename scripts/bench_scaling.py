@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_throughput import DEFAULT_PACKING, warm_up  # noqa: E402
+from bench_throughput import DEFAULT_PACKING, tiled, warm_up  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -40,17 +40,12 @@ def main(argv=None) -> int:
     numba.set_num_threads(args.threads)
     warm_up(args.threads)
     from dem_size.core import ModelParameters, Platens, Simulation, create_bonds
-    from dem_size.specimen.packing import Packing, read_packing_csv
+    from dem_size.specimen.packing import read_packing_csv
 
     base = read_packing_csv(args.packing)
-    zb, zt = base.bounds_z()
-    height = zt - zb
     sims = {}
     for tile in args.tiles:
-        shift = np.zeros((tile, 1, 3))
-        shift[:, 0, 2] = np.arange(tile) * height
-        pk = Packing(np.ascontiguousarray((base.x[None] + shift).reshape(-1, 3)),
-                     np.tile(base.radius, tile), np.tile(base.phase, tile)).sorted_spatially()
+        pk = tiled(base, tile)
         lo, hi = pk.bounds_z()
         sim = Simulation(pk.x, pk.radius, pk.phase, create_bonds(pk.x, pk.radius, pk.phase, 0.5),
                          ModelParameters(), platens=Platens(lo, hi, speed=1e-4, end_friction=0.2),

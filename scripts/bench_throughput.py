@@ -36,6 +36,18 @@ def current_rss_bytes() -> int:
         return int(f.read().split()[1]) * resource.getpagesize()
 
 
+def tiled(packing, tile: int):
+    """The packing stacked ``tile`` times along z (copies touch, none overlap),
+    ordered spatially."""
+    from dem_size.specimen.packing import Packing
+
+    zb, zt = packing.bounds_z()
+    shift = np.zeros((tile, 1, 3))
+    shift[:, 0, 2] = np.arange(tile) * (zt - zb)
+    return Packing(np.ascontiguousarray((packing.x[None] + shift).reshape(-1, 3)),
+                   np.tile(packing.radius, tile), np.tile(packing.phase, tile)).sorted_spatially()
+
+
 def warm_up(threads: int) -> None:
     """Compile every kernel on a tiny scene, so that no compile is timed."""
     from dem_size.core import ModelParameters, Platens, Simulation, create_bonds
@@ -68,17 +80,12 @@ def main(argv=None) -> int:
     warm_up(args.threads)
 
     from dem_size.core import ModelParameters, Platens, Simulation, create_bonds
-    from dem_size.specimen.packing import Packing, read_packing_csv
+    from dem_size.specimen.packing import read_packing_csv
 
-    pk = read_packing_csv(args.packing)
-    zb, zt = pk.bounds_z()
+    base = read_packing_csv(args.packing)
+    zb, zt = base.bounds_z()
     height = zt - zb
-    if args.tile > 1:
-        shift = np.zeros((args.tile, 1, 3))
-        shift[:, 0, 2] = np.arange(args.tile) * height
-        pk = Packing(np.ascontiguousarray((pk.x[None] + shift).reshape(-1, 3)),
-                     np.tile(pk.radius, args.tile), np.tile(pk.phase, args.tile))
-    pk = pk.sorted_spatially()
+    pk = tiled(base, args.tile)
     zb, zt = pk.bounds_z()
     rss_before = current_rss_bytes()  # the scene's memory counts from here
     prm = ModelParameters(gamma=0.5)
@@ -92,7 +99,7 @@ def main(argv=None) -> int:
     sim = Simulation(pk.x, pk.radius, pk.phase, bonds, prm,
                      platens=Platens(zb, zt, speed=0.0, end_friction=0.2),
                      threads=args.threads)
-    del bonds, pk
+    del bonds, pk, base
     speed = 0.5 * 2e-5 * height / (total_steps * sim.dt)
     sim.platen_speed = speed
 

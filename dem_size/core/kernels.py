@@ -583,6 +583,15 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
 # Platens (MODEL.md section 5)
 # --------------------------------------------------------------------------
 @njit(cache=True)
+def _platen_overlap(z, r, side, z_platen):
+    """Overlap of a sphere (centre height z, radius r) with the bottom (side +1)
+    or top (side -1) platen at z_platen; > 0 in contact."""
+    if side > 0:
+        return z_platen - (z - r)
+    return (z + r) - z_platen
+
+
+@njit(cache=True)
 def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
                   candidates, side, z_platen, platen_us, force, torque):
     """Contacts of the particles in ``candidates`` with one rigid platen.
@@ -599,10 +608,7 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
     for c in range(candidates.shape[0]):
         i = candidates[c]
         r = radius[i]
-        if side > 0:
-            delta = z_platen - (x[i, 2] - r)
-        else:
-            delta = (x[i, 2] + r) - z_platen
+        delta = _platen_overlap(x[i, 2], r, side, z_platen)
         if delta <= 0.0:
             platen_us[i, 0] = 0.0
             platen_us[i, 1] = 0.0
@@ -646,10 +652,7 @@ def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidat
     for c in range(candidates.shape[0]):
         i = candidates[c]
         r = radius[i]
-        if side > 0:
-            delta = z_platen - (x[i, 2] - r)
-        else:
-            delta = (x[i, 2] + r) - z_platen
+        delta = _platen_overlap(x[i, 2], r, side, z_platen)
         if delta <= 0.0:
             continue
         kn = math.pi * r * phase_modulus[phase[i]]

@@ -13,3 +13,4 @@ run --tile 3 --steps 200 --repeats 15 --threads 1
 run --tile 10 --steps 60 --repeats 15 --threads 1
 run --tile 10 --steps 60 --repeats 15 --threads 2
 python scripts/bench_scaling.py --json | tee benchmarks/scaling.json
+python scripts/bench_threads.py --json | tee benchmarks/threads.json

@@ -1,0 +1,7 @@
+"""Configuration files a person writes: materials (and, later, studies)."""
+
+from .material import (DEFAULT_MATERIAL, ConfigError, Grading, Material, load_material,
+                       parse_set)
+
+__all__ = ["DEFAULT_MATERIAL", "ConfigError", "Grading", "Material", "load_material",
+           "parse_set"]

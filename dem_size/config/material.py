@@ -1,0 +1,263 @@
+"""Material files: load, override, validate, and turn into model parameters.
+
+A material file (`configs/concrete.yaml` is the default) is YAML whose keys carry
+their units (`modulus_gpa`, `density_kg_m3`). Every key of the schema below must
+be there; an unknown key, a wrong type or an impossible value is a `ConfigError`
+whose message names the file and the dotted key. Overrides (`--set KEY=VALUE`, a
+study's `overrides:`) may change any key before validation.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from ..core.params import BondFamily, ModelParameters, Phase
+
+DEFAULT_MATERIAL = Path(__file__).resolve().parents[2] / "configs" / "concrete.yaml"
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the file and key."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One leaf of a schema: its kind ('number', 'pair' of increasing positive
+    numbers), the rule its value must obey, and that rule in words."""
+
+    kind: str
+    rule: Callable[[Any], bool]
+    words: str
+
+
+def number(rule=lambda v: True, words="a number") -> Field:
+    return Field("number", rule, words)
+
+
+POSITIVE = number(lambda v: v > 0, "a number > 0")
+NON_NEGATIVE = number(lambda v: v >= 0, "a number >= 0")
+FRACTION = number(lambda v: 0 < v < 1, "a number in (0, 1)")
+DIAMETERS = Field("pair", lambda v: 0 < v[0] <= v[1],
+                  "[smallest, largest] in mm, 0 < smallest <= largest")
+
+
+def _phase_schema():
+    return {"density_kg_m3": POSITIVE, "contact_modulus_gpa": POSITIVE, "friction": NON_NEGATIVE}
+
+
+def _family_schema():
+    return {
+        "modulus_gpa": POSITIVE,
+        "shear_ratio": POSITIVE,
+        "tensile_strength_mpa": POSITIVE,
+        "cohesion_mpa": POSITIVE,
+        "friction_angle_deg": number(lambda v: 0 <= v < 90, "an angle in [0, 90) degrees"),
+        "softening_ratio": NON_NEGATIVE,
+        "moment_factor": number(lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+    }
+
+
+SCHEMA: dict = {
+    "grading": {
+        "aggregate_diameters_mm": DIAMETERS,
+        "fuller_exponent": POSITIVE,
+        "aggregate_volume_fraction": FRACTION,
+        "mortar_diameters_mm": DIAMETERS,
+    },
+    "phases": {"mortar": _phase_schema(), "aggregate": _phase_schema()},
+    "bonds": {
+        "gamma": POSITIVE,
+        "rotational_stiffness_factor": NON_NEGATIVE,
+        "mm": _family_schema(),
+        "itz": _family_schema(),
+    },
+    "contacts": {"shear_ratio": NON_NEGATIVE},
+    "numerics": {
+        "local_damping": number(lambda v: 0 <= v < 1, "a number in [0, 1)"),
+        "dt_safety": POSITIVE,
+        "verlet_skin_ratio": POSITIVE,
+    },
+}
+
+
+def _leaf_keys(schema: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for k, v in schema.items():
+        dotted = f"{prefix}{k}"
+        keys.extend(_leaf_keys(v, dotted + ".") if isinstance(v, dict) else [dotted])
+    return keys
+
+
+def _all_keys(schema: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for k, v in schema.items():
+        keys.append(f"{prefix}{k}")
+        if isinstance(v, dict):
+            keys.extend(_all_keys(v, f"{prefix}{k}."))
+    return keys
+
+
+def unknown_key_message(source: str, dotted: str, valid: list[str]) -> str:
+    close = difflib.get_close_matches(dotted, valid, n=1, cutoff=0.5)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"{source}: unknown key '{dotted}'{hint}"
+
+
+def read_yaml(path: Path) -> Any:
+    """Parse a YAML file; a syntax error names the file and the line."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f", line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}{where}: YAML syntax error: {exc.problem or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: YAML error: {exc}") from None
+
+
+def parse_set(item: str) -> tuple[str, Any]:
+    """'bonds.mm.modulus_gpa=35' -> ('bonds.mm.modulus_gpa', 35); the value is
+    read as YAML, so numbers, lists and strings all work."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. bonds.gamma=0.4")
+    key, _, text = item.partition("=")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {item!r}: the value is not valid YAML") from None
+    return key.strip(), value
+
+
+def apply_overrides(data: dict, overrides: dict[str, Any], source: str) -> dict:
+    """A copy of ``data`` with each dotted key of ``overrides`` set; unknown keys
+    are refused, naming ``source`` (e.g. '--set' or the study file)."""
+    out = copy.deepcopy(data)
+    valid = _leaf_keys(SCHEMA)
+    for dotted, value in overrides.items():
+        node_schema, node = SCHEMA, out
+        parts = dotted.split(".")
+        for depth, part in enumerate(parts):
+            if not isinstance(node_schema, dict) or part not in node_schema:
+                raise ConfigError(unknown_key_message(source, dotted, valid))
+            node_schema = node_schema[part]
+            if depth < len(parts) - 1:
+                if not isinstance(node.get(part), dict):
+                    node[part] = {}
+                node = node[part]
+        if isinstance(node_schema, dict):
+            raise ConfigError(f"{source}: '{dotted}' is a section; set one of its keys, "
+                              f"e.g. '{dotted}.{next(iter(node_schema))}'")
+        node[parts[-1]] = value
+    return out
+
+
+def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) -> None:
+    if isinstance(schema, dict):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: '{dotted}' must be a section with the keys "
+                              f"{', '.join(schema)}")
+        for k in value:
+            if k not in schema:
+                key = f"{dotted}.{k}" if dotted else str(k)
+                raise ConfigError(unknown_key_message(source, key, valid))
+        for k, sub in schema.items():
+            key = f"{dotted}.{k}" if dotted else k
+            if k not in value:
+                raise ConfigError(f"{source}: missing key '{key}'")
+            _check(value[k], sub, key, source, valid)
+        return
+    if schema.kind == "number":
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not ok or not math.isfinite(value):
+            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+    elif schema.kind == "pair":
+        ok = (isinstance(value, list) and len(value) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                      and math.isfinite(v) for v in value))
+        if not ok:
+            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+    if not schema.rule(value):
+        raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+
+
+def validate(data: Any, source: str) -> dict:
+    """Check a whole material against the schema; returns it unchanged."""
+    _check(data, SCHEMA, "", source, _all_keys(SCHEMA))
+    return data
+
+
+@dataclass(frozen=True)
+class Grading:
+    """Particle sizes of a specimen [m] and the aggregate share of the solid."""
+
+    aggregate_diameters: tuple[float, float]
+    fuller_exponent: float
+    aggregate_volume_fraction: float
+    mortar_diameters: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Material:
+    """A validated material: the resolved key tree (units in the keys, as a
+    person reads and writes it) and where it came from."""
+
+    data: dict
+    source: str
+
+    def model_parameters(self) -> ModelParameters:
+        """The core's parameters, in SI units."""
+        d = self.data
+        phases = tuple(Phase(density=p["density_kg_m3"],
+                             contact_modulus=p["contact_modulus_gpa"] * 1e9,
+                             friction=p["friction"])
+                       for p in (d["phases"]["mortar"], d["phases"]["aggregate"]))
+        families = tuple(BondFamily(modulus=f["modulus_gpa"] * 1e9, shear_ratio=f["shear_ratio"],
+                                    tensile_strength=f["tensile_strength_mpa"] * 1e6,
+                                    cohesion=f["cohesion_mpa"] * 1e6,
+                                    friction_angle_deg=f["friction_angle_deg"],
+                                    softening_ratio=f["softening_ratio"],
+                                    moment_factor=f["moment_factor"])
+                         for f in (d["bonds"]["mm"], d["bonds"]["itz"]))
+        n = d["numerics"]
+        return ModelParameters(phases=phases, families=families, gamma=d["bonds"]["gamma"],
+                               contact_shear_ratio=d["contacts"]["shear_ratio"],
+                               local_damping=n["local_damping"], dt_safety=n["dt_safety"],
+                               rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
+                               verlet_skin_ratio=n["verlet_skin_ratio"])
+
+    def grading(self) -> Grading:
+        g = self.data["grading"]
+        return Grading(tuple(v * 1e-3 for v in g["aggregate_diameters_mm"]),
+                       g["fuller_exponent"], g["aggregate_volume_fraction"],
+                       tuple(v * 1e-3 for v in g["mortar_diameters_mm"]))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.data, sort_keys=False)
+
+
+def load_material(path: str | Path | None = None, overrides: dict[str, Any] | None = None,
+                  override_source: str = "--set") -> Material:
+    """Read, override and validate a material file (default configs/concrete.yaml)."""
+    path = Path(path) if path is not None else DEFAULT_MATERIAL
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a material file is a mapping of sections "
+                          f"({', '.join(SCHEMA)}), got {type(data).__name__}")
+    validate(data, str(path))
+    if overrides:
+        data = apply_overrides(data, overrides, override_source)
+        validate(data, f"{path} with {override_source}")
+    return Material(data, str(path))

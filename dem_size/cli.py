@@ -51,5 +51,42 @@ def material(material_path, overrides):
     click.echo(mat.to_yaml(), nl=False)
 
 
+@main.command()
+@click.option("--diameter-mm", type=float, required=True, help="cylinder diameter [mm]")
+@click.option("--aspect-ratio", type=float, required=True, help="height / diameter")
+@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
+@click.option("--material", "material_path", type=click.Path(dir_okay=False),
+              help="material YAML whose grading is used (default: configs/concrete.yaml)")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="override a material key (repeatable)")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              help="packing CSV to write (x,y,z,radius,phase in metres)")
+@click.option("--cache-dir", type=click.Path(file_okay=False),
+              help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
+def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_dir):
+    """Make (or take from the cache) a dense random packing of a cylinder.
+
+    \b
+    Example:
+      dem-size pack --diameter-mm 50 --aspect-ratio 2 --seed 1 --out d50.csv
+    """
+    from .config import ConfigError, load_material, parse_set
+    from .specimen.cache import cached_packing, describe
+    from .specimen.packing import write_packing_csv
+
+    if not diameter_mm > 0:
+        fail(f"--diameter-mm must be > 0, got {diameter_mm}")
+    if not aspect_ratio > 0:
+        fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
+    try:
+        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
+    except ConfigError as exc:
+        fail(str(exc))
+    d = diameter_mm * 1e-3
+    packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir)
+    write_packing_csv(packing, out)
+    click.echo(f"{out}: {describe(record['report'])}")
+
+
 if __name__ == "__main__":
     main()

@@ -57,7 +57,8 @@ PLATEN_Z_TOP_AT_BUILD = 3
 PLATEN_FORCE_BOTTOM = 4  # compressive reaction on the bottom platen [N], >= 0
 PLATEN_FORCE_TOP = 5
 PLATEN_WORK = 6  # accumulated work done by both platens on the particles [J]
-N_PLATEN_SLOTS = 7
+PLATEN_WALL_RADIUS = 7  # radius of a rigid cylindrical wall about the z axis [m] (inf: none)
+N_PLATEN_SLOTS = 8
 
 
 # --------------------------------------------------------------------------
@@ -645,6 +646,34 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
 
 
 @njit(cache=True)
+def wall_forces(x, radius, phase_modulus, phase, candidates, wall_radius, force):
+    """Frictionless contact of the particles in ``candidates`` with a rigid
+    cylindrical wall of radius ``wall_radius`` about the z axis (used to make
+    packings): normal stiffness pi r E_i, force towards the axis."""
+    for c in range(candidates.shape[0]):
+        i = candidates[c]
+        rho = math.sqrt(x[i, 0] * x[i, 0] + x[i, 1] * x[i, 1])
+        delta = rho + radius[i] - wall_radius
+        if delta <= 0.0 or rho == 0.0:
+            continue
+        fn = math.pi * radius[i] * phase_modulus[phase[i]] * delta
+        force[i, 0] -= fn * x[i, 0] / rho
+        force[i, 1] -= fn * x[i, 1] / rho
+
+
+@njit(cache=True)
+def wall_elastic_energy(x, radius, phase_modulus, phase, candidates, wall_radius):
+    """Elastic energy of the particle-wall contacts [J]."""
+    energy = 0.0
+    for c in range(candidates.shape[0]):
+        i = candidates[c]
+        delta = math.sqrt(x[i, 0] * x[i, 0] + x[i, 1] * x[i, 1]) + radius[i] - wall_radius
+        if delta > 0.0:
+            energy += 0.5 * math.pi * radius[i] * phase_modulus[phase[i]] * delta * delta
+    return energy
+
+
+@njit(cache=True)
 def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidates, side,
                           z_platen, platen_us):
     """Elastic energy of one platen's contacts [J]."""
@@ -765,7 +794,7 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
                family, bond_start, pair_i, pair_j, pair_us, pair_start,
                chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
-               bottom_candidates, top_candidates, platen, platen_us):
+               bottom_candidates, top_candidates, wall_candidates, platen, platen_us):
     """Forces and torques of every interaction at the current positions, and the
     platen reactions into ``platen``; returns the number of bonds broken."""
     n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
@@ -780,6 +809,8 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
     platen[PLATEN_FORCE_TOP] = platen_forces(
         x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
         top_candidates, -1, platen[PLATEN_Z_TOP], platen_us, force, torque)
+    wall_forces(x, radius, phase_modulus, phase, wall_candidates, platen[PLATEN_WALL_RADIUS],
+                force)
     return n_broken
 
 
@@ -791,7 +822,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
               family, bond_start, pair_i, pair_j, pair_us, pair_start,
               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
-              bottom_candidates, top_candidates, platen, platen_us,
+              bottom_candidates, top_candidates, wall_candidates, platen, platen_us,
               log_step, log_bond, log_position, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
 
@@ -825,7 +856,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
                               bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
                               pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
                               chunk_offset, chunk_buffer, bottom_candidates,
-                              top_candidates, platen, platen_us)
+                              top_candidates, wall_candidates, platen, platen_us)
         # the platens advance into the specimen against their reactions
         platen[PLATEN_WORK] += (platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]) * dz
         log_full = False

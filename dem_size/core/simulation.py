@@ -36,6 +36,7 @@ class Platens:
     z_top: float
     speed: float = 0.0
     end_friction: float = 0.0
+    wall_radius: float = math.inf  # a rigid cylindrical wall about z (for packing)
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,7 @@ class Simulation:
         self.platen = np.zeros(kernels.N_PLATEN_SLOTS)
         self.platen[kernels.PLATEN_Z_BOTTOM] = p.z_bottom
         self.platen[kernels.PLATEN_Z_TOP] = p.z_top
+        self.platen[kernels.PLATEN_WALL_RADIUS] = p.wall_radius
         self.end_friction = float(p.end_friction)
         self.platen_speed = float(p.speed)
 
@@ -194,6 +196,27 @@ class Simulation:
         g[:, kernels.GEOM_U0] = self.family[:, kernels.FAM_TENSILE_STRAIN][bonds.family] * l0
         return g
 
+    def scale_radii(self, factor: float) -> None:
+        """Grow (or shrink) every particle by ``factor`` in place, as packing
+        does: masses, inertias, the neighbour list and the time step follow, and
+        the energy now becomes the reference of the stability check (growing
+        puts energy into the overlaps that no platen supplied). Only for a scene
+        without bonds."""
+        if len(self.bonds):
+            raise ValueError("radii can only change before bonds are made")
+        self.radius *= factor
+        density = self.params.phase_density()[self.phase]
+        self.mass = 4.0 / 3.0 * math.pi * self.radius ** 3 * density
+        self.inv_mass = 1.0 / self.mass
+        self.inv_inertia = 1.0 / (0.4 * self.mass * self.radius ** 2)
+        self.skin = self.params.verlet_skin_ratio * float(self.radius.min())
+        self.rebuild()
+        self.dt_crit = self.critical_time_step()
+        self.dt = self.params.dt_safety * self.dt_crit
+        self.evaluate_forces()
+        self.platen[kernels.PLATEN_WORK] = 0.0
+        self.initial_energy = self.total_energy()
+
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
         """Give the particles velocities v [m/s] and w [rad/s] at the current step
         (the mid-step values are derived from them) and take the energy now as
@@ -238,6 +261,9 @@ class Simulation:
         z = self.x[:, 2]
         self.bottom_candidates = np.flatnonzero(z - self.radius < zb + self.skin)
         self.top_candidates = np.flatnonzero(z + self.radius > zt - self.skin)
+        rho = np.hypot(self.x[:, 0], self.x[:, 1])
+        self.wall_candidates = np.flatnonzero(
+            rho + self.radius > self.platen[kernels.PLATEN_WALL_RADIUS] - self.skin)
         self.n_rebuilds += 1
 
     def _build_chunks(self) -> None:
@@ -303,6 +329,8 @@ class Simulation:
             kn = math.pi * self.radius[cand] * self.phase_modulus[self.phase[cand]]
             k_trans[cand] += kn
             k_rot[cand] += prm.contact_shear_ratio * kn * self.radius[cand] ** 2
+        cand = self.wall_candidates
+        k_trans[cand] += math.pi * self.radius[cand] * self.phase_modulus[self.phase[cand]]
         with np.errstate(divide="ignore"):
             dt_t = np.sqrt(self.mass / k_trans)
             dt_r = np.sqrt(1.0 / (self.inv_inertia * k_rot))
@@ -317,7 +345,8 @@ class Simulation:
                 self.phase, self.phase_modulus, self.phase_friction, prm.contact_shear_ratio,
                 prm.rotational_stiffness_factor, self.end_friction, self.dt,
                 self.force, self.torque, *self._interaction_args(),
-                self.bottom_candidates, self.top_candidates, self.platen, self.platen_us)
+                self.bottom_candidates, self.top_candidates, self.wall_candidates,
+                self.platen, self.platen_us)
 
     def _interaction_args(self):
         b = self.bonds
@@ -354,7 +383,8 @@ class Simulation:
                 self.x, self.v, self.theta, self.w, self.force, self.torque,
                 self.x_ref, self.radius, self.inv_mass, self.inv_inertia,
                 self.phase, self.phase_modulus, self.phase_friction,
-                *self._interaction_args(), self.bottom_candidates, self.top_candidates, self.platen, self.platen_us,
+                *self._interaction_args(), self.bottom_candidates, self.top_candidates,
+                self.wall_candidates, self.platen, self.platen_us,
                 self.log_step, self.log_bond, self.log_position, self.n_logged)
             self._drifted = False
             self.step_count += done
@@ -429,6 +459,9 @@ class Simulation:
             e += kernels.platen_elastic_energy(self.x, self.radius, self.phase_modulus,
                                                self.phase, self.params.contact_shear_ratio,
                                                cand, side, self.platen[slot], self.platen_us)
+        e += kernels.wall_elastic_energy(self.x, self.radius, self.phase_modulus, self.phase,
+                                         self.wall_candidates,
+                                         self.platen[kernels.PLATEN_WALL_RADIUS])
         return e
 
     def total_energy(self) -> float:

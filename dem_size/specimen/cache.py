@@ -1,0 +1,58 @@
+"""The packing cache: a packing is made once per (D, H, grading, seed, generator
+version) and reused by every run that shares them."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+from ..config.material import Grading
+from .generate import GENERATOR_VERSION, SOLID_FRACTION, PackingReport, pack_cylinder
+from .packing import Packing, read_packing_csv, write_packing_csv
+
+
+def default_cache_dir() -> Path:
+    return Path(os.environ.get("DEM_SIZE_CACHE", Path.home() / ".cache" / "dem-size")) / "packings"
+
+
+def packing_key(diameter: float, height: float, grading: Grading, seed: int) -> dict:
+    """Everything a packing depends on, as the cache keys it (SI units)."""
+    return {"diameter_m": round(diameter, 12), "height_m": round(height, 12),
+            "grading": {k: (list(v) if isinstance(v, tuple) else v)
+                        for k, v in asdict(grading).items()},
+            "seed": int(seed), "solid_fraction": SOLID_FRACTION,
+            "generator_version": GENERATOR_VERSION}
+
+
+def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
+                   cache_dir: Path | None = None, threads: int | None = None
+                   ) -> tuple[Packing, dict]:
+    """The packing for these inputs, from the cache or made (and stored) now.
+    Returns it with its record: the key, the report, and the file it is in."""
+    key = packing_key(diameter, height, grading, seed)
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    csv, meta = folder / f"{digest}.csv", folder / f"{digest}.json"
+    if csv.exists() and meta.exists():
+        record = json.loads(meta.read_text())
+        if record.get("key") == key:
+            return read_packing_csv(csv), record
+    packing, report = pack_cylinder(diameter, height, grading, seed, threads=threads)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_packing_csv(packing, csv)
+    record = {"key": key, "report": asdict(report), "file": str(csv)}
+    tmp = meta.with_name(meta.name + ".tmp")
+    tmp.write_text(json.dumps(record, indent=1))
+    tmp.replace(meta)  # the record appears last: a half-made entry is never used
+    return packing, record
+
+
+def describe(report: PackingReport | dict) -> str:
+    r = report if isinstance(report, dict) else asdict(report)
+    return (f"{r['n_particles']} particles, solid fraction {r['solid_fraction']:.3f}, "
+            f"aggregate share {r['aggregate_volume_fraction']:.3f}, mean overlap "
+            f"{100 * r['mean_overlap_ratio']:.3f} % of the radius "
+            f"(largest {100 * r['max_overlap_ratio']:.2f} %)")

@@ -1,0 +1,210 @@
+"""Dense random packings of a cylinder (MODEL.md section 2).
+
+Aggregates are sampled from their Fuller grading up to their share of the solid
+volume, mortar particles fill the rest; all are placed at random with shrunken
+radii inside the cylinder, then grown while frictionless, damped DEM runs inside
+a rigid cylindrical wall and two end planes, until they reach their sizes and
+the assembly is at rest with small overlaps. The result depends only on (D, H,
+grading, seed, GENERATOR_VERSION).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config.material import Grading
+from ..core import BondSet, ModelParameters, Phase, Platens, Simulation
+from ..core.kernels import PLATEN_WALL_RADIUS, PLATEN_Z_TOP
+from ..core.params import AGGREGATE, MORTAR
+from .packing import Packing
+
+GENERATOR_VERSION = "1"
+
+
+def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, exponent: float,
+                     volume: float) -> np.ndarray:
+    """Diameters whose volumes add up to ``volume``, sampled so that the passing
+    volume fraction follows Fuller's curve P(d) = (d / d_max)^n between d_min and
+    d_max. By volume the density is n d^(n-1); by number it is proportional to
+    d^(n-4), sampled by inverting its distribution function."""
+    a = exponent - 3.0
+    lo, hi = d_min ** a, d_max ** a
+    out = []
+    total = 0.0
+    while total < volume:
+        u = rng.random(1024)
+        d = (lo + u * (hi - lo)) ** (1.0 / a) if d_min < d_max else np.full(1024, d_min)
+        v = math.pi / 6.0 * d ** 3
+        cum = total + np.cumsum(v)
+        k = int(np.searchsorted(cum, volume))  # first index at or past the target
+        if k < len(d):
+            # keep the last particle only if that brings the total closer
+            keep = k + 1 if cum[k] - volume < volume - (cum[k - 1] if k else total) else k
+            out.append(d[:keep])
+            break
+        out.append(d)
+        total = cum[-1]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def uniform_diameters(rng: np.random.Generator, d_min: float, d_max: float,
+                      volume: float) -> np.ndarray:
+    """Diameters uniform in [d_min, d_max] by number, up to ``volume``."""
+    out = []
+    total = 0.0
+    while total < volume:
+        d = rng.uniform(d_min, d_max, 1024)
+        cum = total + np.cumsum(math.pi / 6.0 * d ** 3)
+        k = int(np.searchsorted(cum, volume))
+        if k < len(d):
+            out.append(d[:k + 1])
+            break
+        out.append(d)
+        total = cum[-1]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+@dataclass(frozen=True)
+class PackingReport:
+    """How good a packing is: solid fraction, overlaps relative to the smaller
+    radius (mean over contacts, and largest), the kinetic energy left when the
+    growth stopped (the packing itself is at rest), and the DEM steps it took."""
+
+    n_particles: int
+    solid_fraction: float
+    aggregate_volume_fraction: float
+    mean_overlap_ratio: float
+    max_overlap_ratio: float
+    kinetic_energy_j: float
+    steps: int
+
+
+# The packing DEM uses its own fixed, frictionless phases, so that a packing
+# depends on nothing but the geometry, the grading and the seed.
+PACKING_PHASES = (Phase(2400.0, 10e9, 0.0), Phase(2400.0, 10e9, 0.0))
+SOLID_FRACTION = 0.64
+
+
+def pack_cylinder(diameter: float, height: float, grading: Grading, seed: int,
+                  solid_fraction: float = SOLID_FRACTION,
+                  growth_stages: int = 24, steps_per_stage: int = 300,
+                  relax_steps: int = 6000, max_removals: int = 20, threads: int | None = None
+                  ) -> tuple[Packing, PackingReport]:
+    """A dense random packing of a cylinder of the given diameter and height [m]
+    (axis z, ends at z = 0 and z = H), deterministic for a seed."""
+    rng = np.random.default_rng(seed)
+    cylinder = math.pi * diameter ** 2 / 4.0 * height
+    solid = solid_fraction * cylinder
+    d_agg = fuller_diameters(rng, *grading.aggregate_diameters, grading.fuller_exponent,
+                             grading.aggregate_volume_fraction * solid)
+    d_mor = uniform_diameters(rng, *grading.mortar_diameters,
+                              solid - math.pi / 6.0 * float(np.sum(d_agg ** 3)))
+    radius = 0.5 * np.concatenate([d_agg, d_mor])
+    phase = np.concatenate([np.full(len(d_agg), AGGREGATE), np.full(len(d_mor), MORTAR)]
+                           ).astype(np.int8)
+    # random centres inside the cylinder, large particles first so that they fit
+    start = 0.45
+    r0 = start * radius
+    rho = np.sqrt(rng.random(len(radius))) * (diameter / 2.0 - r0)
+    ang = rng.random(len(radius)) * 2.0 * math.pi
+    z = r0 + rng.random(len(radius)) * (height - 2.0 * r0)
+    x = np.column_stack([rho * np.cos(ang), rho * np.sin(ang), z])
+
+    if not (diameter > 0 and height > 0):
+        raise ValueError(f"diameter and height must be > 0, got {diameter}, {height}")
+    prm = ModelParameters(phases=PACKING_PHASES, contact_shear_ratio=0.0, local_damping=0.7,
+                          dt_safety=0.5)
+    sim = Simulation(x, r0, phase, BondSet.empty(), prm,
+                     platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
+                     threads=threads)
+    scales = start * (1.0 / start) ** (np.arange(1, growth_stages + 1) / growth_stages)
+    current = start
+    for s in scales:
+        sim.scale_radii(s / current)
+        current = s
+        sim.run(steps_per_stage)
+    sim.radius[:] = radius  # remove the round-off of the growth factors
+    sim.scale_radii(1.0)
+    # relax; where the grading cannot fit (a jammed corner, a narrow cylinder), take
+    # out the mortar particles that overlap most, a few at a time, and relax again
+    steps = 0
+    for _ in range(max_removals + 1):
+        done, last = 0, math.inf
+        while done < relax_steps:
+            sim.run(500)
+            done += 500
+            if _relaxed(sim, diameter, height):
+                break
+            mean = overlap_ratios(sim)[0]
+            if mean > 0.98 * last:  # jammed: relaxing longer will not help
+                break
+            last = mean
+        steps += sim.step_count
+        if _relaxed(sim, diameter, height):
+            break
+        worst = per_particle_overlap(sim)
+        worst[phase != MORTAR] = 0.0
+        drop = np.argsort(worst)[::-1][:max(1, int(0.01 * len(radius)))]
+        drop = drop[worst[drop] > 5e-3]
+        if drop.shape[0] == 0:
+            break
+        keep = np.setdiff1d(np.arange(len(radius)), drop)
+        radius, phase = radius[keep], phase[keep]
+        sim = Simulation(sim.x[keep], radius.copy(), phase, BondSet.empty(), prm,
+                         platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
+                         threads=threads)
+    mean, worst = overlap_ratios(sim)
+    residual_ke = sim.kinetic_energy()
+    # frictionless rattlers keep drifting (local damping acts on forces, and a
+    # free particle feels none): the packing is a geometry, handed over at rest
+    volumes = 4.0 / 3.0 * math.pi * radius ** 3
+    report = PackingReport(
+        n_particles=sim.n, solid_fraction=float(volumes.sum() / cylinder),
+        aggregate_volume_fraction=float(volumes[phase == AGGREGATE].sum() / volumes.sum()),
+        mean_overlap_ratio=mean, max_overlap_ratio=worst,
+        kinetic_energy_j=residual_ke, steps=steps)
+    return Packing(sim.x.copy(), radius.copy(), phase.copy()).sorted_spatially(), report
+
+
+def _relaxed(sim: Simulation, diameter: float, height: float) -> bool:
+    mean, worst = overlap_ratios(sim)
+    return mean < 1e-3 and worst < 5e-3 and boundary_overlap_ratio(sim, diameter, height) < 5e-3
+
+
+def per_particle_overlap(sim: Simulation) -> np.ndarray:
+    """Each particle's largest overlap / its radius, with particles and boundaries."""
+    r = sim.radius
+    rho = np.hypot(sim.x[:, 0], sim.x[:, 1])
+    out = np.maximum.reduce([rho + r - sim.platen[PLATEN_WALL_RADIUS], r - sim.x[:, 2],
+                             sim.x[:, 2] + r - sim.platen[PLATEN_Z_TOP]]) / r
+    i, j = sim.pair_i, sim.pair_j
+    if i.shape[0]:
+        delta = r[i] + r[j] - np.linalg.norm(sim.x[j] - sim.x[i], axis=1)
+        np.maximum.at(out, i, delta / r[i])
+        np.maximum.at(out, j, delta / r[j])
+    return out
+
+
+def boundary_overlap_ratio(sim: Simulation, diameter: float, height: float) -> float:
+    """Largest overlap of a particle with the wall or an end plane / its radius."""
+    r = sim.radius
+    rho = np.hypot(sim.x[:, 0], sim.x[:, 1])
+    out = np.maximum.reduce([rho + r - diameter / 2.0, r - sim.x[:, 2], sim.x[:, 2] + r - height])
+    return float(np.max(out / r))
+
+
+def overlap_ratios(sim: Simulation) -> tuple[float, float]:
+    """(mean, largest) overlap / smaller radius over the touching pairs."""
+    i, j = sim.pair_i, sim.pair_j
+    if i.shape[0] == 0:
+        return 0.0, 0.0
+    d = np.linalg.norm(sim.x[j] - sim.x[i], axis=1)
+    delta = sim.radius[i] + sim.radius[j] - d
+    touching = delta > 0
+    if not touching.any():
+        return 0.0, 0.0
+    ratio = delta[touching] / np.minimum(sim.radius[i], sim.radius[j])[touching]
+    return float(ratio.mean()), float(ratio.max())

@@ -1,0 +1,99 @@
+"""Packing generation: grading, packing quality, determinism and the cache."""
+
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from dem_size.cli import main
+from dem_size.config import Grading
+from dem_size.core.params import AGGREGATE
+from dem_size.specimen.cache import cached_packing
+from dem_size.specimen.generate import fuller_diameters, pack_cylinder, uniform_diameters
+
+SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
+                aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
+D, H = 0.024, 0.02
+
+
+@pytest.fixture(scope="module")
+def small_packing():
+    return pack_cylinder(D, H, SMALL, seed=11, threads=1)
+
+
+def test_fuller_sampling_reproduces_the_grading_curve():
+    rng = np.random.default_rng(0)
+    d_min, d_max, n = 4e-3, 16e-3, 0.5
+    d = fuller_diameters(rng, d_min, d_max, n, volume=3000 * math.pi / 6 * (8e-3) ** 3)
+    v = d ** 3
+    for size in (5e-3, 8e-3, 12e-3):
+        passing = v[d <= size].sum() / v.sum()
+        # Fuller's P(d) = (d / d_max)^n, restricted to [d_min, d_max]
+        expected = (size ** n - d_min ** n) / (d_max ** n - d_min ** n)
+        assert passing == pytest.approx(expected, abs=0.03)
+    assert d.min() >= d_min and d.max() <= d_max
+
+
+def test_sampled_volume_hits_the_target():
+    rng = np.random.default_rng(1)
+    target = 1e-5
+    for d in (fuller_diameters(rng, 4e-3, 10e-3, 0.5, target),
+              uniform_diameters(rng, 2e-3, 3e-3, target)):
+        vol = math.pi / 6 * np.sum(d ** 3)
+        assert abs(vol - target) <= math.pi / 6 * d.max() ** 3
+
+
+def test_packing_is_dense_contained_and_nearly_overlap_free(small_packing):
+    pk, rep = small_packing
+    r = pk.radius
+    rho = np.hypot(pk.x[:, 0], pk.x[:, 1])
+    # inside the cylinder, to the small elastic overlap the walls allow (0.5 % of r)
+    assert np.all(rho + r <= D / 2 + 0.005 * r)
+    assert np.all(pk.x[:, 2] - r >= -0.005 * r)
+    assert np.all(pk.x[:, 2] + r <= H + 0.005 * r)
+    vol = 4 / 3 * math.pi * r ** 3
+    fraction = vol.sum() / (math.pi * D ** 2 / 4 * H)
+    assert fraction == pytest.approx(rep.solid_fraction)
+    assert fraction >= 0.60
+    assert rep.mean_overlap_ratio < 0.005
+    # overlaps recomputed by hand from the file's particles
+    d = np.linalg.norm(pk.x[:, None] - pk.x[None], axis=-1)
+    overlap = (r[:, None] + r[None] - d) / np.minimum(r[:, None], r[None])
+    np.fill_diagonal(overlap, -1)
+    assert overlap.max() <= 0.005 + 1e-9
+    share = vol[pk.phase == AGGREGATE].sum() / vol.sum()
+    assert share == pytest.approx(SMALL.aggregate_volume_fraction, abs=0.06)
+    agg = 2 * r[pk.phase == AGGREGATE]
+    assert agg.min() >= 3e-3 - 1e-12 and agg.max() <= 5e-3 + 1e-12
+
+
+def test_same_seed_same_packing_other_seed_other_packing(small_packing):
+    pk, _ = small_packing
+    again, _ = pack_cylinder(D, H, SMALL, seed=11, threads=2)
+    np.testing.assert_array_equal(pk.x, again.x)
+    np.testing.assert_array_equal(pk.radius, again.radius)
+    other, _ = pack_cylinder(D, H, SMALL, seed=12, threads=1)
+    assert other.x.shape != pk.x.shape or not np.array_equal(other.x, pk.x)
+
+
+def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
+    a, rec = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert len(files) == 2  # the CSV and its record
+    b, rec2 = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-8)
+    assert rec2["key"] == rec["key"]
+    # a half-written entry (no record) is made again, never used
+    (tmp_path / files[1]).unlink() if files[1].endswith(".json") else (tmp_path / files[0]).unlink()
+    c, _ = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
+    np.testing.assert_allclose(a.x, c.x, rtol=1e-8)
+    cached_packing(D, H, SMALL, 13, cache_dir=tmp_path, threads=1)
+    assert len(list(tmp_path.glob("*.csv"))) == 2
+
+
+def test_pack_command_refuses_a_negative_diameter(tmp_path):
+    res = CliRunner().invoke(main, ["pack", "--diameter-mm", "-5", "--aspect-ratio", "2",
+                                    "--out", str(tmp_path / "p.csv")])
+    assert res.exit_code == 2 and "--diameter-mm must be > 0" in res.output
+    assert not (tmp_path / "p.csv").exists()

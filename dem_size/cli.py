@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 import click
@@ -86,6 +87,98 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
     packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir)
     write_packing_csv(packing, out)
     click.echo(f"{out}: {describe(record['report'])}")
+
+
+def parse_end_friction(text: str) -> float:
+    """A number >= 0, or 'fixed' (no slip) for infinite friction."""
+    if str(text).strip().lower() == "fixed":
+        return math.inf
+    try:
+        value = float(text)
+    except ValueError:
+        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
+    if not value >= 0 or not math.isfinite(value):
+        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
+    return value
+
+
+@main.command()
+@click.option("--diameter-mm", type=float, help="cylinder diameter [mm] (made from the grading)")
+@click.option("--aspect-ratio", type=float, help="height / diameter")
+@click.option("--end-friction", default="0.2", show_default=True,
+              help="platen friction coefficient, 0 = frictionless, or 'fixed' (no slip)")
+@click.option("--material", "material_path", type=click.Path(dir_okay=False),
+              help="material YAML (default: configs/concrete.yaml)")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="override a material key (repeatable)")
+@click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
+              help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
+@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
+@click.option("--transits", type=float, default=40.0, show_default=True,
+              help="P-wave transits of the specimen up to the expected peak")
+@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="run file (.h5)")
+@click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
+@click.option("--quiet", is_flag=True, help="no progress display")
+def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
+             seed, transits, threads, out, cache_dir, quiet):
+    """Compress one cylinder to failure and write its run file.
+
+    \b
+    Example:
+      dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
+    """
+    import yaml
+
+    from .config import ConfigError, load_material, parse_set
+    from .core import InstabilityError
+    from .experiment.compression import Loading, run_compression
+    from .specimen.cache import cached_packing
+    from .specimen.packing import PackingError, read_packing_csv
+    from .store.runfile import ResultError, summary_line, write_run
+
+    mu = parse_end_friction(end_friction)
+    if packing_path is None and (diameter_mm is None or aspect_ratio is None):
+        fail("give --diameter-mm and --aspect-ratio, or --packing FILE")
+    if diameter_mm is not None and not diameter_mm > 0:
+        fail(f"--diameter-mm must be > 0, got {diameter_mm}")
+    if aspect_ratio is not None and not aspect_ratio > 0:
+        fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
+    if not transits > 0:
+        fail(f"--transits must be > 0, got {transits}")
+    try:
+        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
+        prm = mat.model_parameters()
+        if packing_path:
+            packing = read_packing_csv(packing_path).sorted_spatially()
+            source = str(packing_path)
+        else:
+            d = diameter_mm * 1e-3
+            packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
+                                             threads=threads)
+            source = record["file"]
+    except (ConfigError, PackingError) as exc:
+        fail(str(exc))
+    loading = Loading(end_friction=mu, transits_to_peak=transits)
+    progress = not quiet and sys.stderr.isatty()
+    try:
+        result = run_compression(packing, prm, loading, threads=threads, progress=progress,
+                                 diameter=None if packing_path else diameter_mm * 1e-3)
+    except InstabilityError as exc:
+        fail(str(exc))
+    config = {"material": mat.data, "material_file": mat.source,
+              "specimen": {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
+                           "packing": source, "seed": seed},
+              "loading": {"end_friction": "fixed" if math.isinf(mu) else mu,
+                          "transits_to_peak": transits,
+                          "expected_peak_strain": loading.expected_peak_strain,
+                          "stop_fraction": loading.stop_fraction,
+                          "strain_limit": loading.strain_limit}}
+    try:
+        write_run(out, result, yaml.safe_dump(config, sort_keys=False), seed)
+    except ResultError as exc:
+        fail(str(exc))
+    click.echo(f"{out}: {summary_line(result.attrs)}")
 
 
 if __name__ == "__main__":

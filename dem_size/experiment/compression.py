@@ -1,0 +1,194 @@
+"""The uniaxial compression test of one cylinder (MODEL.md sections 5-7).
+
+The packing is bonded (Eq. 1), the platens approach at a rate set in P-wave
+transits of the specimen up to the expected peak, and the test runs until the
+stress has fallen below a fraction of the peak after it, or a strain limit.
+Measurements are taken every `output_interval` steps by observers of the step
+loop; nothing here writes files (see `dem_size.store`).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core import Platens, Simulation, create_bonds, kernels
+from ..core.params import FAMILY_NAMES, ModelParameters
+from ..specimen.packing import Packing
+
+
+@dataclass(frozen=True)
+class Loading:
+    """How the platens load the specimen.
+
+    end_friction: particle-platen Coulomb coefficient, or math.inf for `fixed`.
+    transits_to_peak: P-wave transits of the specimen (H / c_p) in the time the
+        platens take to reach ``expected_peak_strain``; the same number gives the
+        same quasi-static quality for every size.
+    stop_fraction: the run ends after the peak once the stress is below this
+        fraction of the peak; ``strain_limit`` ends it in any case.
+    samples_to_peak: measurements up to the expected peak (sets the interval).
+    """
+
+    end_friction: float = 0.2
+    transits_to_peak: float = 40.0
+    expected_peak_strain: float = 0.0025
+    stop_fraction: float = 0.5
+    strain_limit: float = 0.01
+    samples_to_peak: int = 200
+
+    def __post_init__(self):
+        for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 < self.stop_fraction < 1:
+            raise ValueError(f"stop_fraction must be in (0, 1), got {self.stop_fraction}")
+        if not self.end_friction >= 0:
+            raise ValueError(f"end_friction must be >= 0 or 'fixed', got {self.end_friction}")
+
+
+def p_wave_speed(sim: Simulation) -> float:
+    """An estimate of the P-wave speed of the bonded assembly [m/s]: the median
+    over bonds of the chain speed L0 sqrt(k_n / m) with m the mean mass of the
+    pair. It depends on the material and grading, not on the specimen size."""
+    b = sim.bonds
+    if len(b) == 0:
+        raise ValueError("the specimen has no bonds")
+    kn = sim.bond_geom[:, kernels.GEOM_KN]
+    m = 0.5 * (sim.mass[b.i] + sim.mass[b.j])
+    return float(np.median(b.l0 * np.sqrt(kn / m)))
+
+
+@dataclass
+class Curve:
+    """The measurements of a run, one row per sample."""
+
+    step: list = field(default_factory=list)
+    strain: list = field(default_factory=list)
+    stress_mpa: list = field(default_factory=list)
+    top_force_n: list = field(default_factory=list)
+    bottom_force_n: list = field(default_factory=list)
+    broken_bonds: list = field(default_factory=list)  # per family and mode
+    kinetic_energy_j: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v, dtype=np.int64 if k in ("step", "broken_bonds") else float)
+                for k, v in vars(self).items()}
+
+
+BROKEN_COLUMNS = tuple(f"{f}_{m}" for f in FAMILY_NAMES for m in ("tension", "shear"))
+
+
+def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, float, float]:
+    """(peak stress, strain at the peak, chord modulus) of a stress-strain curve
+    (stress in any unit; the modulus in stress units per unit strain). The chord
+    modulus follows ASTM C469: from the point at a strain of 50e-6 to the point
+    at 40 % of the peak stress, both interpolated on the ascending branch."""
+    strain = np.asarray(strain, float)
+    stress = np.asarray(stress, float)
+    if strain.shape[0] < 2:
+        raise ValueError("a curve needs at least two points")
+    k = int(np.argmax(stress))
+    peak, peak_strain = float(stress[k]), float(strain[k])
+    up_e, up_s = strain[:k + 1], stress[:k + 1]
+    if peak <= 0 or k == 0:
+        return peak, peak_strain, math.nan
+    s2 = 0.4 * peak
+    j = int(np.argmax(up_s >= s2))  # first point at or above 40 %
+    if j == 0:
+        e2 = float(up_e[0])
+    else:
+        e2 = float(np.interp(s2, [up_s[j - 1], up_s[j]], [up_e[j - 1], up_e[j]]))
+    e1 = 50e-6
+    s1 = float(np.interp(e1, up_e, up_s))
+    if e2 <= e1:
+        return peak, peak_strain, math.nan
+    return peak, peak_strain, (s2 - s1) / (e2 - e1)
+
+
+@dataclass
+class CompressionResult:
+    curve: dict[str, np.ndarray]
+    breaks: dict[str, np.ndarray]
+    attrs: dict
+
+
+def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
+                    threads: int | None = None, progress: bool = False,
+                    diameter: float | None = None) -> CompressionResult:
+    """Bond the packing, compress it to failure, return the curve and summary.
+    The stress is the mean platen reaction over pi D^2 / 4, with D the nominal
+    diameter when given, else the packing's own (twice the largest distance of a
+    particle's surface from the axis)."""
+    t0 = time.perf_counter()
+    zb, zt = packing.bounds_z()
+    height = zt - zb
+    if diameter is None:
+        rho = np.hypot(packing.x[:, 0], packing.x[:, 1])
+        diameter = 2.0 * float(np.max(rho + packing.radius))
+    area = math.pi * diameter ** 2 / 4.0
+    bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
+    sim = Simulation(packing.x, packing.radius, packing.phase, bonds, params,
+                     platens=Platens(zb, zt, speed=0.0, end_friction=loading.end_friction),
+                     threads=threads)
+    c_p = p_wave_speed(sim)
+    t_peak = loading.transits_to_peak * height / c_p
+    sim.platen_speed = 0.5 * loading.expected_peak_strain * height / t_peak
+    steps_to_peak = t_peak / sim.dt
+    interval = max(1, int(round(steps_to_peak / loading.samples_to_peak)))
+    curve = Curve()
+    peak = 0.0
+    last_report = time.perf_counter()
+    while True:
+        sim.run(interval)
+        bottom, top = sim.platen_reactions
+        strain = (height - sim.platen_gap) / height
+        stress = 0.5 * (bottom + top) / area / 1e6
+        counts = sim.broken_count()
+        curve.step.append(sim.step_count)
+        curve.strain.append(strain)
+        curve.stress_mpa.append(stress)
+        curve.top_force_n.append(top)
+        curve.bottom_force_n.append(bottom)
+        curve.broken_bonds.append([counts[c] for c in BROKEN_COLUMNS])
+        curve.kinetic_energy_j.append(sim.kinetic_energy())
+        peak = max(peak, stress)
+        if progress and time.perf_counter() - last_report > 2.0:
+            last_report = time.perf_counter()
+            # a run usually ends near 1.6 times the expected peak strain
+            elapsed = last_report - t0
+            left = elapsed * max(0.0, 1.6 * loading.expected_peak_strain / max(strain, 1e-12) - 1)
+            print(f"\r  step {sim.step_count}  strain {strain:.5f}  stress {stress:7.2f} MPa  "
+                  f"broken {sum(counts.values())}  about {left:.0f} s left   ", end="",
+                  file=sys.stderr, flush=True)
+        if peak > 0 and stress < loading.stop_fraction * peak and strain > curve.strain[
+                int(np.argmax(curve.stress_mpa))]:
+            stop = "post-peak"
+            break
+        if strain >= loading.strain_limit:
+            stop = "strain limit"
+            break
+    if progress:
+        print(file=sys.stderr)
+    arrays = curve.arrays()
+    f_c, eps_c, modulus = peak_and_modulus(arrays["strain"], arrays["stress_mpa"])
+    k = int(np.argmax(arrays["stress_mpa"]))
+    pre = slice(0, k + 1)
+    mismatch = float(np.max(np.abs(arrays["top_force_n"][pre] - arrays["bottom_force_n"][pre]))
+                     / (f_c * 1e6 * area)) if f_c > 0 else math.nan
+    log = sim.break_log()
+    attrs = {
+        "peak_stress_mpa": f_c, "peak_strain": eps_c, "modulus_gpa": modulus / 1e3,
+        "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
+        "wall_s": time.perf_counter() - t0, "dt_s": sim.dt, "diameter_mm": diameter * 1e3,
+        "height_mm": height * 1e3, "p_wave_speed_m_s": c_p,
+        "platen_speed_m_s": sim.platen_speed, "output_interval_steps": interval,
+        "reaction_mismatch_before_peak": mismatch, "stop_reason": stop,
+    }
+    breaks = {"step": log.step, "position_m": log.position, "family": log.family,
+              "mode": log.mode}
+    return CompressionResult(arrays, breaks, attrs)

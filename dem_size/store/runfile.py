@@ -1,0 +1,69 @@
+"""One run's HDF5 file: the curve, the break records and the summary attributes.
+
+Written to a temporary name in the same folder and renamed into place, so a run
+killed while writing leaves no half-written result under the final name.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .. import MODEL_VERSION, __version__
+from ..experiment.compression import BROKEN_COLUMNS, CompressionResult
+
+
+class ResultError(RuntimeError):
+    """A result that must not be written (non-finite numbers)."""
+
+
+def write_run(path: str | Path, result: CompressionResult, config_yaml: str, seed: int) -> Path:
+    path = Path(path)
+    for name, arr in result.curve.items():
+        if not np.all(np.isfinite(arr)):
+            raise ResultError(f"{path}: dataset '{name}' has non-finite values; nothing written")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with h5py.File(tmp, "w") as f:
+            for name, arr in result.curve.items():
+                f.create_dataset(name, data=arr)
+            f["broken_bonds"].attrs["columns"] = ",".join(BROKEN_COLUMNS)
+            g = f.create_group("breaks")
+            for name, arr in result.breaks.items():
+                g.create_dataset(name, data=arr)
+            g.attrs["mode_codes"] = "1 = tension, 2 = shear"
+            g.attrs["family_codes"] = "0 = mm, 1 = itz"
+            for k, v in result.attrs.items():
+                f.attrs[k] = v
+            f.attrs["config"] = config_yaml
+            f.attrs["seed"] = int(seed)
+            f.attrs["version"] = __version__
+            f.attrs["model_version"] = MODEL_VERSION
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def read_run(path: str | Path) -> dict:
+    """The datasets and attributes of a run file, as plain numpy arrays and values."""
+    with h5py.File(path, "r") as f:
+        out = {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+        out["breaks"] = {k: f["breaks"][k][()] for k in f["breaks"]}
+        out["attrs"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+    return out
+
+
+def summary_line(attrs: dict) -> str:
+    mod = attrs["modulus_gpa"]
+    mod_s = f"{mod:.1f} GPa" if math.isfinite(mod) else "n/a"
+    return (f"D {attrs['diameter_mm']:.1f} mm x H {attrs['height_mm']:.1f} mm: peak "
+            f"{attrs['peak_stress_mpa']:.2f} MPa at strain {attrs['peak_strain']:.5f}, "
+            f"modulus {mod_s}, {attrs['n_particles']} particles, {attrs['n_bonds']} bonds, "
+            f"{attrs['steps']} steps in {attrs['wall_s']:.1f} s (top/bottom mismatch "
+            f"{100 * attrs['reaction_mismatch_before_peak']:.1f} %)")

@@ -1,0 +1,115 @@
+"""One compression test: curve extraction, the run file, and `dem-size simulate`."""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from dem_size.cli import main
+from dem_size.config import Grading, load_material
+from dem_size.experiment.compression import Loading, peak_and_modulus, run_compression
+from dem_size.specimen.generate import pack_cylinder
+from dem_size.specimen.packing import write_packing_csv
+from dem_size.store.runfile import read_run
+
+SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
+                aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
+
+
+def test_peak_and_chord_modulus_of_a_synthetic_curve():
+    e = np.linspace(0, 0.004, 4001)
+    e_c, f_c, e0 = 0.002, 40.0, 30e3  # Popovics-like: linear to 40 %, then a smooth peak
+    s = np.where(e <= 0.6e-3, e0 * e, 0)
+    s = np.maximum(s, f_c * (1 - ((e - e_c) / e_c) ** 2) * (e > 0.6e-3))
+    peak, peak_strain, mod = peak_and_modulus(e, s)
+    assert peak == pytest.approx(f_c, rel=1e-6)
+    assert peak_strain == pytest.approx(e_c, abs=1e-6)
+    # ASTM C469 chord from 50e-6 to 0.4 f_c on the linear part: exactly e0
+    assert 0.4 * f_c / e0 < 0.6e-3
+    assert mod == pytest.approx(e0, rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    pk, _ = pack_cylinder(0.024, 0.024, SMALL, seed=5, threads=1)
+    path = tmp_path_factory.mktemp("sim") / "p.csv"
+    write_packing_csv(pk, path)
+    return path
+
+
+def run_cli(*args):
+    return CliRunner().invoke(main, ["simulate", *args])
+
+
+def test_simulate_writes_a_complete_run_file(small_run, tmp_path):
+    out = tmp_path / "run.h5"
+    res = run_cli("--packing", str(small_run), "--end-friction", "0.2", "--out", str(out),
+                  "--quiet", "--threads", "1", "--transits", "20")
+    assert res.exit_code == 0, res.output
+    assert "peak" in res.output
+    run = read_run(out)
+    a = run["attrs"]
+    for key in ("peak_stress_mpa", "peak_strain", "modulus_gpa", "n_particles", "n_bonds",
+                "steps", "wall_s", "dt_s", "config", "seed", "version"):
+        assert key in a
+    for key in ("strain", "stress_mpa", "top_force_n", "bottom_force_n", "broken_bonds",
+                "kinetic_energy_j"):
+        assert run[key].shape[0] == run["strain"].shape[0] > 10
+    # the summary is what the curve says
+    k = int(np.argmax(run["stress_mpa"]))
+    assert a["peak_stress_mpa"] == run["stress_mpa"][k] > 1.0
+    assert a["peak_strain"] == run["strain"][k]
+    # a peak and a softening branch down to the stop fraction
+    assert run["stress_mpa"][-1] < 0.5 * a["peak_stress_mpa"]
+    assert run["broken_bonds"][-1].sum() == run["breaks"]["step"].shape[0] > 0
+    assert yaml.safe_load(a["config"])["loading"]["end_friction"] == 0.2
+    assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_same_inputs_give_the_same_curve(small_run, tmp_path):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"r{k}.h5"
+        assert run_cli("--packing", str(small_run), "--out", str(out), "--quiet",
+                       "--threads", str(k + 1), "--transits", "10").exit_code == 0
+        outs.append(read_run(out))
+    np.testing.assert_array_equal(outs[0]["stress_mpa"], outs[1]["stress_mpa"])
+    np.testing.assert_array_equal(outs[0]["breaks"]["position_m"], outs[1]["breaks"]["position_m"])
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--diameter-mm", "-50", "--aspect-ratio", "2"], "--diameter-mm must be > 0"),
+    (["--diameter-mm", "50", "--aspect-ratio", "2", "--end-friction", "-1"], "--end-friction"),
+    (["--diameter-mm", "50", "--aspect-ratio", "2", "--set", "bonds.gama=1"], "bonds.gamma"),
+    (["--packing", "/nonexistent/p.csv"], "no such packing file"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, words):
+    out = tmp_path / "run.h5"
+    res = run_cli(*args, "--out", str(out), "--quiet")
+    assert res.exit_code == 2 and words in res.output
+    assert not out.exists()
+
+
+def test_unstable_time_step_is_an_error_not_a_result(small_run, tmp_path):
+    out = tmp_path / "run.h5"
+    # (dt_crit is conservative: this scene still runs at 3; 10 is far beyond)
+    res = run_cli("--packing", str(small_run), "--set", "numerics.dt_safety=10", "--out",
+                  str(out), "--quiet", "--threads", "1")
+    assert res.exit_code == 2 and "dt_safety" in res.output
+    assert not out.exists()
+
+
+def test_loading_rate_is_set_in_transits():
+    prm = load_material().model_parameters()
+    pk, _ = pack_cylinder(0.024, 0.024, SMALL, seed=5, threads=1)
+    fast = Loading(transits_to_peak=5.0, strain_limit=1e-4)
+    res = run_compression(pk, prm, fast, threads=1)
+    a = res.attrs
+    h = a["height_mm"] * 1e-3
+    # 2 v t_peak = eps_peak H with t_peak = transits H / c_p
+    assert 2 * a["platen_speed_m_s"] * 5.0 * h / a["p_wave_speed_m_s"] == pytest.approx(
+        fast.expected_peak_strain * h, rel=1e-9)
+    assert a["stop_reason"] == "strain limit"
+    assert math.isfinite(a["p_wave_speed_m_s"]) and a["p_wave_speed_m_s"] > 1000

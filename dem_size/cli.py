@@ -149,6 +149,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     try:
         mat = load_material(material_path, dict(parse_set(item) for item in overrides))
         prm = mat.model_parameters()
+        packing_report = {}
         if packing_path:
             packing = read_packing_csv(packing_path).sorted_spatially()
             source = str(packing_path)
@@ -157,6 +158,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
                                              threads=threads)
             source = record["file"]
+            packing_report = {f"packing_{k}": v for k, v in record["report"].items()}
     except (ConfigError, PackingError) as exc:
         fail(str(exc))
     loading = Loading(end_friction=mu, transits_to_peak=transits)
@@ -174,6 +176,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                           "expected_peak_strain": loading.expected_peak_strain,
                           "stop_fraction": loading.stop_fraction,
                           "strain_limit": loading.strain_limit}}
+    result.attrs.update(packing_report)
     try:
         write_run(out, result, yaml.safe_dump(config, sort_keys=False), seed)
     except ResultError as exc:

@@ -113,3 +113,21 @@ def test_loading_rate_is_set_in_transits():
         fast.expected_peak_strain * h, rel=1e-9)
     assert a["stop_reason"] == "strain limit"
     assert math.isfinite(a["p_wave_speed_m_s"]) and a["p_wave_speed_m_s"] > 1000
+
+
+def test_simulate_makes_and_caches_its_packing(tmp_path):
+    sets = ["--set", "grading.aggregate_diameters_mm=[3, 5]",
+            "--set", "grading.mortar_diameters_mm=[1.6, 2.4]"]
+    common = ["--diameter-mm", "24", "--aspect-ratio", "1", "--seed", "2", *sets,
+              "--cache-dir", str(tmp_path / "cache"), "--quiet", "--threads", "1",
+              "--transits", "10"]
+    assert run_cli(*common, "--out", str(tmp_path / "a.h5")).exit_code == 0
+    assert run_cli(*common, "--end-friction", "fixed", "--out", str(tmp_path / "b.h5")
+                   ).exit_code == 0
+    assert len(list((tmp_path / "cache").glob("*.csv"))) == 1  # one packing, two runs
+    a = read_run(tmp_path / "a.h5")["attrs"]
+    b = read_run(tmp_path / "b.h5")["attrs"]
+    assert a["n_particles"] == b["n_particles"] == a["packing_n_particles"]
+    assert a["packing_solid_fraction"] >= 0.6 and a["packing_mean_overlap_ratio"] < 0.005
+    assert yaml.safe_load(b["config"])["loading"]["end_friction"] == "fixed"
+    assert a["diameter_mm"] == 24.0

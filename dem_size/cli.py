@@ -89,6 +89,35 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
     click.echo(f"{out}: {describe(record['report'])}")
 
 
+@main.command()
+@click.argument("study_file", type=click.Path(dir_okay=False))
+def plan(study_file):
+    """List the runs a study expands into, with their estimated cost.
+
+    \b
+    Example:
+      dem-size plan studies/quick.yaml
+    """
+    from .config import ConfigError
+    from .config.study import estimated_cost, load_study
+
+    try:
+        study = load_study(study_file)
+    except ConfigError as exc:
+        fail(str(exc))
+    click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
+    click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
+               f"{'end_friction':>12} {'seed':>4} {'particles':>9} {'steps':>8}")
+    total = 0
+    for run in study.runs:
+        n, steps = estimated_cost(run, study.material)
+        total += n * steps
+        click.echo(f"{run.run_id(study.material):16}  {run.diameter_mm:11.1f} "
+                   f"{run.aspect_ratio:12.2f} {run.height_mm:9.1f} {str(run.end_friction):>12} "
+                   f"{run.seed:4d} {n:9d} {steps:8d}")
+    click.echo(f"about {total / 1e9:.2f} G particle-steps in all")
+
+
 def parse_end_friction(text: str) -> float:
     """A number >= 0, or 'fixed' (no slip) for infinite friction."""
     if str(text).strip().lower() == "fixed":

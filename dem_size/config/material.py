@@ -164,15 +164,21 @@ def apply_overrides(data: dict, overrides: dict[str, Any], source: str) -> dict:
     return out
 
 
+def check_section(value: Any, tree: dict, dotted: str, source: str, valid: list[str]) -> None:
+    """``value`` must be a mapping whose keys are all in ``tree``; an unknown key
+    is named with the nearest of ``valid``."""
+    if not isinstance(value, dict):
+        what = f"'{dotted}' must be a section" if dotted else "the file must be a mapping"
+        raise ConfigError(f"{source}: {what} with the keys {', '.join(tree)}")
+    for k in value:
+        if k not in tree:
+            key = f"{dotted}.{k}" if dotted else str(k)
+            raise ConfigError(unknown_key_message(source, key, valid))
+
+
 def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) -> None:
     if isinstance(schema, dict):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{source}: '{dotted}' must be a section with the keys "
-                              f"{', '.join(schema)}")
-        for k in value:
-            if k not in schema:
-                key = f"{dotted}.{k}" if dotted else str(k)
-                raise ConfigError(unknown_key_message(source, key, valid))
+        check_section(value, schema, dotted, source, valid)
         for k, sub in schema.items():
             key = f"{dotted}.{k}" if dotted else k
             if k not in value:

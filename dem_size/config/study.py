@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import MODEL_VERSION
-from .material import ConfigError, Material, load_material, read_yaml, unknown_key_message
+from .material import ConfigError, Material, check_section, load_material, read_yaml
 
 STUDY_KEYS = {
     "name": None,
@@ -101,21 +101,11 @@ def load_study(path: str | Path) -> Study:
     path = Path(path)
     data = read_yaml(path)
     source = str(path)
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a study file is a mapping with the keys "
-                          f"{', '.join(STUDY_KEYS)}")
     valid = _flat_keys(STUDY_KEYS)
-    for k, v in data.items():
-        if k not in STUDY_KEYS:
-            raise ConfigError(unknown_key_message(source, str(k), valid))
-        sub = STUDY_KEYS[k]
-        if isinstance(sub, dict):
-            if not isinstance(v, dict):
-                raise ConfigError(f"{source}: '{k}' must be a section with the keys "
-                                  f"{', '.join(sub)}")
-            for kk in v:
-                if kk not in sub:
-                    raise ConfigError(unknown_key_message(source, f"{k}.{kk}", valid))
+    check_section(data, STUDY_KEYS, "", source, valid)
+    for k, sub in STUDY_KEYS.items():
+        if isinstance(sub, dict) and k in data:
+            check_section(data[k], sub, k, source, valid)
     for dotted in REQUIRED:
         node = data
         for part in dotted.split("."):

@@ -32,6 +32,8 @@ class Loading:
     stop_fraction: the run ends after the peak once the stress is below this
         fraction of the peak; ``strain_limit`` ends it in any case.
     samples_to_peak: measurements up to the expected peak (sets the interval).
+    ramp_transits: the platens speed up linearly over this many transits (at most
+        a quarter of the time to the peak), so that the start rings no wave.
     """
 
     end_friction: float = 0.2
@@ -40,6 +42,7 @@ class Loading:
     stop_fraction: float = 0.5
     strain_limit: float = 0.01
     samples_to_peak: int = 200
+    ramp_transits: float = 3.0
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -137,13 +140,19 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
                      threads=threads)
     c_p = p_wave_speed(sim)
     t_peak = loading.transits_to_peak * height / c_p
-    sim.platen_speed = 0.5 * loading.expected_peak_strain * height / t_peak
+    speed = 0.5 * loading.expected_peak_strain * height / t_peak
+    # the platens reach their speed smoothly over the first transits, so that
+    # the start sends no stress wave ringing through the specimen
+    t_ramp = min(loading.ramp_transits * height / c_p, 0.25 * t_peak)
     steps_to_peak = t_peak / sim.dt
     interval = max(1, int(round(steps_to_peak / loading.samples_to_peak)))
     curve = Curve()
     peak = 0.0
     last_report = time.perf_counter()
     while True:
+        t = sim.step_count * sim.dt
+        sim.platen_speed = speed * (min(1.0, (t + 0.5 * interval * sim.dt) / t_ramp)
+                                    if t_ramp > 0 else 1.0)
         sim.run(interval)
         bottom, top = sim.platen_reactions
         strain = (height - sim.platen_gap) / height
@@ -186,7 +195,7 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
         "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
         "wall_s": time.perf_counter() - t0, "dt_s": sim.dt, "diameter_mm": diameter * 1e3,
         "height_mm": height * 1e3, "p_wave_speed_m_s": c_p,
-        "platen_speed_m_s": sim.platen_speed, "output_interval_steps": interval,
+        "platen_speed_m_s": speed, "output_interval_steps": interval,
         "reaction_mismatch_before_peak": mismatch, "stop_reason": stop,
     }
     breaks = {"step": log.step, "position_m": log.position, "family": log.family,

@@ -74,10 +74,15 @@ class Simulation:
         the damped force [N] / torque [N m] of the last step.
     x0: (N, 3) positions when the bonds were created; theta counts from then.
     radius, inv_mass, inv_inertia: (N,) float64; phase: (N,) int8.
-    bond_*: per-bond state (see `BondSet`), plus kappa (B,) the largest
-        equivalent opening reached [m], state (B,) int8, us (B, 3) the contact
-        history of broken bonds, and the per-bond force/torque outputs.
-    pair_*: the neighbour list (candidate contacts of unbonded pairs).
+    bonds: the `BondSet` (i, j sorted; l0 and rb are views of bond_geom).
+    bond_geom: (B, 8) each bond's constants (kernels.GEOM_*: d_ij(0), L0, rho_i,
+        k_n, Rb, onset opening); once a bond breaks, its d_ij(0) columns hold the
+        tangential history of the contact it has become.
+    bond_kappa: (B,) the largest equivalent opening reached [m]; bond_state: (B,)
+        int8 (kernels.BOND_*).
+    pair_*: the neighbour list (candidate contacts of unbonded pairs), grouped by
+        the first particle, with its tangential histories pair_us (P, 3).
+    chunk_*: the fixed chunks of the force sums and their buffer (see kernels).
     """
 
     def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,
@@ -95,7 +100,7 @@ class Simulation:
         n = x.shape[0]
         self.n = n
         self.x = np.ascontiguousarray(x, dtype=np.float64).copy()
-        self.radius = np.ascontiguousarray(radius, dtype=np.float64)
+        self.radius = np.array(radius, dtype=np.float64)  # own copy: packing grows it
         self.phase = np.ascontiguousarray(phase, dtype=np.int8)
         mass = 4.0 / 3.0 * math.pi * self.radius ** 3 * params.phase_density()[self.phase]
         self.mass = mass

@@ -95,12 +95,13 @@ def _leaf_keys(schema: dict, prefix: str = "") -> list[str]:
     return keys
 
 
-def _all_keys(schema: dict, prefix: str = "") -> list[str]:
+def all_keys(schema: dict, prefix: str = "") -> list[str]:
+    """Every dotted key of a nested schema, sections included."""
     keys = []
     for k, v in schema.items():
         keys.append(f"{prefix}{k}")
         if isinstance(v, dict):
-            keys.extend(_all_keys(v, f"{prefix}{k}."))
+            keys.extend(all_keys(v, f"{prefix}{k}."))
     return keys
 
 
@@ -201,7 +202,7 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 
 def validate(data: Any, source: str) -> dict:
     """Check a whole material against the schema; returns it unchanged."""
-    _check(data, SCHEMA, "", source, _all_keys(SCHEMA))
+    _check(data, SCHEMA, "", source, all_keys(SCHEMA))
     return data
 
 

@@ -17,8 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import MODEL_VERSION
-from .material import ConfigError, Material, check_section, load_material, read_yaml
+from ..specimen.generate import SOLID_FRACTION, fuller_diameters, uniform_diameters
+from .material import (ConfigError, Material, all_keys, check_section, load_material,
+                       read_yaml)
 
 STUDY_KEYS = {
     "name": None,
@@ -68,15 +72,6 @@ class Study:
     runs: tuple[RunSpec, ...]
 
 
-def _flat_keys(tree: dict, prefix: str = "") -> list[str]:
-    out = []
-    for k, v in tree.items():
-        out.append(prefix + k)
-        if isinstance(v, dict):
-            out.extend(_flat_keys(v, prefix + k + "."))
-    return out
-
-
 def _number_list(value: Any, key: str, source: str, rule, words: str,
                  allow: tuple = ()) -> list:
     items = value if isinstance(value, list) else [value]
@@ -101,7 +96,7 @@ def load_study(path: str | Path) -> Study:
     path = Path(path)
     data = read_yaml(path)
     source = str(path)
-    valid = _flat_keys(STUDY_KEYS)
+    valid = all_keys(STUDY_KEYS)
     check_section(data, STUDY_KEYS, "", source, valid)
     for k, sub in STUDY_KEYS.items():
         if isinstance(sub, dict) and k in data:
@@ -155,9 +150,6 @@ def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     loading rate (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean mortar
     diameter d, and dt ~ dt_safety sqrt(m / 12 k)) up to 1.6 times the peak strain."""
     g = material.grading()
-    from ..specimen.generate import SOLID_FRACTION, fuller_diameters, uniform_diameters
-    import numpy as np
-
     rng = np.random.default_rng(0)
     d_agg = fuller_diameters(rng, *g.aggregate_diameters, g.fuller_exponent, 1e-4)
     d_mor = uniform_diameters(rng, *g.mortar_diameters, 1e-4)

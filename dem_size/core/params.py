@@ -23,7 +23,7 @@ FAMILY_ITZ = 1  # mortar-aggregate bonds: the interfacial transition zone
 FAMILY_NAMES = ("mm", "itz")
 
 
-def _require(ok: bool, key: str, value, rule: str) -> None:
+def require(ok: bool, key: str, value, rule: str) -> None:
     if not ok:
         raise ValueError(f"{key} must be {rule}, got {value!r}")
 
@@ -39,9 +39,9 @@ class Phase:
     friction: float
 
     def __post_init__(self):
-        _require(self.density > 0, "density", self.density, "> 0")
-        _require(self.contact_modulus > 0, "contact_modulus", self.contact_modulus, "> 0")
-        _require(self.friction >= 0, "friction", self.friction, ">= 0")
+        require(self.density > 0, "density", self.density, "> 0")
+        require(self.contact_modulus > 0, "contact_modulus", self.contact_modulus, "> 0")
+        require(self.friction >= 0, "friction", self.friction, ">= 0")
 
 
 @dataclass(frozen=True)
@@ -66,14 +66,14 @@ class BondFamily:
     moment_factor: float = 1.0
 
     def __post_init__(self):
-        _require(self.modulus > 0, "modulus", self.modulus, "> 0")
-        _require(self.shear_ratio > 0, "shear_ratio", self.shear_ratio, "> 0")
-        _require(self.tensile_strength > 0, "tensile_strength", self.tensile_strength, "> 0")
-        _require(self.cohesion > 0, "cohesion", self.cohesion, "> 0")
-        _require(0 <= self.friction_angle_deg < 90, "friction_angle_deg",
+        require(self.modulus > 0, "modulus", self.modulus, "> 0")
+        require(self.shear_ratio > 0, "shear_ratio", self.shear_ratio, "> 0")
+        require(self.tensile_strength > 0, "tensile_strength", self.tensile_strength, "> 0")
+        require(self.cohesion > 0, "cohesion", self.cohesion, "> 0")
+        require(0 <= self.friction_angle_deg < 90, "friction_angle_deg",
                  self.friction_angle_deg, "in [0, 90)")
-        _require(self.softening_ratio >= 0, "softening_ratio", self.softening_ratio, ">= 0")
-        _require(0 <= self.moment_factor <= 1, "moment_factor", self.moment_factor, "in [0, 1]")
+        require(self.softening_ratio >= 0, "softening_ratio", self.softening_ratio, ">= 0")
+        require(0 <= self.moment_factor <= 1, "moment_factor", self.moment_factor, "in [0, 1]")
 
     def row(self) -> np.ndarray:
         r = np.empty(kernels.N_FAMILY_COLUMNS)
@@ -127,14 +127,14 @@ class ModelParameters:
         if len(self.phases) != 2 or len(self.families) != 2:
             raise ValueError("the model has two phases (mortar, aggregate) and two bond "
                              "families (mm, itz)")
-        _require(self.gamma > 0, "gamma", self.gamma, "> 0 (Eq. 1)")
-        _require(self.contact_shear_ratio >= 0, "contact_shear_ratio",
+        require(self.gamma > 0, "gamma", self.gamma, "> 0 (Eq. 1)")
+        require(self.contact_shear_ratio >= 0, "contact_shear_ratio",
                  self.contact_shear_ratio, ">= 0")
-        _require(0 <= self.local_damping < 1, "local_damping", self.local_damping, "in [0, 1)")
-        _require(self.dt_safety > 0, "dt_safety", self.dt_safety, "> 0")
-        _require(self.rotational_stiffness_factor >= 0, "rotational_stiffness_factor",
+        require(0 <= self.local_damping < 1, "local_damping", self.local_damping, "in [0, 1)")
+        require(self.dt_safety > 0, "dt_safety", self.dt_safety, "> 0")
+        require(self.rotational_stiffness_factor >= 0, "rotational_stiffness_factor",
                  self.rotational_stiffness_factor, ">= 0")
-        _require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
+        require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
 
     def family_table(self) -> np.ndarray:
         return np.ascontiguousarray(np.vstack([f.row() for f in self.families]))

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import Platens, Simulation, create_bonds, kernels
-from ..core.params import FAMILY_NAMES, ModelParameters
+from ..core.params import FAMILY_NAMES, ModelParameters, require
 from ..specimen.packing import Packing
 
 
@@ -46,12 +46,10 @@ class Loading:
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not 0 < self.stop_fraction < 1:
-            raise ValueError(f"stop_fraction must be in (0, 1), got {self.stop_fraction}")
-        if not self.end_friction >= 0:
-            raise ValueError(f"end_friction must be >= 0 or 'fixed', got {self.end_friction}")
+            require(getattr(self, name) > 0, name, getattr(self, name), "> 0")
+        require(0 < self.stop_fraction < 1, "stop_fraction", self.stop_fraction, "in (0, 1)")
+        require(self.end_friction >= 0, "end_friction", self.end_friction, ">= 0 or 'fixed'")
+        require(self.ramp_transits >= 0, "ramp_transits", self.ramp_transits, ">= 0")
 
 
 def p_wave_speed(sim: Simulation) -> float:

@@ -1,6 +1,7 @@
 # A small study: two diameters, two aspect ratios, lubricated and unlubricated
-# platens, one packing each. Runs with `dem-size run studies/quick.yaml` (issue 4);
-# `dem-size plan studies/quick.yaml` lists its runs and their cost now.
+# platens, one packing each (8 runs). `dem-size plan studies/quick.yaml` lists
+# them and their cost; `dem-size run studies/quick.yaml` runs them into
+# results/quick/.
 name: quick
 material: ../configs/concrete.yaml    # relative to this file
 overrides:                            # any material key, dotted

@@ -33,6 +33,8 @@ STUDY_KEYS = {
     "replicates": None,
     "first_seed": None,
 }
+# the smallest specimen dimension, in largest-aggregate diameters
+MIN_SIZE_PER_AGGREGATE = 2
 REQUIRED = ("name", "specimen.diameter_mm", "specimen.aspect_ratio", "loading.end_friction")
 
 
@@ -138,6 +140,16 @@ def load_study(path: str | Path) -> Study:
             raise ConfigError(f"{source}: 'material' must be a path, got {material_path!r}")
         material_path = (path.parent / material_path).resolve()
     material = load_material(material_path, overrides, override_source=f"{source} overrides")
+    d_max = material.grading().aggregate_diameters[1] * 1e3
+    for d in diameters:
+        for a in ratios:
+            for key, size in (("specimen.diameter_mm", d), ("specimen.aspect_ratio", d * a)):
+                if size < MIN_SIZE_PER_AGGREGATE * d_max:
+                    what = "diameter" if key.endswith("mm") else f"height (aspect ratio {a:g})"
+                    raise ConfigError(
+                        f"{source}: '{key}': a specimen {what} of {size:g} mm is less than "
+                        f"{MIN_SIZE_PER_AGGREGATE} times the largest aggregate ({d_max:g} mm); "
+                        "it would hold too few particles to be a specimen")
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0])
                  for d, a, f, r in itertools.product(diameters, ratios, frictions,
                                                      range(replicates)))

@@ -3,6 +3,7 @@ version) and reused by every run that shares them."""
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -27,27 +28,39 @@ def packing_key(diameter: float, height: float, grading: Grading, seed: int) -> 
             "generator_version": GENERATOR_VERSION}
 
 
+def cache_paths(key: dict, cache_dir: Path | None = None) -> tuple[Path, Path]:
+    """The packing CSV and its JSON record in the cache, for a `packing_key`."""
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    return folder / f"{digest}.csv", folder / f"{digest}.json"
+
+
 def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
                    cache_dir: Path | None = None, threads: int | None = None
                    ) -> tuple[Packing, dict]:
     """The packing for these inputs, from the cache or made (and stored) now.
     Returns it with its record: the key, the report, and the file it is in."""
     key = packing_key(diameter, height, grading, seed)
-    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    csv, meta = folder / f"{digest}.csv", folder / f"{digest}.json"
-    if csv.exists() and meta.exists():
-        record = json.loads(meta.read_text())
-        if record.get("key") == key:
-            return read_packing_csv(csv), record
-    packing, report = pack_cylinder(diameter, height, grading, seed, threads=threads)
+    csv, meta = cache_paths(key, cache_dir)
+    folder = csv.parent
     folder.mkdir(parents=True, exist_ok=True)
-    write_packing_csv(packing, csv)
-    record = {"key": key, "report": asdict(report), "file": str(csv)}
-    tmp = meta.with_name(meta.name + ".tmp")
-    tmp.write_text(json.dumps(record, indent=1))
-    tmp.replace(meta)  # the record appears last: a half-made entry is never used
-    return packing, record
+    # runs of a study that share a packing (they differ only in their loading) run
+    # at the same time: the first makes it while the others wait on its lock
+    with open(csv.with_suffix(".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if csv.exists() and meta.exists():
+            record = json.loads(meta.read_text())
+            if record.get("key") == key:
+                return read_packing_csv(csv), record
+        packing, report = pack_cylinder(diameter, height, grading, seed, threads=threads)
+        tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")
+        write_packing_csv(packing, tmp)
+        tmp.replace(csv)
+        record = {"key": key, "report": asdict(report), "file": str(csv)}
+        tmp = meta.with_name(f".{meta.name}.tmp-{os.getpid()}")
+        tmp.write_text(json.dumps(record, indent=1))
+        tmp.replace(meta)  # the record appears last: a half-made entry is never used
+        return packing, record
 
 
 def describe(report: PackingReport | dict) -> str:

@@ -1,0 +1,127 @@
+"""One run of a study as a worker executes it: the packing (from the cache), the
+compression test, and the configuration its run file records.
+
+Workers only compute. The process that holds the study's lock writes every file
+of the results folder, so a folder has one writer, whichever scheduler (a local
+process pool or a Dask cluster, possibly on other machines) ran the runs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+import traceback
+from dataclasses import dataclass
+
+import yaml
+
+from ..config.material import Material
+from ..config.study import RunSpec
+from ..core import InstabilityError
+from ..experiment.compression import CompressionResult, Loading, run_compression
+from ..specimen.cache import cached_packing
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """What a worker needs to execute one run (picklable)."""
+
+    run_id: str
+    spec: RunSpec
+    material: Material
+    threads: int = 1
+    cache_dir: str | None = None
+
+
+@dataclass
+class RunOutcome:
+    """A finished run: its result, or the error that stopped it."""
+
+    run_id: str
+    result: CompressionResult | None
+    config_yaml: str
+    error: str = ""      # one line; empty when the run succeeded
+    detail: str = ""     # the traceback, for the log
+    wall_s: float = 0.0
+    worker: str = ""     # host:pid
+
+    @property
+    def ok(self) -> bool:
+        return self.result is not None
+
+
+def friction_value(end_friction: float | str) -> float:
+    """A study's end friction (a number, or 'fixed') as the core takes it."""
+    return math.inf if end_friction == "fixed" else float(end_friction)
+
+
+def friction_label(mu: float) -> float | str:
+    return "fixed" if math.isinf(mu) else mu
+
+
+def run_config(material: Material, specimen: dict, loading: Loading, **extra) -> str:
+    """The YAML a run file keeps: the resolved material and how the run was made."""
+    config = {"material": material.data, "material_file": material.source,
+              "specimen": specimen,
+              "loading": {"end_friction": friction_label(loading.end_friction),
+                          "transits_to_peak": loading.transits_to_peak,
+                          "expected_peak_strain": loading.expected_peak_strain,
+                          "stop_fraction": loading.stop_fraction,
+                          "strain_limit": loading.strain_limit},
+              **extra}
+    return yaml.safe_dump(config, sort_keys=False)
+
+
+def execute_run(task: RunTask) -> RunOutcome:
+    """Make (or reuse) the packing and compress it. Never raises for a failed run:
+    the error comes back in the outcome, so one bad run cannot stop a study."""
+    t0 = time.perf_counter()
+    spec = task.spec
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    loading = Loading(end_friction=friction_value(spec.end_friction),
+                      transits_to_peak=spec.transits_to_peak)
+    d = spec.diameter_mm * 1e-3
+    config = ""
+    try:
+        packing, record = cached_packing(d, spec.aspect_ratio * d, task.material.grading(),
+                                         spec.seed, task.cache_dir, threads=task.threads)
+        config = run_config(task.material,
+                            {"diameter_mm": spec.diameter_mm, "aspect_ratio": spec.aspect_ratio,
+                             "packing": record["file"], "seed": spec.seed},
+                            loading, run_id=task.run_id)
+        result = run_compression(packing, task.material.model_parameters(), loading,
+                                 threads=task.threads, diameter=d)
+    except InstabilityError as exc:
+        return RunOutcome(task.run_id, None, config, f"unstable: {exc}",
+                          traceback.format_exc(), time.perf_counter() - t0, worker)
+    except Exception as exc:  # noqa: BLE001 - any failure is recorded, the study goes on
+        return RunOutcome(task.run_id, None, config, f"{type(exc).__name__}: {exc}",
+                          traceback.format_exc(), time.perf_counter() - t0, worker)
+    result.attrs.update({f"packing_{k}": v for k, v in record["report"].items()})
+    result.attrs.update({"run_id": task.run_id, "aspect_ratio": spec.aspect_ratio,
+                         "end_friction": friction_label(loading.end_friction),
+                         "nominal_diameter_mm": spec.diameter_mm,
+                         "nominal_height_mm": spec.height_mm,
+                         "transits_to_peak": spec.transits_to_peak, "worker": worker})
+    wall = time.perf_counter() - t0
+    # wall_s: the whole run as the study sees it, packing included
+    result.attrs.update(compression_wall_s=result.attrs["wall_s"], wall_s=wall)
+    return RunOutcome(task.run_id, result, config, wall_s=wall, worker=worker)
+
+
+def warm_kernels() -> float:
+    """Compile (or load from Numba's cache) every kernel a run uses, by making and
+    compressing a specimen of a few dozen particles; returns the seconds it took.
+    Called in the parent before workers start, so they find the cache ready."""
+    from ..config.material import Grading
+    from ..core.params import ModelParameters
+    from ..specimen.generate import pack_cylinder
+
+    t0 = time.perf_counter()
+    grading = Grading((2.0e-3, 2.5e-3), 0.5, 0.3, (1.6e-3, 2.0e-3))
+    packing, _ = pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1)
+    run_compression(packing, ModelParameters(), Loading(transits_to_peak=2.0, strain_limit=3e-3),
+                    threads=1)
+    return time.perf_counter() - t0

@@ -1,0 +1,440 @@
+"""`dem-size run`: execute a study's runs and keep its results folder whole.
+
+The parent process holds the folder's lock and writes every file in it; workers
+(a local process pool, or Dask workers) only compute and send back results. A
+run counts as done when its run file exists: the file is written under a
+temporary name and renamed into place, so a study killed at any moment -- by
+SIGINT, SIGTERM or SIGKILL -- loses at most the runs still in flight and leaves
+no half-written file, and running it again does what is left.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import ctypes
+import dataclasses
+import json
+import logging
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..config.study import RunSpec, Study, estimated_cost
+from ..store.runfile import ResultError, write_run
+from .collect import (counts, failed_path, run_path, runs_dir, stray_runs, write_atomic,
+                      write_plan, write_summary)
+from .execute import RunOutcome, RunTask, execute_run, warm_kernels
+from .lock import StudyLock
+
+log = logging.getLogger("dem_size.run")
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_LOCKED = 0, 1, 2, 3
+# a run in flight when its worker process dies is tried again this many times
+# before it is recorded as failed (the death may have been another run's doing)
+WORKER_DEATH_RETRIES = 1
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM reached the study: stop, keep what is done."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.exit_code = 128 + signum
+
+
+@dataclass
+class RunOptions:
+    out: Path | None = None          # results folder (default results/<name>)
+    workers: int | None = None       # default: cores / threads_per_run
+    threads_per_run: int = 1
+    scheduler: str | None = None     # None: local process pool; 'local-dask'; tcp://HOST:PORT
+    retry_failed: bool = False
+    wait: bool = False               # wait for another run holding the folder
+    quiet: bool = False
+    progress: bool | None = None     # None: when stderr is a terminal and not quiet
+    cache_dir: str | None = None     # packing cache
+
+
+@dataclass
+class StudyOutcome:
+    results: Path
+    planned: int
+    skipped: int      # already done before this run
+    done: int         # done in this run
+    failed: int       # failed in this run
+    summary: dict     # counts of the whole folder: done / failed / missing
+    exit_code: int
+
+
+def cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def results_folder(study: Study, out: Path | None) -> Path:
+    return Path(out) if out is not None else Path("results") / study.name
+
+
+def plan_record(study: Study) -> dict:
+    """plan.json: the study's runs in order, what `collect` and `report` read."""
+    runs = []
+    for spec in study.runs:
+        n, steps = estimated_cost(spec, study.material)
+        runs.append({"run_id": spec.run_id(study.material), **dataclasses.asdict(spec),
+                     "height_mm": spec.height_mm, "estimated_particles": n,
+                     "estimated_steps": steps})
+    return {"study": study.name, "study_file": str(Path(study.path).resolve()),
+            "material_file": study.material.source, "material": study.material.data,
+            "runs": runs}
+
+
+# --- signals -------------------------------------------------------------------
+
+class _Signals:
+    """SIGINT and SIGTERM raise Interrupted in the parent, except while a file is
+    being put into place (`critical`), where they wait until it is."""
+
+    def __init__(self):
+        self.pending: int | None = None
+        self.depth = 0
+        self.saved = {}
+
+    def _handler(self, signum, frame):
+        if self.depth:
+            self.pending = signum
+        else:
+            raise Interrupted(signum)
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self.saved[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self.saved.items():
+            signal.signal(s, h)
+
+    @contextlib.contextmanager
+    def critical(self):
+        self.depth += 1
+        try:
+            yield
+        finally:
+            self.depth -= 1
+            if not self.depth and self.pending is not None:
+                signum, self.pending = self.pending, None
+                raise Interrupted(signum)
+
+
+def _worker_init(threads: int) -> None:
+    """In each pool worker: the parent alone answers Ctrl-C, the worker dies with
+    the parent (even when the parent is SIGKILLed), and Numba uses ``threads``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before prctl took effect
+            os._exit(1)
+    import numba
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+# --- the study -------------------------------------------------------------------
+
+class _Study:
+    """The parent's bookkeeping of one `dem-size run`."""
+
+    def __init__(self, study: Study, results: Path, options: RunOptions, signals: _Signals):
+        self.study, self.results, self.options, self.signals = study, results, options, signals
+        self.ids = {spec: spec.run_id(study.material) for spec in study.runs}
+        self.cost = {spec: (lambda n, s: n * s)(*estimated_cost(spec, study.material))
+                     for spec in study.runs}
+        self.n_done = self.n_failed = 0
+        self.cost_done = 0.0
+        self.running: set[RunSpec] = set()
+        self.t0 = time.perf_counter()
+        self.bar = None
+        self.total = 0
+        self.todo_cost = 0.0
+
+    # files
+    def to_do(self) -> tuple[list[RunSpec], int, int]:
+        """The runs to do now, and how many are done and failed from before."""
+        todo, done, failed = [], 0, 0
+        for spec in self.study.runs:
+            run_id = self.ids[spec]
+            if run_path(self.results, run_id).exists():
+                done += 1
+            elif failed_path(self.results, run_id).exists() and not self.options.retry_failed:
+                failed += 1
+            else:
+                todo.append(spec)
+        # the longest runs first, so that the last minutes are not one long run
+        todo.sort(key=lambda s: -self.cost[s])
+        return todo, done, failed
+
+    def record(self, spec: RunSpec, outcome: RunOutcome) -> None:
+        """Put a finished run's file in place and refresh the summary."""
+        run_id = self.ids[spec]
+        self.running.discard(spec)
+        error = outcome.error
+        with self.signals.critical():
+            if outcome.ok:
+                try:
+                    write_run(run_path(self.results, run_id), outcome.result, outcome.config_yaml,
+                              spec.seed)
+                except (ResultError, OSError) as exc:
+                    error = f"{type(exc).__name__}: {exc}"
+                else:
+                    failed_path(self.results, run_id).unlink(missing_ok=True)
+            if error:
+                record = {"run_id": run_id, "spec": {**dataclasses.asdict(spec),
+                                                     "height_mm": spec.height_mm},
+                          "error": error, "traceback": outcome.detail, "worker": outcome.worker,
+                          "wall_s": outcome.wall_s,
+                          "finished": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
+                write_atomic(failed_path(self.results, run_id), json.dumps(record, indent=1))
+            write_summary(self.results)
+        self.cost_done += self.cost[spec]
+        label = (f"D {spec.diameter_mm:g} mm, H/D {spec.aspect_ratio:g}, "
+                 f"friction {spec.end_friction}, seed {spec.seed}")
+        finished = self.n_done + self.n_failed + 1
+        if error:
+            self.n_failed += 1
+            log.error("run %s (%s) failed after %.1f s on %s: %s", run_id, label, outcome.wall_s,
+                      outcome.worker, error)
+            if outcome.detail:
+                log.debug("%s", outcome.detail)
+            self.say(f"[{finished}/{self.total}] FAILED {run_id} ({label}): {error}")
+        else:
+            self.n_done += 1
+            a = outcome.result.attrs
+            text = (f"peak {a['peak_stress_mpa']:.2f} MPa at strain {a['peak_strain']:.5f}, "
+                    f"modulus {a['modulus_gpa']:.1f} GPa, {a['n_particles']} particles, "
+                    f"{outcome.wall_s:.1f} s")
+            log.info("run %s (%s) done on %s: %s", run_id, label, outcome.worker, text)
+            self.say(f"[{finished}/{self.total}] done {run_id} ({label}): {text}")
+        self.update_bar()
+
+    # display
+    def say(self, text: str) -> None:
+        if self.options.quiet:
+            return
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def open_bar(self, total: int) -> None:
+        self.total = total
+        show = self.options.progress
+        if show is None:
+            show = not self.options.quiet and sys.stderr.isatty()
+        if show and total:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True,
+                            bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} runs [{elapsed}{postfix}]")
+            self.update_bar(count=False)
+
+    def update_bar(self, count: bool = True) -> None:
+        if self.bar is None:
+            return
+        if count:
+            self.bar.update(1)
+        elapsed = time.perf_counter() - self.t0
+        left_cost = self.cost_left()
+        if self.cost_done > 0:
+            left = f"{elapsed * left_cost / self.cost_done / 60:.0f} min left"
+        else:
+            left = "time left: after the first run"
+        self.bar.set_postfix_str(f"running {len(self.running)}, failed {self.n_failed}, {left}")
+
+    def cost_left(self) -> float:
+        return self.todo_cost - self.cost_done
+
+    def close_bar(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Stop a process pool now: cancel what has not started, kill the workers."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.kill()
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.join(timeout=5)
+
+
+def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
+    """A spawn-started process pool, kept ``workers`` runs in flight."""
+    context = multiprocessing.get_context("spawn")
+    queue = list(todo)
+    attempts = {spec: 0 for spec in todo}
+    while queue:
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                      initializer=_worker_init,
+                                      initargs=(state.options.threads_per_run,))
+        flying: dict[cf.Future, RunSpec] = {}
+        broken = False
+        try:
+            while queue or flying:
+                while queue and len(flying) < workers and not broken:
+                    spec = queue.pop(0)
+                    flying[pool.submit(execute_run, tasks[spec])] = spec
+                    state.running.add(spec)
+                state.update_bar(count=False)
+                finished, _ = cf.wait(flying, return_when=cf.FIRST_COMPLETED)
+                for future in finished:
+                    spec = flying.pop(future)
+                    try:
+                        outcome = future.result()
+                    except cf.process.BrokenProcessPool:
+                        broken = True
+                        attempts[spec] += 1
+                        state.running.discard(spec)
+                        if attempts[spec] > WORKER_DEATH_RETRIES:
+                            state.record(spec, RunOutcome(
+                                tasks[spec].run_id, None, "",
+                                "the worker process died during this run (out of memory, or "
+                                "killed)", "", 0.0, "?"))
+                        else:
+                            log.warning("run %s: its worker process died; trying it again",
+                                        tasks[spec].run_id)
+                            queue.insert(0, spec)
+                    else:
+                        state.record(spec, outcome)
+                if broken and not flying:
+                    break
+        except BaseException:
+            _terminate_pool(pool)
+            raise
+        pool.shutdown(wait=True)
+
+
+def _run_dask(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
+    """The same runs on a Dask cluster: an existing one (tcp://HOST:PORT) or a
+    LocalCluster of ``workers`` single-threaded processes."""
+    from distributed import Client, LocalCluster, as_completed
+
+    scheduler = state.options.scheduler
+    cluster = None
+    if scheduler == "local-dask":
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler, timeout="30s")
+    log.info("Dask scheduler %s", client.scheduler.address)
+    futures = {}
+    try:
+        for spec in todo:
+            future = client.submit(execute_run, tasks[spec], pure=False,
+                                   key=f"dem-size-run-{tasks[spec].run_id}-{os.getpid()}",
+                                   priority=int(state.cost[spec] // 1e6))
+            futures[future] = spec
+        state.running = set(todo[:workers])
+        for future in as_completed(list(futures)):
+            spec = futures[future]
+            try:
+                outcome = future.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
+                outcome = RunOutcome(tasks[spec].run_id, None, "",
+                                     f"{type(exc).__name__} on the Dask cluster: {exc}")
+            state.record(spec, outcome)
+            left = [s for f, s in futures.items() if not f.done()]
+            state.running = set(left[:workers])
+    finally:
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures))
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _log_to(results: Path) -> logging.Handler:
+    handler = logging.FileHandler(results / "run.log")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s",
+                                           "%Y-%m-%d %H:%M:%S"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler
+
+
+def run_study(study: Study, options: RunOptions) -> StudyOutcome:
+    """Run what is left of a study; see the module's docstring. Raises
+    FolderLocked when another process writes the folder (and not ``wait``),
+    Interrupted on SIGINT / SIGTERM (after the workers are stopped)."""
+    results = results_folder(study, options.out)
+    threads = max(1, int(options.threads_per_run))
+    runs_dir(results).mkdir(parents=True, exist_ok=True)
+    with _Signals() as signals, StudyLock(
+            results, options.wait,
+            on_wait=lambda who: None if options.quiet else print(
+                f"{results} is being written by {who}; waiting", file=sys.stderr)):
+        handler = _log_to(results)
+        try:
+            return _run_locked(study, results, options, threads, signals)
+        except Interrupted as exc:
+            log.warning("stopped by %s; completed runs are kept, run the same command to "
+                        "finish the rest", exc)
+            raise
+        finally:
+            log.removeHandler(handler)
+            handler.close()
+
+
+def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
+                signals: _Signals) -> StudyOutcome:
+    for stale in list(runs_dir(results).glob(".*.tmp-*")) + list(results.glob(".*.tmp-*")):
+        stale.unlink(missing_ok=True)  # left by a study killed while writing
+    write_plan(results, plan_record(study))
+    state = _Study(study, results, options, signals)
+    todo, done_before, failed_before = state.to_do()
+    skipped = done_before + failed_before
+    state.todo_cost = float(sum(state.cost[s] for s in todo))
+    workers = options.workers or max(1, cores() // threads)
+    workers = max(1, min(workers, len(todo) or 1))
+    where = options.scheduler or f"local pool of {workers} process(es)"
+    before = f"{done_before} done before" + (
+        f", {failed_before} failed before (--retry-failed runs them again)"
+        if failed_before else "")
+    log.info("study %s (%s): %d runs, %s, %d to run on %s, %d thread(s) per run", study.name,
+             study.path, len(study.runs), before, len(todo), where, threads)
+    for run_id in stray_runs(results):
+        log.info("run file %s is not in the plan (an earlier version of the study); kept, "
+                 "not summarised", run_id)
+    state.say(f"study '{study.name}': {len(study.runs)} runs, {before}, {len(todo)} to run"
+              + (f" on {where}" if todo else "") + f" -> {results}")
+    if todo:
+        tasks = {s: RunTask(state.ids[s], s, study.material, threads, options.cache_dir)
+                 for s in todo}
+        if not options.scheduler or options.scheduler == "local-dask":
+            seconds = warm_kernels()  # compile once; workers then load the cache
+            log.info("kernels ready in %.1f s", seconds)
+        state.open_bar(len(todo))
+        try:
+            if options.scheduler:
+                _run_dask(state, todo, tasks, workers)
+            else:
+                _run_local(state, todo, tasks, workers)
+        finally:
+            state.close_bar()
+    table = write_summary(results)
+    summary = counts(table)
+    code = EXIT_OK if summary["done"] == len(study.runs) else EXIT_FAILED
+    log.info("study %s: %d done, %d failed, %d missing -> %s", study.name, summary["done"],
+             summary["failed"], summary["missing"], results / "summary.csv")
+    return StudyOutcome(results, len(study.runs), skipped, state.n_done, state.n_failed,
+                        summary, code)

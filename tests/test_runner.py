@@ -134,18 +134,27 @@ def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path, cache):
     assert not list((out / "runs").glob("*.failed.json"))
 
 
-def test_dask_local_cluster_gives_the_same_numbers(tmp_path, cache):
-    pytest.importorskip("distributed")
+def test_dask_gives_the_same_numbers_as_the_pool(tmp_path, cache):
+    """--scheduler local-dask, and tcp://HOST:PORT of a running cluster."""
+    distributed = pytest.importorskip("distributed")
     path = write_study(tmp_path, frictions=(0.0, 0.2))
     pool = run_study(load_study(path), options(tmp_path / "pool", cache, workers=2))
-    dask = run_study(load_study(path), options(tmp_path / "dask", cache, workers=2,
-                                               scheduler="local-dask"))
-    assert pool.exit_code == dask.exit_code == EXIT_OK and dask.done == 2
-    a, b = collect(tmp_path / "pool"), collect(tmp_path / "dask")
-    assert a["run_id"].tolist() == b["run_id"].tolist()
-    for f in a["file"]:
-        ca, cb = read_run(tmp_path / "pool" / f), read_run(tmp_path / "dask" / f)
-        assert np.array_equal(ca["stress_mpa"], cb["stress_mpa"])
+    local = run_study(load_study(path), options(tmp_path / "local", cache, workers=2,
+                                                scheduler="local-dask"))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
+        remote = run_study(load_study(path), options(tmp_path / "remote", cache,
+                                                     scheduler=cluster.scheduler_address))
+    assert pool.exit_code == local.exit_code == remote.exit_code == EXIT_OK
+    assert local.done == remote.done == 2
+    a = collect(tmp_path / "pool")
+    for other in ("local", "remote"):
+        b = collect(tmp_path / other)
+        assert a["run_id"].tolist() == b["run_id"].tolist()
+        for f in a["file"]:
+            ca, cb = read_run(tmp_path / "pool" / f), read_run(tmp_path / other / f)
+            assert np.array_equal(ca["stress_mpa"], cb["stress_mpa"])
 
 
 def test_a_second_run_on_the_same_folder_refuses_or_waits(tmp_path, cache):
@@ -237,3 +246,12 @@ def test_a_killed_study_loses_no_run_and_resumes(tmp_path, cache, how):
     assert (table["status"] == "done").all() and len(table) == 4
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
     assert {f.name: f.stat().st_mtime_ns for f in kept} == stamps  # untouched
+
+
+def test_a_packing_is_the_same_whether_made_now_or_read_from_the_cache(tmp_path):
+    from dem_size.specimen.cache import cached_packing
+
+    grading = load_study(write_study(tmp_path)).material.grading()
+    made, _ = cached_packing(0.02, 0.02, grading, 0, tmp_path / "c", threads=1)
+    read, _ = cached_packing(0.02, 0.02, grading, 0, tmp_path / "c", threads=1)
+    assert np.array_equal(made.x, read.x) and np.array_equal(made.radius, read.radius)

@@ -60,7 +60,9 @@ def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
         tmp = meta.with_name(f".{meta.name}.tmp-{os.getpid()}")
         tmp.write_text(json.dumps(record, indent=1))
         tmp.replace(meta)  # the record appears last: a half-made entry is never used
-        return packing, record
+        # the file as stored (9 significant figures), not the packing in memory:
+        # the run that made the packing and every later run get the same numbers
+        return read_packing_csv(csv), record
 
 
 def describe(report: PackingReport | dict) -> str:

@@ -1,0 +1,264 @@
+"""Calibration: fit a material's micro-parameters to a concrete's measured
+compressive strength, modulus and peak strain with a few runs of one specimen.
+
+The procedure uses three scalings of the bonded-particle model, so that each
+target has one knob and the knobs interact little:
+
+- **modulus**: every stiffness (both bond families' `modulus_gpa`, both
+  phases' `contact_modulus_gpa`) times s_E stretches every force-displacement
+  law along its displacement axis. In a quasi-static test that makes the curve
+  sigma(eps s_E): the modulus scales with s_E, the peak stress stays and the
+  peak strain scales with 1 / s_E. A run is loaded at a rate set for an
+  expected peak strain, so a stiffer material reaches its peak in fewer wave
+  transits and departs from this (measured on a 584-particle specimen at 20
+  transits: s_E = 2 gave 1.65 times the modulus and 0.84 times the peak).
+- **strength**: both families' `tensile_strength_mpa` and `cohesion_mpa` times
+  s_S scale every bond's failure envelope; the peak stress scales with s_S
+  (nearly: the frictional contacts do not scale; s_S = 2 gave 1.93 times the
+  peak and 1.06 times the modulus).
+- **ductility**: the dimensionless peak strain r = eps_c E_c / f_c (1 for a
+  linear-brittle response, about 1.6 for concrete) does not change under the
+  two scalings above; it grows with the bonds' `softening_ratio` (both families,
+  times s_D). It is fitted by a secant on log r against log(1 + softening),
+  started with a slope of 1/2; where the secant shows that more softening no
+  longer makes the response more ductile, the softening stays at the most
+  ductile value tried (the peak-strain target is then out of this knob's reach,
+  and the report says so).
+
+Each step runs the specimen, then updates s_E by E_target / E, s_S by f_target
+/ f and s_D by the secant, until the three values are within their tolerances
+or the run budget is spent. The same inputs give the same steps and the same
+file: the packing is one (cached) packing, the runs are deterministic, and every
+value is rounded to four significant figures before it is run, so that the file
+written reproduces the last run exactly.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..config.material import ConfigError, Material, validate
+from .compression import Loading, run_compression
+
+MODULUS_KEYS = ("bonds.mm.modulus_gpa", "bonds.itz.modulus_gpa",
+                "phases.mortar.contact_modulus_gpa", "phases.aggregate.contact_modulus_gpa")
+STRENGTH_KEYS = ("bonds.mm.tensile_strength_mpa", "bonds.mm.cohesion_mpa",
+                 "bonds.itz.tensile_strength_mpa", "bonds.itz.cohesion_mpa")
+SOFTENING_KEYS = ("bonds.mm.softening_ratio", "bonds.itz.softening_ratio")
+FIRST_DUCTILITY_SLOPE = 0.5  # d log r / d log(1 + softening), until a secant is known
+MIN_DUCTILITY_SLOPE = 0.05   # below this, softening is left alone
+
+
+@dataclass(frozen=True)
+class Targets:
+    peak_stress_mpa: float
+    modulus_gpa: float
+    peak_strain: float | None = None
+    # relative tolerances
+    peak_stress_tol: float = 0.02
+    modulus_tol: float = 0.05
+    peak_strain_tol: float = 0.05
+
+    def errors(self, f: float, e: float, eps: float) -> dict[str, float]:
+        out = {"peak_stress": f / self.peak_stress_mpa - 1.0, "modulus": e / self.modulus_gpa - 1.0}
+        if self.peak_strain is not None:
+            out["peak_strain"] = eps / self.peak_strain - 1.0
+        return out
+
+    def met(self, f: float, e: float, eps: float) -> bool:
+        err = self.errors(f, e, eps)
+        tol = {"peak_stress": self.peak_stress_tol, "modulus": self.modulus_tol,
+               "peak_strain": self.peak_strain_tol}
+        return all(abs(v) <= tol[k] for k, v in err.items())
+
+
+@dataclass
+class CalibrationRun:
+    """One run of the calibration: the values it used and what it gave."""
+
+    run: int
+    values: dict[str, float]        # the calibrated keys as run
+    peak_stress_mpa: float
+    modulus_gpa: float
+    peak_strain: float
+    wall_s: float
+
+    @property
+    def ductility(self) -> float:
+        return self.peak_strain * self.modulus_gpa * 1e3 / self.peak_stress_mpa
+
+
+@dataclass
+class Calibration:
+    material: Material              # the material of the best run
+    runs: list[CalibrationRun] = field(default_factory=list)
+    converged: bool = False
+    best: int = 0                   # index into runs
+    notes: list[str] = field(default_factory=list)
+
+
+def _get(data: dict, dotted: str):
+    node = data
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def _set(data: dict, dotted: str, value) -> None:
+    *path, last = dotted.split(".")
+    node = data
+    for part in path:
+        node = node[part]
+    node[last] = value
+
+
+def round4(x: float) -> float:
+    return float(f"{x:.4g}")
+
+
+def scaled_material(base: Material, s_e: float, s_s: float, s_d: float | None) -> Material:
+    """The base material with its stiffnesses times s_e, strengths times s_s and
+    softening ratios times s_d (None: unchanged), each value to 4 figures."""
+    data = copy.deepcopy(base.data)
+    for keys, s in ((MODULUS_KEYS, s_e), (STRENGTH_KEYS, s_s), (SOFTENING_KEYS, s_d)):
+        if s is None:
+            continue
+        for k in keys:
+            _set(data, k, round4(_get(base.data, k) * s))
+    source = f"{base.source} (calibrating)"
+    return Material(validate(data, source), source)
+
+
+def _distance(targets: Targets, run: CalibrationRun) -> float:
+    return sum(abs(v) for v in targets.errors(run.peak_stress_mpa, run.modulus_gpa,
+                                              run.peak_strain).values())
+
+
+def calibrate(base: Material, targets: Targets, packing, diameter: float, end_friction: float,
+              transits_to_peak: float = 40.0, max_runs: int = 8, threads: int | None = None,
+              report=None) -> Calibration:
+    """Fit ``base`` to ``targets`` on one specimen (``packing``, nominal
+    ``diameter`` [m]); see the module's docstring. ``report(run)`` is called
+    after each run."""
+    if max_runs < 1:
+        raise ValueError("max_runs must be >= 1")
+    if targets.peak_strain is not None and not (
+            targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa > 1.0):
+        raise ConfigError("the target peak strain must exceed peak stress / modulus (the "
+                          "strain of a linear response up to the peak)")
+    s_e, s_s = 1.0, 1.0
+    s_d = 1.0 if targets.peak_strain is not None else None
+    soft0 = _get(base.data, SOFTENING_KEYS[0])
+    history: list[tuple[float, float]] = []  # (log(1 + softening), log ductility)
+    s_d_frozen = False
+    result = Calibration(base)
+    loading = Loading(end_friction=end_friction, transits_to_peak=transits_to_peak)
+    for k in range(max_runs):
+        material = scaled_material(base, s_e, s_s, s_d)
+        t0 = time.perf_counter()
+        out = run_compression(packing, material.model_parameters(), loading, threads=threads,
+                              diameter=diameter)
+        a = out.attrs
+        values = {key: _get(material.data, key)
+                  for key in MODULUS_KEYS + STRENGTH_KEYS + SOFTENING_KEYS}
+        run = CalibrationRun(k + 1, values, a["peak_stress_mpa"], a["modulus_gpa"],
+                             a["peak_strain"], time.perf_counter() - t0)
+        result.runs.append(run)
+        if report:
+            report(run)
+        if not all(math.isfinite(v) and v > 0 for v in (run.peak_stress_mpa, run.modulus_gpa,
+                                                       run.peak_strain)):
+            raise RuntimeError(f"calibration run {k + 1} gave no usable peak or modulus "
+                               f"({run.peak_stress_mpa}, {run.modulus_gpa}, {run.peak_strain})")
+        if _distance(targets, run) <= _distance(targets, result.runs[result.best]):
+            result.best, result.material = k, material
+        if targets.met(run.peak_stress_mpa, run.modulus_gpa, run.peak_strain):
+            result.converged = True
+            result.best, result.material = k, material
+            break
+        s_e *= targets.modulus_gpa / run.modulus_gpa
+        s_s *= targets.peak_stress_mpa / run.peak_stress_mpa
+        if s_d is not None and not s_d_frozen:
+            soft = _get(material.data, SOFTENING_KEYS[0])
+            history.append((math.log1p(soft), math.log(run.ductility)))
+            r_target = targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa
+            slope = FIRST_DUCTILITY_SLOPE
+            if len(history) >= 2 and history[-1][0] != history[-2][0]:
+                slope = (history[-1][1] - history[-2][1]) / (history[-1][0] - history[-2][0])
+            if slope < MIN_DUCTILITY_SLOPE:
+                # softening no longer buys ductility: keep the value closest to the target
+                best_soft = min(history, key=lambda h: abs(h[1] - math.log(r_target)))[0]
+                s_d = math.expm1(best_soft) / soft0 if soft0 > 0 else None
+                s_d_frozen = True
+                result.notes.append(
+                    f"after run {k + 1}: more softening no longer raises the peak strain "
+                    f"(d log r / d log(1 + softening) = {slope:.2f}); softening kept at "
+                    f"{math.expm1(best_soft):.4g}")
+            else:
+                step = (math.log(r_target) - history[-1][1]) / slope
+                step = max(-1.0, min(1.0, step))  # at most a factor e on 1 + softening a step
+                s_d = max(math.expm1(history[-1][0] + step), 0.0) / soft0 if soft0 > 0 else None
+    return result
+
+
+def write_calibrated(path: Path, base: Material, calibration: Calibration, targets: Targets,
+                     specimen: str) -> Path:
+    """Write the calibrated material: the base file with its comments, its keys
+    set to the calibrated values (ruamel.yaml keeps the layout), and a header
+    that records the targets, what the best run achieved and the runs taken."""
+    from ruamel.yaml import YAML
+
+    yaml = YAML()
+    yaml.preserve_quotes = True
+    base_path = Path(base.source)
+    if base_path.is_file():
+        with open(base_path) as f:
+            doc = yaml.load(f)
+    else:
+        doc = copy.deepcopy(base.data)
+    # the resolved base (overrides included), then the calibrated values
+    for group in calibration.material.data:
+        for key, value in _leaves(calibration.material.data[group], group):
+            _set_path(doc, key, value)
+    best = calibration.runs[calibration.best]
+    lines = [f"Calibrated by `dem-size calibrate` on {time.strftime('%Y-%m-%d')} against {specimen}:",
+             f"targets peak stress {targets.peak_stress_mpa:g} MPa, modulus "
+             f"{targets.modulus_gpa:g} GPa"
+             + (f", peak strain {targets.peak_strain:g}" if targets.peak_strain else "") + ";",
+             f"achieved {best.peak_stress_mpa:.2f} MPa, {best.modulus_gpa:.2f} GPa, peak strain "
+             f"{best.peak_strain:.5f} (run {best.run} of {len(calibration.runs)}"
+             + ("" if calibration.converged else ", NOT within the tolerances") + ").",
+             f"Calibrated from {base.source}.", *calibration.notes]
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w") as f:
+        f.write("".join(f"# {line}\n" for line in lines))
+        yaml.dump(doc, f)
+    tmp.replace(path)
+    return path
+
+
+def _leaves(node, prefix):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _leaves(v, f"{prefix}.{k}")
+    else:
+        yield prefix, node
+
+
+def _set_path(doc, dotted: str, value) -> None:
+    *path, last = dotted.split(".")
+    node = doc
+    for part in path:
+        node = node[part]
+    old = node.get(last)
+    if isinstance(value, list) and old is not None:
+        for i, v in enumerate(value):
+            if old[i] != v:
+                old[i] = v
+    elif old != value:
+        node[last] = value

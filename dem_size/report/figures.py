@@ -1,0 +1,243 @@
+"""The report's figures. Each function returns its Figure (drawn on an Agg canvas,
+never a window), so that tests can count what is in it; `save` writes a PNG.
+
+Styles are the same in every figure: colour by aspect ratio (or by end friction
+where aspect ratio is on the x axis), line style by end friction, marker by
+diameter.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
+
+from .table import REFERENCE_ASPECT_RATIO, friction_order
+
+LINESTYLES = ("-", "--", ":", "-.")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+MODE_COLOURS = {1: ("tension", "tab:blue"), 2: ("shear", "tab:red")}
+STRAIN_LABEL = "axial strain [‰]"   # strain is plotted in per mille (1e-3)
+STRESS_LABEL = "axial stress [MPa]"
+MEAN_POINTS = 200
+
+
+def new_figure(width: float = 6.4, height: float = 4.4, ncols: int = 1):
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, ncols)
+    return fig, axes
+
+
+def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
+    fig.savefig(path, dpi=dpi)
+    return Path(path)
+
+
+def friction_text(label: str) -> str:
+    return "fixed ends" if label == "fixed" else f"μ = {label}"
+
+
+class Styles:
+    """Colours, line styles and markers of the values of a group table."""
+
+    def __init__(self, groups: pd.DataFrame):
+        self.ratios = sorted(groups["aspect_ratio"].dropna().unique())
+        self.frictions = sorted(groups["end_friction"].unique(), key=friction_order)
+        self.diameters = sorted(groups["diameter_mm"].dropna().unique())
+        cycle = [f"C{i}" for i in range(10)]
+        self.ratio_colour = {a: cycle[i % 10] for i, a in enumerate(self.ratios)}
+        self.friction_colour = {f: cycle[i % 10] for i, f in enumerate(self.frictions)}
+        self.linestyle = {f: LINESTYLES[i % 4] for i, f in enumerate(self.frictions)}
+        self.marker = {d: MARKERS[i % len(MARKERS)] for i, d in enumerate(self.diameters)}
+        self.friction_marker = {f: MARKERS[i % len(MARKERS)] for i, f in enumerate(self.frictions)}
+
+    def ratio_handles(self, ratios=None):
+        return [Line2D([], [], color=self.ratio_colour[a], label=f"H/D = {a:g}")
+                for a in (self.ratios if ratios is None else ratios)]
+
+    def friction_handles(self, frictions=None, coloured=False, marked=False):
+        return [Line2D([], [], color=self.friction_colour[f] if coloured else "0.3",
+                       linestyle=self.linestyle[f], label=friction_text(f),
+                       marker=self.friction_marker[f] if marked else None)
+                for f in (self.frictions if frictions is None else frictions)]
+
+    def diameter_handles(self, diameters=None):
+        return [Line2D([], [], color="0.3", marker=self.marker[d], linestyle="none",
+                       label=f"D = {d:g} mm")
+                for d in (self.diameters if diameters is None else diameters)]
+
+
+def mean_curve(curves: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """The mean stress of replicate curves on a common strain grid, from 0 to the
+    smallest final strain (where every replicate has a value)."""
+    end = min(float(e[-1]) for e, _ in curves)
+    grid = np.linspace(0.0, end, MEAN_POINTS)
+    return grid, np.mean([np.interp(grid, e, s) for e, s in curves], axis=0)
+
+
+def stress_strain_figure(rows: pd.DataFrame, curves: dict, diameter: float,
+                         styles: Styles) -> Figure:
+    """Stress-strain curves of the done runs of one diameter: colour by aspect
+    ratio, line style by end friction, each replicate thin and the mean of a
+    group bold (a group of one run is drawn bold only). ``curves`` maps run_id
+    to (strain, stress_mpa)."""
+    fig, ax = new_figure()
+    done = rows[(rows["status"] == "done") & np.isclose(rows["diameter_mm"], diameter)]
+    ratios, frictions = set(), set()
+    for (a, f), g in done.groupby(["aspect_ratio", "end_friction"], sort=False):
+        members = [curves[r] for r in g["run_id"] if r in curves]
+        if not members:
+            continue
+        ratios.add(a)
+        frictions.add(f)
+        style = dict(color=styles.ratio_colour[a], linestyle=styles.linestyle[f])
+        if len(members) > 1:
+            for e, s in members:
+                ax.plot(1e3 * e, s, linewidth=0.7, alpha=0.6, **style)
+        e, s = mean_curve(members) if len(members) > 1 else members[0]
+        ax.plot(1e3 * e, s, linewidth=2.2, **style)
+    ax.set_xlabel(STRAIN_LABEL)
+    ax.set_ylabel(STRESS_LABEL)
+    ax.set_title(f"Stress-strain curves, D = {diameter:g} mm")
+    handles = (styles.ratio_handles(sorted(ratios))
+               + styles.friction_handles(sorted(frictions, key=friction_order))
+               + [Line2D([], [], color="0.3", linewidth=0.7, label="replicate"),
+                  Line2D([], [], color="0.3", linewidth=2.2, label="mean")])
+    ax.legend(handles=handles, fontsize="small")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    return fig
+
+
+def _errorbar_series(ax, groups: pd.DataFrame, x: str, y: str, series: tuple[str, str],
+                     style, scale: float = 1.0) -> None:
+    """One error-bar line per value pair of the two ``series`` columns, through
+    the groups with a finite mean, in order of ``x``."""
+    have = groups[np.isfinite(groups[f"{y}_mean"])]
+    for key, g in have.groupby(list(series), sort=False):
+        g = g.sort_values(x)
+        err = np.nan_to_num(g[f"{y}_std"].to_numpy(float)) * scale
+        ax.errorbar(g[x].to_numpy(float), g[f"{y}_mean"].to_numpy(float) * scale, yerr=err,
+                    capsize=3, **style(*key))
+
+
+def _by_ratio(groups, ax, y, styles, scale=1.0):
+    """Against aspect ratio: colour and line style by friction, marker by diameter."""
+    _errorbar_series(ax, groups, "aspect_ratio", y, ("end_friction", "diameter_mm"),
+                     lambda f, d: dict(color=styles.friction_colour[f],
+                                       linestyle=styles.linestyle[f], marker=styles.marker[d]),
+                     scale)
+    ax.set_xlabel("aspect ratio H/D [-]")
+    ax.legend(handles=styles.friction_handles(coloured=True) + styles.diameter_handles(),
+              fontsize="small")
+
+
+def _by_diameter(groups, ax, y, styles, scale=1.0):
+    """Against diameter: colour by aspect ratio, line style and marker by friction."""
+    _errorbar_series(ax, groups, "diameter_mm", y, ("aspect_ratio", "end_friction"),
+                     lambda a, f: dict(color=styles.ratio_colour[a],
+                                       linestyle=styles.linestyle[f],
+                                       marker=styles.friction_marker[f]),
+                     scale)
+    ax.set_xlabel("diameter D [mm]")
+    ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True),
+              fontsize="small")
+
+
+def peak_vs_aspect_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+    """Mean peak stress against aspect ratio, one line per end friction and
+    diameter (marker by diameter), error bars one standard deviation."""
+    fig, ax = new_figure()
+    _by_ratio(groups, ax, "peak_stress_mpa", styles)
+    ax.set_ylabel("peak stress [MPa]")
+    ax.set_title("Peak stress against aspect ratio")
+    return fig
+
+
+def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+    """Mean peak stress against diameter (the size effect), one line per aspect
+    ratio (and end friction, by line style and marker), error bars one standard
+    deviation."""
+    fig, ax = new_figure()
+    _by_diameter(groups, ax, "peak_stress_mpa", styles)
+    ax.set_ylabel("peak stress [MPa]")
+    ax.set_title("Peak stress against diameter (size effect)")
+    return fig
+
+
+def peak_strain_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+    """Mean strain at the peak against aspect ratio (left) and diameter (right)."""
+    fig, (left, right) = new_figure(11.0, 4.4, ncols=2)
+    _by_ratio(groups, left, "peak_strain", styles, scale=1e3)
+    _by_diameter(groups, right, "peak_strain", styles, scale=1e3)
+    for ax in (left, right):
+        ax.set_ylabel("strain at peak stress [‰]")
+    fig.suptitle("Strain at the peak")
+    return fig
+
+
+def normalised_strength_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+    """Mean peak stress over that of the aspect-ratio-2 group of the same
+    diameter and friction, against aspect ratio: the correction factors."""
+    fig, ax = new_figure()
+    have = groups[np.isfinite(groups["strength_ratio_to_ar2"])]
+    for (f, d), g in have.groupby(["end_friction", "diameter_mm"], sort=False):
+        g = g.sort_values("aspect_ratio")
+        ax.plot(g["aspect_ratio"], g["strength_ratio_to_ar2"], color=styles.friction_colour[f],
+                linestyle=styles.linestyle[f], marker=styles.marker[d])
+    ax.axhline(1.0, color="0.6", linewidth=0.8, zorder=0)
+    ax.axvline(REFERENCE_ASPECT_RATIO, color="0.6", linewidth=0.8, zorder=0)
+    ax.set_xlabel("aspect ratio H/D [-]")
+    ax.set_ylabel("peak stress / peak stress at H/D = 2 [-]")
+    ax.set_title("Strength relative to the H/D = 2 cylinder")
+    frictions = sorted(have["end_friction"].unique(), key=friction_order)
+    ax.legend(handles=styles.friction_handles(frictions, coloured=True)
+              + styles.diameter_handles(sorted(have["diameter_mm"].unique())), fontsize="small")
+    return fig
+
+
+def specimen_outline(run: dict) -> tuple[float, float, float, float]:
+    """(x_min, x_max, z_min, z_max) [m] of the specimen in side view: the extent
+    of the particles at bond creation, or the nominal cylinder on the z axis
+    (ends at 0 and H, as packings are made) for a file without particles."""
+    p = run.get("particles") or {}
+    if len(p.get("x0_m", ())):
+        x, r = p["x0_m"], p["radius_m"]
+        return (float((x[:, 0] - r).min()), float((x[:, 0] + r).max()),
+                float((x[:, 2] - r).min()), float((x[:, 2] + r).max()))
+    d, h = 1e-3 * run["attrs"]["diameter_mm"], 1e-3 * run["attrs"]["height_mm"]
+    return -d / 2, d / 2, 0.0, h
+
+
+def crack_pattern_figure(run: dict, title: str = "") -> Figure:
+    """The broken bonds of a run in side view (x-z, every break projected onto
+    the plane through the axis), at their contact points, coloured by failure
+    mode, inside the specimen outline. One point collection per mode."""
+    x0, x1, z0, z1 = specimen_outline(run)
+    width = 4.0 * (x1 - x0) / (z1 - z0)
+    fig, ax = new_figure(min(max(width + 1.8, 4.0), 9.0), 5.6)
+    ax.add_patch(Rectangle((1e3 * x0, 1e3 * z0), 1e3 * (x1 - x0), 1e3 * (z1 - z0),
+                           fill=False, edgecolor="0.2", linewidth=1.2, label="specimen"))
+    pos, mode = run["breaks"]["position_m"].reshape(-1, 3), run["breaks"]["mode"]
+    for code, (name, colour) in MODE_COLOURS.items():
+        sel = mode == code
+        if sel.any():
+            ax.scatter(1e3 * pos[sel, 0], 1e3 * pos[sel, 2], s=6, color=colour, alpha=0.7,
+                       linewidths=0, label=f"{name} ({int(sel.sum())})")
+    if not len(mode):
+        ax.text(0.5, 0.5, "no broken bonds", transform=ax.transAxes, ha="center")
+    pad = 0.05 * (z1 - z0)
+    ax.set_xlim(1e3 * (x0 - pad), 1e3 * (x1 + pad))
+    ax.set_ylim(1e3 * (z0 - pad), 1e3 * (z1 + pad))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("z (axis) [mm]")
+    ax.set_title(title or "Broken bonds, side view")
+    ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    return fig

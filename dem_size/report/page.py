@@ -1,0 +1,183 @@
+"""The report of a results folder (or of one run file): the group table as CSV,
+the figures as PNG and `report.md`, which shows them all.
+
+A results folder ``R`` gets ``R/report/summary_by_group.csv``, ``R/report/*.png``
+and ``R/report.md``; a run file ``X.h5`` gets the same in ``X_report/`` beside
+it (report.md included). Failed and missing runs are listed, never fatal.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..batch.collect import ResultsError, read_plan, write_atomic
+from ..store.runfile import read_run
+from . import figures
+from .table import (REFERENCE_ASPECT_RATIO, group_summary, markdown_table, results_rows,
+                    single_run_row)
+
+
+@dataclass
+class Report:
+    """What `build_report` wrote: the page, the table (and its CSV), the figures
+    (path -> caption), and the notes on what is missing."""
+
+    page: Path
+    table_csv: Path
+    groups: pd.DataFrame
+    rows: pd.DataFrame
+    figures: dict[Path, str] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    crack_run: str | None = None
+
+
+def build_report(source: str | Path, run_id: str | None = None) -> Report:
+    """Write the report of a results folder, or of a single run file. ``run_id``
+    picks the run whose crack pattern is drawn (default: the first done run).
+    Raises ResultsError for a source that is neither, or for an unknown run id."""
+    source = Path(source)
+    if source.is_file():
+        rows = single_run_row(source)
+        out_dir = source.with_name(f"{source.stem}_report")
+        page, figure_dir, title = out_dir / "report.md", out_dir, f"Run {source.name}"
+    elif source.is_dir():
+        rows = results_rows(source)
+        plan = read_plan(source) or {}
+        out_dir, figure_dir = source, source / "report"
+        page, title = source / "report.md", f"Study {plan.get('study', source.name)}"
+    else:
+        raise ResultsError(f"{source}: no such results folder or run file")
+    done = rows[rows["status"] == "done"]
+    if run_id is not None and run_id not in set(done["run_id"]):
+        raise ResultsError(f"{source}: no done run '{run_id}' (done: "
+                           f"{', '.join(done['run_id']) or 'none'})")
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    groups = group_summary(rows)
+    report = Report(page, figure_dir / "summary_by_group.csv", groups, rows)
+    write_atomic(report.table_csv, groups.to_csv(index=False))
+    report.notes += missing_notes(rows)
+    curves, crack = load_runs(done, run_id or (done["run_id"].iat[0] if len(done) else None),
+                              report.notes)
+    _draw_all(report, figure_dir, curves, crack, many=source.is_dir())
+    for stale in set(figure_dir.glob("*.png")) - set(report.figures):
+        stale.unlink()  # figures of an earlier report that this one does not show
+    write_atomic(page, page_text(title, report, out_dir))
+    return report
+
+
+def load_runs(done: pd.DataFrame, crack_id: str | None,
+              notes: list[str] | None = None) -> tuple[dict, dict | None]:
+    """The curves (run_id -> (strain, stress_mpa)) of the done runs, and the
+    whole record of the run whose crack pattern is drawn; a run file that cannot
+    be read is left out, with a line in ``notes``."""
+    curves, crack = {}, None
+    for rid, path in zip(done["run_id"], done["path"]):
+        try:
+            run = read_run(path)
+        except (OSError, KeyError) as exc:
+            if notes is not None:
+                notes.append(f"run {rid}: {path} cannot be read ({exc}); its curve is left out")
+            continue
+        curves[rid] = (np.asarray(run["strain"], float), np.asarray(run["stress_mpa"], float))
+        if rid == crack_id:
+            crack = run
+            crack["run_id"] = rid
+    return curves, crack
+
+
+def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
+              many: bool) -> None:
+    groups, rows, notes = report.groups, report.rows, report.notes
+    styles = figures.Styles(groups)
+
+    def put(name: str, fig, caption: str) -> None:
+        report.figures[figures.save(fig, folder / name)] = caption
+
+    have = groups[groups["n_done"] > 0]
+    for d in sorted(have["diameter_mm"].unique()):
+        put(f"stress_strain_d{d:g}mm.png",
+            figures.stress_strain_figure(rows, curves, d, styles),
+            f"Stress-strain curves of the D = {d:g} mm cylinders (colour: H/D, line style: "
+            "end friction; thin: replicates, bold: their mean).")
+    if many and len(have):
+        put("peak_stress_vs_aspect_ratio.png", figures.peak_vs_aspect_figure(groups, styles),
+            "Peak stress against aspect ratio, per end friction (colour) and diameter "
+            "(marker); bars: one standard deviation over replicates.")
+        put("peak_stress_vs_diameter.png", figures.peak_vs_diameter_figure(groups, styles),
+            "Size effect: peak stress against diameter, per aspect ratio (colour) and end "
+            "friction (line style, marker); bars: one standard deviation.")
+        put("peak_strain.png", figures.peak_strain_figure(groups, styles),
+            "Strain at the peak against aspect ratio (left) and diameter (right); bars: one "
+            "standard deviation.")
+        if np.isfinite(groups["strength_ratio_to_ar2"]).any():
+            put("strength_ratio_to_ar2.png", figures.normalised_strength_figure(groups, styles),
+                "Peak stress relative to the H/D = 2 cylinder of the same diameter and end "
+                "friction: the aspect-ratio correction factors.")
+        else:
+            notes.append(f"no group with aspect ratio {REFERENCE_ASPECT_RATIO:g} has a done "
+                         "run: the normalised strength figure is left out")
+        lacking = have[~np.isfinite(have["strength_ratio_to_ar2"])]
+        if np.isfinite(groups["strength_ratio_to_ar2"]).any() and len(lacking):
+            pairs = sorted({f"D {d:g} mm / {figures.friction_text(f)}"
+                            for d, f in zip(lacking["diameter_mm"], lacking["end_friction"])})
+            notes.append(f"no done H/D = {REFERENCE_ASPECT_RATIO:g} reference for "
+                         f"{'; '.join(pairs)}: no strength ratio there")
+    if crack is not None:
+        report.crack_run = crack["run_id"]
+        title = f"Broken bonds of run {crack['run_id']}"
+        put(f"crack_pattern_{crack['run_id']}.png", figures.crack_pattern_figure(crack, title),
+            f"Crack pattern of run {crack['run_id']}: broken bonds in side view, coloured by "
+            "mode (tension / shear), inside the specimen outline.")
+    elif not len(rows[rows["status"] == "done"]):
+        notes.append("no done run: no curves and no crack pattern")
+    else:
+        notes.append("the run of the crack pattern cannot be read: no crack pattern")
+
+
+def missing_notes(rows: pd.DataFrame) -> list[str]:
+    """One line per run that is not done: failed (with its error) or missing."""
+    notes = []
+    for _, r in rows[rows["status"] != "done"].iterrows():
+        what = (f"D {r['diameter_mm']:g} mm, H/D {r['aspect_ratio']:g}, "
+                f"{figures.friction_text(r['end_friction'])}, seed {r['seed']}")
+        if r["status"] == "failed":
+            notes.append(f"run {r['run_id']} ({what}) failed: {r['error']}")
+        else:
+            notes.append(f"run {r['run_id']} ({what}) is missing (not run yet)")
+    return notes
+
+
+def page_text(title: str, report: Report, base: Path) -> str:
+    rows = report.rows
+    n = {s: int((rows["status"] == s).sum()) for s in ("done", "failed", "missing")}
+    lines = [f"# {title}", "",
+             f"{len(rows)} run{'' if len(rows) == 1 else 's'}: {n['done']} done, "
+             f"{n['failed']} failed, {n['missing']} missing.", "", "## Summary by group", "",
+             "Mean ± standard deviation over the done replicates; f / f(H/D=2) is the mean "
+             "peak stress over that of the H/D = 2 group of the same diameter and end "
+             f"friction. As CSV: [{_rel(report.table_csv, base)}]"
+             f"({_rel(report.table_csv, base)}).", "", markdown_table(report.groups), ""]
+    if report.notes:
+        lines += ["## Missing and failed", ""] + [f"- {t}" for t in report.notes] + [""]
+    lines += ["## Figures", ""]
+    for path, caption in report.figures.items():
+        lines += [f"![{caption}]({_rel(path, base)})", "", f"*{caption}*", ""]
+    return "\n".join(lines)
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(path, base)).as_posix()
+
+
+def describe(report: Report) -> str:
+    """What `dem-size report` prints after the table."""
+    lines = [f"notes: {t}" for t in report.notes]
+    lines.append(f"wrote {report.page}")
+    lines.append(f"wrote {report.table_csv}")
+    lines += [f"wrote {p}" for p in report.figures]
+    return "\n".join(lines)

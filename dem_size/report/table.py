@@ -1,0 +1,160 @@
+"""The rows a report is made of, and the summary table per group.
+
+A *group* is one (diameter, aspect ratio, end friction) of a study; its runs are
+the replicates (packing seeds). The rows come from `batch.collect.collect` for a
+results folder, or from the file itself for a single run file.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from ..batch.collect import COLUMNS, collect
+from ..store.runfile import read_attrs
+
+GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
+MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa")
+REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
+GROUP_COLUMNS = (*GROUP_KEYS, "n_runs", "n_done", "n_failed", "n_missing",
+                 *(f"{m}_{s}" for m in MEASURES for s in ("mean", "std")),
+                 "strength_ratio_to_ar2")
+
+
+def friction_label(value) -> str:
+    """An end friction as the report shows it: '0', '0.2', or 'fixed'."""
+    text = str(value).strip().lower()
+    if text in ("fixed", "inf"):
+        return "fixed"
+    try:
+        number = float(text)
+    except ValueError:
+        return text  # e.g. 'none' for a run whose friction is not recorded
+    return "fixed" if math.isinf(number) else f"{number:g}"
+
+
+def friction_order(label: str) -> tuple:
+    """Sort key of a friction label: numbers in order, then 'fixed', then the rest."""
+    try:
+        return (0, float(label))
+    except ValueError:
+        return (1 if label == "fixed" else 2, 0.0)
+
+
+def results_rows(results: str | Path) -> pd.DataFrame:
+    """One row per planned run of a results folder (`batch.collect.collect`),
+    with the friction as a label and `path`, the absolute run file of a done run."""
+    results = Path(results)
+    rows = collect(results)
+    rows["end_friction"] = rows["end_friction"].map(friction_label)
+    rows["path"] = [str(results / f) if s == "done" else ""
+                    for s, f in zip(rows["status"], rows["file"])]
+    return rows
+
+
+def single_run_row(path: str | Path) -> pd.DataFrame:
+    """The one row of a run file given on its own (a study run or `dem-size
+    simulate`): geometry and loading from its attributes, else from its config."""
+    path = Path(path)
+    a = read_attrs(path)
+    config = yaml.safe_load(a.get("config", "") or "") or {}
+    specimen, loading = config.get("specimen", {}) or {}, config.get("loading", {}) or {}
+    diameter = a.get("nominal_diameter_mm", specimen.get("diameter_mm")) or a["diameter_mm"]
+    height = a.get("nominal_height_mm") or a["height_mm"]
+    ratio = a.get("aspect_ratio", specimen.get("aspect_ratio")) or height / diameter
+    row = {k: None for k in COLUMNS}
+    row.update({"run_id": a.get("run_id", path.stem), "diameter_mm": float(diameter),
+                "aspect_ratio": float(ratio), "height_mm": float(height),
+                "end_friction": friction_label(a.get("end_friction",
+                                                     loading.get("end_friction"))),
+                "seed": a.get("seed"), "status": "done", "error": "", "file": path.name,
+                **{k: a.get(k) for k in ("peak_stress_mpa", "peak_strain", "modulus_gpa",
+                                         "n_particles", "n_bonds", "steps", "wall_s")}})
+    row["path"] = str(path.resolve())
+    return pd.DataFrame([row])
+
+
+def group_summary(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per group, in the order diameter, aspect ratio, friction: the runs
+    planned, done, failed and missing, and the mean and standard deviation over
+    the done replicates of each measure (sample std, ddof = 1: NaN for one
+    replicate; NaN values, e.g. a modulus that could not be measured, are left
+    out), and `strength_ratio_to_ar2`, the mean peak stress over that of the
+    group with aspect ratio 2 of the same diameter and friction (NaN without one)."""
+    out = []
+    for key, g in rows.groupby(list(GROUP_KEYS), sort=False, dropna=False):
+        done = g[g["status"] == "done"]
+        rec = dict(zip(GROUP_KEYS, key))
+        rec.update(n_runs=len(g), n_done=len(done), n_failed=int((g["status"] == "failed").sum()),
+                   n_missing=int((g["status"] == "missing").sum()))
+        for m in MEASURES:
+            values = pd.to_numeric(done[m], errors="coerce").to_numpy(float)
+            values = values[np.isfinite(values)]
+            rec[f"{m}_mean"] = float(values.mean()) if len(values) else math.nan
+            rec[f"{m}_std"] = float(values.std(ddof=1)) if len(values) > 1 else math.nan
+        out.append(rec)
+    table = pd.DataFrame(out, columns=list(GROUP_COLUMNS))
+    table["strength_ratio_to_ar2"] = strength_ratios(table)
+    order = sorted(range(len(table)), key=lambda i: (
+        table["diameter_mm"].iat[i], table["aspect_ratio"].iat[i],
+        friction_order(table["end_friction"].iat[i])))
+    return table.iloc[order].reset_index(drop=True)
+
+
+def strength_ratios(table: pd.DataFrame) -> np.ndarray:
+    """Mean peak stress of each group over that of the aspect-ratio-2 group with
+    the same diameter and end friction (the correction factor to the reference
+    cylinder); NaN where that group has no done run."""
+    ref = {(d, f): s for d, a, f, s in zip(table["diameter_mm"], table["aspect_ratio"],
+                                           table["end_friction"], table["peak_stress_mpa_mean"])
+           if np.isclose(a, REFERENCE_ASPECT_RATIO) and np.isfinite(s)}
+    return np.array([s / ref[(d, f)] if (d, f) in ref else math.nan
+                     for d, f, s in zip(table["diameter_mm"], table["end_friction"],
+                                        table["peak_stress_mpa_mean"])], dtype=float)
+
+
+def format_table(table: pd.DataFrame) -> str:
+    """The group table as aligned text, for the terminal."""
+    return _text_rows(table, markdown=False)
+
+
+def markdown_table(table: pd.DataFrame) -> str:
+    return _text_rows(table, markdown=True)
+
+
+HEADERS = ("D [mm]", "H/D", "friction", "runs", "done", "failed", "missing",
+           "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]", "f / f(H/D=2)")
+
+
+def _pm(mean: float, std: float, scale: float = 1.0, digits: int = 2) -> str:
+    if not math.isfinite(mean):
+        return "-"
+    text = f"{mean * scale:.{digits}f}"
+    return text + (f" ± {std * scale:.{digits}f}" if math.isfinite(std) else "")
+
+
+def _cells(r) -> list[str]:
+    ratio = r["strength_ratio_to_ar2"]
+    return [f"{r['diameter_mm']:g}", f"{r['aspect_ratio']:g}", str(r["end_friction"]),
+            str(r["n_runs"]), str(r["n_done"]), str(r["n_failed"]), str(r["n_missing"]),
+            _pm(r["peak_stress_mpa_mean"], r["peak_stress_mpa_std"]),
+            _pm(r["peak_strain_mean"], r["peak_strain_std"], 1e3, 3),
+            _pm(r["modulus_gpa_mean"], r["modulus_gpa_std"], digits=1),
+            f"{ratio:.3f}" if math.isfinite(ratio) else "-"]
+
+
+def _text_rows(table: pd.DataFrame, markdown: bool) -> str:
+    body = [_cells(r) for _, r in table.iterrows()]
+    if markdown:
+        lines = ["| " + " | ".join(HEADERS) + " |",
+                 "|" + "|".join("---:" for _ in HEADERS) + "|"]
+        return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in body])
+    widths = [max(len(h), *(len(c[i]) for c in body)) if body else len(h)
+              for i, h in enumerate(HEADERS)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(HEADERS, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(cells, widths)) for cells in body]
+    return "\n".join(lines)

@@ -1,0 +1,14 @@
+# The size-effect study (issue 7): three diameters spanning a factor of 2, the
+# four usual aspect ratios, lubricated (teflon-like) and unlubricated (steel)
+# platens, three packings each: 3 x 4 x 2 x 3 = 72 runs of one material and
+# one grading. `dem-size plan studies/size_effect.yaml` gives the cost.
+name: size_effect
+material: ../configs/concrete.yaml
+specimen:
+  diameter_mm: [50, 75, 100]
+  aspect_ratio: [1.0, 1.5, 2.0, 2.5]
+loading:
+  end_friction: [0.02, 0.2]           # lubricated, steel
+  transits_to_peak: 40
+replicates: 3
+first_seed: 0

@@ -1,0 +1,83 @@
+"""Calibration: a few runs fit the modulus and the peak stress, the file written
+reproduces the last run exactly, and bad targets are refused."""
+
+from __future__ import annotations
+
+import pytest
+
+from dem_size.config import load_material
+from dem_size.experiment.calibrate import (MODULUS_KEYS, STRENGTH_KEYS, Targets, calibrate,
+                                           scaled_material, write_calibrated)
+from dem_size.experiment.compression import Loading, run_compression
+from dem_size.specimen.cache import cached_packing
+
+SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4]}
+D = 0.02
+
+
+@pytest.fixture(scope="module")
+def specimen(tmp_path_factory):
+    base = load_material(None, SMALL)
+    packing, _ = cached_packing(D, D, base.grading(), 0, tmp_path_factory.mktemp("cache"),
+                                threads=1)
+    first = run_compression(packing, base.model_parameters(), Loading(transits_to_peak=20),
+                            threads=1, diameter=D).attrs
+    return base, packing, first
+
+
+def test_scaled_material_scales_the_named_keys_only():
+    base = load_material(None)
+    m = scaled_material(base, 2.0, 0.5, None)
+    for k in MODULUS_KEYS:
+        group, *rest = k.split(".")
+        node_b, node_m = base.data[group], m.data[group]
+        for part in rest:
+            node_b, node_m = node_b[part], node_m[part]
+        assert node_m == pytest.approx(2.0 * node_b)
+    assert m.data["bonds"]["mm"]["tensile_strength_mpa"] == 0.5 * base.data["bonds"]["mm"][
+        "tensile_strength_mpa"]
+    assert m.data["bonds"]["mm"]["softening_ratio"] == base.data["bonds"]["mm"]["softening_ratio"]
+    assert m.data["bonds"]["mm"]["friction_angle_deg"] == base.data["bonds"]["mm"][
+        "friction_angle_deg"]
+    assert len(STRENGTH_KEYS) == 4
+
+
+def test_calibration_reaches_modulus_and_strength_and_the_file_reproduces_it(specimen, tmp_path):
+    base, packing, first = specimen
+    targets = Targets(peak_stress_mpa=0.85 * first["peak_stress_mpa"],
+                      modulus_gpa=1.15 * first["modulus_gpa"])
+    result = calibrate(base, targets, packing, D, 0.2, transits_to_peak=20, max_runs=6,
+                       threads=1)
+    assert result.converged and 2 <= len(result.runs) <= 6
+    best = result.runs[result.best]
+    assert best.peak_stress_mpa == pytest.approx(targets.peak_stress_mpa, rel=0.02)
+    assert best.modulus_gpa == pytest.approx(targets.modulus_gpa, rel=0.05)
+    assert result.runs[0].peak_stress_mpa == first["peak_stress_mpa"]  # run 1 is the start
+
+    path = write_calibrated(tmp_path / "cal.yaml", base, result, targets, "a test cylinder")
+    text = path.read_text()
+    assert text.startswith("# Calibrated by `dem-size calibrate`")
+    assert "# placed first up to their share" in text  # the start's comments are kept
+    again = load_material(path)
+    out = run_compression(packing, again.model_parameters(), Loading(transits_to_peak=20),
+                          threads=1, diameter=D).attrs
+    assert out["peak_stress_mpa"] == best.peak_stress_mpa  # bit for bit
+    assert out["modulus_gpa"] == best.modulus_gpa
+
+
+def test_an_impossible_peak_strain_target_is_refused(specimen):
+    base, packing, _ = specimen
+    with pytest.raises(ValueError, match="peak strain must exceed"):
+        calibrate(base, Targets(40.0, 30.0, peak_strain=0.001), packing, D, 0.2)
+
+
+def test_cli_refuses_bad_targets(tmp_path):
+    from click.testing import CliRunner
+
+    from dem_size.cli import main
+
+    result = CliRunner().invoke(main, ["calibrate", "--target-peak-stress-mpa", "-40",
+                                       "--target-modulus-gpa", "30", "--out",
+                                       str(tmp_path / "c.yaml")])
+    assert result.exit_code == 2 and "--target-peak-stress-mpa must be > 0" in result.output
+    assert not (tmp_path / "c.yaml").exists()

@@ -1,0 +1,295 @@
+"""The report: group table, figures, report.md, VTK export, on a small results
+folder with done, failed and missing runs."""
+
+import json
+import math
+
+import meshio
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+from matplotlib.collections import PathCollection
+
+from dem_size.batch.collect import write_summary
+from dem_size.batch.execute import RunTask, execute_run
+from dem_size.cli import main
+from dem_size.config import load_material
+from dem_size.config.study import RunSpec
+from dem_size.report import build_report, export_vtk
+from dem_size.report import figures
+from dem_size.report.page import load_runs
+from dem_size.report.table import group_summary, results_rows
+from dem_size.store.runfile import read_run, write_run
+
+SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4]}
+# four packings; runs that differ only in their end friction share one
+DONE = [RunSpec(12, 2.0, 0.0, 0, 5.0), RunSpec(12, 2.0, "fixed", 0, 5.0),
+        RunSpec(16, 1.0, 0.0, 0, 5.0), RunSpec(16, 1.0, "fixed", 0, 5.0),
+        RunSpec(16, 1.0, 0.0, 1, 5.0), RunSpec(16, 2.0, 0.0, 0, 5.0)]
+FAILED = RunSpec(12, 1.0, 0.0, 0, 5.0)
+MISSING = RunSpec(16, 2.0, "fixed", 0, 5.0)
+
+
+def plan_entry(spec, material):
+    return {"run_id": spec.run_id(material), "diameter_mm": spec.diameter_mm,
+            "aspect_ratio": spec.aspect_ratio, "height_mm": spec.height_mm,
+            "end_friction": spec.end_friction, "seed": spec.seed,
+            "transits_to_peak": spec.transits_to_peak}
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """results/<name>/ with six done runs, one failed and one missing."""
+    material = load_material(None, SMALL)
+    root = tmp_path_factory.mktemp("report")
+    results = root / "results" / "tiny"
+    (results / "runs").mkdir(parents=True)
+    specs = DONE[:5] + [FAILED] + DONE[5:] + [MISSING]
+    (results / "plan.json").write_text(json.dumps(
+        {"study": "tiny", "study_file": "tiny.yaml",
+         "runs": [plan_entry(s, material) for s in specs]}))
+    for spec in DONE:
+        rid = spec.run_id(material)
+        outcome = execute_run(RunTask(rid, spec, material, threads=1,
+                                      cache_dir=str(root / "cache")))
+        assert outcome.ok, outcome.error
+        write_run(results / "runs" / f"{rid}.h5", outcome.result, outcome.config_yaml, spec.seed)
+    fid = FAILED.run_id(material)
+    (results / "runs" / f"{fid}.failed.json").write_text(json.dumps(
+        {"run_id": fid, "error": "unstable: made up for the test", "spec": plan_entry(FAILED,
+                                                                                    material)}))
+    write_summary(results)
+    return {"results": results, "material": material,
+            "ids": {s: s.run_id(material) for s in specs}}
+
+
+@pytest.fixture(scope="module")
+def report(study):
+    return build_report(study["results"])
+
+
+def test_every_promised_file_exists_and_is_not_empty(study, report):
+    res = study["results"]
+    crack = f"crack_pattern_{study['ids'][DONE[0]]}.png"
+    names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
+             "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
+             "peak_strain.png", "strength_ratio_to_ar2.png", crack]
+    for name in names:
+        assert (res / "report" / name).stat().st_size > 0, name
+    assert sorted(p.name for p in report.figures) == sorted(names[1:])
+    page = (res / "report.md").read_text()
+    for path in report.figures:  # every figure shown, with its caption
+        assert f"](report/{path.name})" in page
+        assert f"*{report.figures[path]}*" in page
+    assert "| D [mm] |" in page
+    assert not list(res.rglob(".*tmp*"))
+
+
+def test_partial_results_say_what_is_missing(study, report):
+    page = (study["results"] / "report.md").read_text()
+    fid, mid = study["ids"][FAILED], study["ids"][MISSING]
+    assert any(fid in t and "made up for the test" in t for t in report.notes)
+    assert any(mid in t and "missing" in t for t in report.notes)
+    assert fid in page and mid in page
+    # D 16, fixed: its H/D = 2 reference is the missing run
+    assert any("D 16 mm / fixed ends" in t for t in report.notes)
+
+
+def test_table_equals_the_numbers_of_the_run_files(study, report):
+    res, ids = study["results"], study["ids"]
+    table = pd.read_csv(res / "report" / "summary_by_group.csv", dtype={"end_friction": str})
+    assert len(table) == 7  # 5 groups with done runs, one only failed, one only missing
+    attrs = {s: read_run(res / "runs" / f"{ids[s]}.h5")["attrs"] for s in DONE}
+    for (d, a, f), specs in [((16, 1, "0"), [DONE[2], DONE[4]]), ((12, 2, "0"), [DONE[0]]),
+                             ((12, 2, "fixed"), [DONE[1]]), ((16, 1, "fixed"), [DONE[3]]),
+                             ((16, 2, "0"), [DONE[5]])]:
+        row = table[(table.diameter_mm == d) & (table.aspect_ratio == a)
+                    & (table.end_friction == f)].iloc[0]
+        for m in ("peak_stress_mpa", "peak_strain", "modulus_gpa"):
+            values = np.array([attrs[s][m] for s in specs])
+            assert row[f"{m}_mean"] == pytest.approx(values.mean(), rel=1e-12)
+            if len(values) > 1:
+                assert row[f"{m}_std"] == pytest.approx(values.std(ddof=1), rel=1e-12)
+            else:
+                assert math.isnan(row[f"{m}_std"])
+        assert row.n_done == len(specs) and row.n_failed == 0
+    fixed16 = table[(table.diameter_mm == 16) & (table.end_friction == "fixed")]
+    assert list(fixed16.n_missing) == [0, 1] and list(fixed16.n_runs) == [1, 1]
+    failed = table[(table.diameter_mm == 12) & (table.aspect_ratio == 1)].iloc[0]
+    assert (failed.n_runs, failed.n_failed, failed.n_done) == (1, 1, 0)
+    assert math.isnan(failed.peak_stress_mpa_mean)
+    # correction factor: D 16, mu 0: mean of the two H/D 1 replicates over H/D 2
+    ratio = table[(table.diameter_mm == 16) & (table.aspect_ratio == 1)
+                  & (table.end_friction == "0")].strength_ratio_to_ar2.iloc[0]
+    expected = np.mean([attrs[DONE[2]]["peak_stress_mpa"], attrs[DONE[4]]["peak_stress_mpa"]])
+    assert ratio == pytest.approx(expected / attrs[DONE[5]]["peak_stress_mpa"], rel=1e-12)
+    assert math.isnan(fixed16.strength_ratio_to_ar2.iloc[0])
+
+
+@pytest.fixture(scope="module")
+def drawn(study):
+    rows = results_rows(study["results"])
+    groups = group_summary(rows)
+    curves, crack = load_runs(rows[rows.status == "done"], study["ids"][DONE[0]])
+    return rows, groups, curves, crack, figures.Styles(groups)
+
+
+def points(container):
+    return len(container.lines[0].get_xdata())
+
+
+def test_stress_strain_figures_show_replicates_thin_and_means_bold(drawn):
+    rows, groups, curves, _, styles = drawn
+    ax = figures.stress_strain_figure(rows, curves, 16.0, styles).axes[0]
+    widths = sorted(line.get_linewidth() for line in ax.lines)
+    # H/D 1 mu 0: two replicates and their mean; H/D 1 fixed and H/D 2 mu 0: one each
+    assert len(ax.lines) == 5 and widths.count(max(widths)) == 3
+    assert {line.get_linestyle() for line in ax.lines} == {"-", "--"}
+    assert len({line.get_color() for line in ax.lines}) == 2
+    assert "[‰]" in ax.get_xlabel() and "[MPa]" in ax.get_ylabel()
+    assert ax.get_legend() is not None
+    ax12 = figures.stress_strain_figure(rows, curves, 12.0, styles).axes[0]
+    assert len(ax12.lines) == 2
+    # a single run's bold line is its own curve
+    run = rows[(rows.diameter_mm == 12) & (rows.end_friction == "fixed")].run_id.iloc[0]
+    e, s = curves[run]
+    line = [l for l in ax12.lines if l.get_linestyle() == "--"][0]
+    assert np.interp(1e3 * e[-1] / 2, line.get_xdata(), line.get_ydata()) == pytest.approx(
+        np.interp(e[-1] / 2, e, s), rel=1e-6)
+
+
+def test_summary_figures_have_one_point_per_group(drawn):
+    _, groups, _, _, styles = drawn
+    ax = figures.peak_vs_aspect_figure(groups, styles).axes[0]
+    # (friction, diameter): (0, 12), (fixed, 12), (0, 16) with two ratios, (fixed, 16)
+    assert sorted(points(c) for c in ax.containers) == [1, 1, 1, 2]
+    ax = figures.peak_vs_diameter_figure(groups, styles).axes[0]
+    # (ratio, friction): (2, 0) over D 12 and 16; (2, fixed), (1, 0), (1, fixed)
+    assert sorted(points(c) for c in ax.containers) == [1, 1, 1, 2]
+    fig = figures.peak_strain_figure(groups, styles)
+    assert [sum(points(c) for c in a.containers) for a in fig.axes] == [5, 5]
+    ax = figures.normalised_strength_figure(groups, styles).axes[0]
+    data = [line for line in ax.lines if line.get_marker() not in ("None", None, "")]
+    assert sorted(len(line.get_xdata()) for line in data) == [1, 1, 2]
+    at_two = [y for line in data for x, y in zip(line.get_xdata(), line.get_ydata()) if x == 2]
+    assert at_two == pytest.approx([1.0, 1.0, 1.0])
+    for fig in (figures.peak_vs_aspect_figure(groups, styles),
+                figures.peak_vs_diameter_figure(groups, styles),
+                figures.normalised_strength_figure(groups, styles),
+                figures.peak_strain_figure(groups, styles)):
+        for a in fig.axes:
+            assert "[" in a.get_xlabel() and "[" in a.get_ylabel()
+            assert a.get_legend() is not None
+
+
+def test_crack_pattern_shows_every_broken_bond_by_mode(drawn):
+    *_, crack, _ = drawn
+    ax = figures.crack_pattern_figure(crack).axes[0]
+    sets = [c for c in ax.collections if isinstance(c, PathCollection)]
+    modes = crack["breaks"]["mode"]
+    assert len(modes) > 0
+    assert sorted(len(c.get_offsets()) for c in sets) == sorted(
+        int((modes == m).sum()) for m in (1, 2) if (modes == m).any())
+    assert "[mm]" in ax.get_xlabel() and "[mm]" in ax.get_ylabel()
+    outline = ax.patches[0]
+    assert outline.get_width() == pytest.approx(12.0, rel=0.02)  # the 12 mm cylinder
+    assert outline.get_height() == pytest.approx(24.0, rel=0.05)
+
+
+def test_report_command_prints_the_table_and_paths(study):
+    res = study["results"]
+    fixed = study["ids"][DONE[1]]
+    out = CliRunner().invoke(main, ["report", str(res), "--run", fixed])
+    assert out.exit_code == 0, out.output
+    assert "peak stress [MPa]" in out.output and "report.md" in out.output
+    assert (res / "report" / f"crack_pattern_{fixed}.png").stat().st_size > 0
+    bad = CliRunner().invoke(main, ["report", str(res), "--run", study["ids"][MISSING]])
+    assert bad.exit_code == 2 and study["ids"][MISSING] in bad.output
+    none = CliRunner().invoke(main, ["report", str(res / "nothing")])
+    assert none.exit_code == 2 and "nothing" in none.output
+
+
+def test_report_of_a_single_run_file(study):
+    path = study["results"] / "runs" / f"{study['ids'][DONE[2]]}.h5"
+    out = CliRunner().invoke(main, ["report", str(path)])
+    assert out.exit_code == 0, out.output
+    folder = path.with_name(f"{path.stem}_report")
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == sorted(["report.md", "summary_by_group.csv", "stress_strain_d16mm.png",
+                            f"crack_pattern_{path.stem}.png"])
+    table = pd.read_csv(folder / "summary_by_group.csv")
+    assert table.peak_stress_mpa_mean.iloc[0] == read_run(path)["attrs"]["peak_stress_mpa"]
+
+
+def test_report_of_a_folder_with_nothing_run_yet(study, tmp_path):
+    (tmp_path / "plan.json").write_text((study["results"] / "plan.json").read_text())
+    rep = build_report(tmp_path)
+    assert rep.page.stat().st_size > 0 and not rep.figures
+    assert sum("missing" in t for t in rep.notes) == 8
+    assert "no done run" in rep.page.read_text()
+
+
+def test_export_vtk_writes_particles_and_broken_bonds(study, tmp_path):
+    path = study["results"] / "runs" / f"{study['ids'][DONE[0]]}.h5"
+    run = read_run(path)
+    out = CliRunner().invoke(main, ["export-vtk", str(path), "--out", str(tmp_path / "vtk")])
+    assert out.exit_code == 0, out.output
+    p = meshio.read(tmp_path / "vtk" / "particles.vtu")
+    n = run["attrs"]["n_particles"]
+    assert p.points.shape == (n, 3) and p.cells_dict["vertex"].shape == (n, 1)
+    np.testing.assert_allclose(p.points, run["particles"]["x_m"])
+    np.testing.assert_allclose(p.point_data["displacement"],
+                               run["particles"]["x_m"] - run["particles"]["x0_m"])
+    assert set(p.point_data) == {"radius", "phase", "displacement", "damage"}
+    b = meshio.read(tmp_path / "vtk" / "broken_bonds.vtu")
+    k = len(run["breaks"]["mode"])
+    lines = b.cells_dict["line"]
+    assert lines.shape == (k, 2)
+    ends = run["particles"]["broken_bond_ends"]
+    np.testing.assert_allclose(b.points[lines], run["particles"]["x_m"][ends])
+    np.testing.assert_array_equal(b.cell_data["mode"][0], run["breaks"]["mode"])
+    np.testing.assert_array_equal(b.cell_data["step"][0], run["breaks"]["step"])
+    missing = CliRunner().invoke(main, ["export-vtk", str(tmp_path / "no.h5"), "--out",
+                                        str(tmp_path / "x")])
+    assert missing.exit_code == 2 and "no.h5" in missing.output
+
+
+def test_export_vtk_with_no_broken_bonds(study, tmp_path, monkeypatch):
+    path = study["results"] / "runs" / f"{study['ids'][DONE[0]]}.h5"
+    run = read_run(path)
+    run["breaks"] = {k: v[:0] for k, v in run["breaks"].items()}
+    run["particles"]["broken_bond_ends"] = run["particles"]["broken_bond_ends"][:0]
+    monkeypatch.setattr("dem_size.report.vtk.read_run", lambda _: run)
+    particles, bonds = export_vtk(path, tmp_path / "vtk")
+    assert meshio.read(particles).points.shape == (run["attrs"]["n_particles"], 3)
+    # meshio cannot read an empty grid back; the header says what is there
+    assert 'NumberOfPoints="0" NumberOfCells="0"' in bonds.read_text()
+
+
+def test_an_unreadable_run_file_is_named_not_fatal(study, tmp_path):
+    import shutil
+    res = tmp_path / "copy"
+    shutil.copytree(study["results"], res, ignore=shutil.ignore_patterns("report*"))
+    bad = study["ids"][DONE[5]]
+    (res / "runs" / f"{bad}.h5").write_bytes(b"not hdf5")
+    rep = build_report(res)
+    assert any(bad in t for t in rep.notes)
+    assert rep.page.stat().st_size > 0 and rep.crack_run == study["ids"][DONE[0]]
+
+
+def test_crack_outline_of_a_file_without_particles():
+    run = {"attrs": {"diameter_mm": 50.0, "height_mm": 100.0}, "particles": {},
+           "breaks": {"position_m": np.array([[0.0, 0.0, 0.05]]), "mode": np.array([2])}}
+    assert figures.specimen_outline(run) == (-0.025, 0.025, 0.0, 0.1)
+    ax = figures.crack_pattern_figure(run).axes[0]
+    assert [len(c.get_offsets()) for c in ax.collections] == [1]
+
+
+def test_export_vtk_of_a_file_without_particles_is_refused(study, tmp_path, monkeypatch):
+    path = study["results"] / "runs" / f"{study['ids'][DONE[0]]}.h5"
+    run = dict(read_run(path), particles={})
+    monkeypatch.setattr("dem_size.report.vtk.read_run", lambda _: run)
+    out = CliRunner().invoke(main, ["export-vtk", str(path), "--out", str(tmp_path / "v")])
+    assert out.exit_code == 2 and path.name in out.output and "particle" in out.output
+    assert not (tmp_path / "v").exists()

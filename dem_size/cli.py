@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
 import click
 
@@ -118,6 +119,258 @@ def plan(study_file):
     click.echo(f"about {total / 1e9:.2f} G particle-steps in all")
 
 
+@main.command()
+@click.argument("study_file", type=click.Path(dir_okay=False))
+@click.option("--out", type=click.Path(file_okay=False),
+              help="results folder (default: results/<name> of the study)")
+@click.option("--workers", type=int, help="runs at a time (default: cores / threads per run)")
+@click.option("--threads-per-run", type=int, default=1, show_default=True,
+              help="Numba threads of each run")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="run on a Dask cluster: tcp://HOST:PORT, or 'local-dask' for a local one "
+                   "(needs the [cluster] extra); default: a local process pool")
+@click.option("--retry-failed", is_flag=True, help="run again the runs that failed before")
+@click.option("--wait", is_flag=True,
+              help="if another dem-size run writes the folder, wait for it instead of refusing")
+@click.option("--quiet", is_flag=True, help="print nothing but errors (for cron); see run.log")
+@click.option("--cache-dir", type=click.Path(file_okay=False),
+              help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
+def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait, quiet,
+        cache_dir):
+    """Run a study: every run not yet done, in parallel, into its results folder.
+
+    Completed runs are kept whatever happens (Ctrl-C, kill, a crash); the same
+    command again runs only what is left. Exit status: 0 when every run of the
+    study is done, 1 when some failed, 2 for a bad study file, 3 when another
+    dem-size run holds the results folder, 130 / 143 when interrupted.
+
+    \b
+    Examples:
+      dem-size run studies/quick.yaml
+      dem-size run studies/size_effect.yaml --quiet          # from cron
+      dem-size run studies/size_effect.yaml --retry-failed
+      dem-size run studies/size_effect.yaml --scheduler tcp://10.0.0.5:8786
+    """
+    from .batch.lock import FolderLocked
+    from .batch.runner import (EXIT_FAILED, EXIT_LOCKED, ClusterLost, Interrupted, RunOptions,
+                               run_study)
+    from .config import ConfigError
+    from .config.study import load_study
+
+    if workers is not None and workers < 1:
+        fail(f"--workers must be >= 1, got {workers}")
+    if threads_per_run < 1:
+        fail(f"--threads-per-run must be >= 1, got {threads_per_run}")
+    if scheduler and scheduler != "local-dask" and "://" not in scheduler:
+        fail(f"--scheduler must be tcp://HOST:PORT or 'local-dask', got {scheduler!r}")
+    if scheduler:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            fail("--scheduler needs Dask: pip install 'dem-size[cluster]'")
+    try:
+        study = load_study(study_file)
+    except ConfigError as exc:
+        fail(str(exc))
+    options = RunOptions(out=out, workers=workers, threads_per_run=threads_per_run,
+                         scheduler=scheduler, retry_failed=retry_failed, wait=wait, quiet=quiet,
+                         cache_dir=cache_dir)
+    try:
+        outcome = run_study(study, options)
+    except FolderLocked as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_LOCKED)
+    except Interrupted as exc:
+        click.echo(f"stopped by {exc}: completed runs are kept; run the same command to "
+                   "finish the rest", err=True)
+        sys.exit(exc.exit_code)
+    except ClusterLost as exc:
+        click.echo(f"error: {exc}; completed runs are kept, the others are missing: run the "
+                   "same command again when the cluster is back", err=True)
+        sys.exit(EXIT_FAILED)
+    s = outcome.summary
+    text = (f"{outcome.results}: {s['done']} of {outcome.planned} runs done, {s['failed']} failed"
+            + (f", {s['missing']} missing" if s["missing"] else "")
+            + f" -> {outcome.results / 'summary.csv'}")
+    if outcome.exit_code or not quiet:
+        click.echo(text, err=bool(outcome.exit_code))
+    if s["failed"] and not retry_failed:
+        click.echo(f"see {outcome.results / 'runs'}/*.failed.json; --retry-failed runs them "
+                   "again", err=True)
+    sys.exit(outcome.exit_code)
+
+
+@main.command()
+@click.argument("results_dir", type=click.Path(file_okay=False))
+def collect(results_dir):
+    """Rebuild a results folder's summary.csv (and .parquet) from its run files.
+
+    \b
+    Example:
+      dem-size collect results/quick
+    """
+    from .batch.collect import ResultsError, counts, write_summary
+    from .batch.lock import FolderLocked, StudyLock
+    from .batch.runner import EXIT_LOCKED
+
+    if not Path(results_dir).is_dir():
+        fail(f"{results_dir}: no such results folder")
+    try:
+        with StudyLock(Path(results_dir)):
+            table = write_summary(results_dir)
+    except ResultsError as exc:
+        fail(str(exc))
+    except FolderLocked as exc:
+        click.echo(f"error: {exc}; it keeps summary.csv up to date itself", err=True)
+        sys.exit(EXIT_LOCKED)
+    c = counts(table)
+    click.echo(f"{results_dir}/summary.csv: {len(table)} runs, {c['done']} done, "
+               f"{c['failed']} failed, {c['missing']} missing")
+
+
+@main.command()
+@click.argument("source", type=click.Path())
+@click.option("--run", "run_id", help="run whose crack pattern is drawn (default: the first "
+              "done run)")
+def report(source, run_id):
+    """Write the table per group, the figures and report.md of a results folder
+    (into it and its report/ folder), or of one run file (into X_report/).
+
+    \b
+    Examples:
+      dem-size report results/quick
+      dem-size report results/quick/runs/0123456789abcdef.h5
+    """
+    from .batch.collect import ResultsError
+    from .report import build_report
+    from .report.page import describe
+    from .report.table import format_table
+
+    try:
+        rep = build_report(source, run_id)
+    except ResultsError as exc:
+        fail(str(exc))
+    except OSError as exc:  # an unreadable run file
+        fail(f"{source}: {exc}")
+    click.echo(format_table(rep.groups))
+    click.echo(describe(rep))
+
+
+@main.command("export-vtk")
+@click.argument("run_file", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True,
+              help="folder for particles.vtu and broken_bonds.vtu")
+def export_vtk(run_file, out_dir):
+    """Write a run's particles (radius, phase, displacement, damage) and broken
+    bonds (mode, family, step) as VTK files for ParaView.
+
+    \b
+    Example:
+      dem-size export-vtk results/quick/runs/0123456789abcdef.h5 --out vtk/
+    """
+    from .report import ExportError
+    from .report import export_vtk as export
+
+    if not Path(run_file).is_file():
+        fail(f"{run_file}: no such run file")
+    try:
+        paths = export(run_file, out_dir)
+    except (ExportError, OSError, KeyError) as exc:
+        fail(f"{run_file}: {exc}" if str(run_file) not in str(exc) else str(exc))
+    for p in paths:
+        click.echo(f"wrote {p}")
+
+
+@main.command()
+@click.option("--target-peak-stress-mpa", type=float, required=True,
+              help="compressive strength to reach [MPa]")
+@click.option("--target-modulus-gpa", type=float, required=True,
+              help="chord modulus (ASTM C469) to reach [GPa]")
+@click.option("--target-peak-strain", type=float,
+              help="strain at the peak to reach (default: left as it comes)")
+@click.option("--diameter-mm", type=float, default=100.0, show_default=True,
+              help="diameter of the calibration cylinder [mm]")
+@click.option("--aspect-ratio", type=float, default=2.0, show_default=True, help="height / diameter")
+@click.option("--end-friction", default="0.2", show_default=True,
+              help="platen friction of the calibration test (0.2: steel platens)")
+@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
+@click.option("--transits", type=float, default=40.0, show_default=True,
+              help="P-wave transits of the specimen up to the expected peak")
+@click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
+@click.option("--material", "material_path", type=click.Path(dir_okay=False),
+              help="material YAML to start from (default: configs/concrete.yaml)")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="override a material key of the start (repeatable)")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              help="calibrated material YAML to write (the start's comments are kept)")
+@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
+def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
+              aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
+              out, threads, cache_dir):
+    """Fit a material's bond moduli, strengths and softening to a concrete.
+
+    Runs one cylinder a few times: the stiffnesses are scaled for the modulus,
+    the bond strengths for the peak stress and the softening for the peak strain
+    (see dem_size/experiment/calibrate.py); stops when all are within 2 % (peak
+    stress), 5 % (modulus) and 5 % (peak strain), or after --max-runs.
+
+    \b
+    Example:
+      dem-size calibrate --target-peak-stress-mpa 40 --target-modulus-gpa 30 \\
+          --target-peak-strain 0.0022 --out my-concrete.yaml
+    """
+    from .config import ConfigError, load_material, parse_set
+    from .core import InstabilityError
+    from .experiment.calibrate import Targets, calibrate as fit, write_calibrated
+    from .specimen.cache import cached_packing
+
+    mu = parse_end_friction(end_friction)
+    for name, value in (("--target-peak-stress-mpa", target_peak_stress_mpa),
+                        ("--target-modulus-gpa", target_modulus_gpa),
+                        ("--diameter-mm", diameter_mm), ("--aspect-ratio", aspect_ratio),
+                        ("--transits", transits)):
+        if not value > 0:
+            fail(f"{name} must be > 0, got {value}")
+    if target_peak_strain is not None and not 0 < target_peak_strain < 0.1:
+        fail(f"--target-peak-strain must be in (0, 0.1), got {target_peak_strain}")
+    if max_runs < 1:
+        fail(f"--max-runs must be >= 1, got {max_runs}")
+    try:
+        base = load_material(material_path, dict(parse_set(item) for item in overrides))
+    except ConfigError as exc:
+        fail(str(exc))
+    targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain)
+    d = diameter_mm * 1e-3
+    packing, _ = cached_packing(d, aspect_ratio * d, base.grading(), seed, cache_dir,
+                                threads=threads)
+    specimen = (f"a {diameter_mm:g} x {aspect_ratio * diameter_mm:g} mm cylinder "
+                f"({len(packing)} particles, seed {seed}), end friction {end_friction}")
+    click.echo(f"calibrating {base.source} on {specimen}")
+    click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {'peak_strain':>11} "
+               f"{'E_b mm [GPa]':>12} {'sigma_t mm [MPa]':>16} {'softening mm':>12} {'wall_s':>7}")
+
+    def show(run):
+        v = run.values
+        click.echo(f"{run.run:3d} {run.peak_stress_mpa:15.2f} {run.modulus_gpa:11.2f} "
+                   f"{run.peak_strain:11.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
+                   f"{v['bonds.mm.tensile_strength_mpa']:16.4g} "
+                   f"{v['bonds.mm.softening_ratio']:12.4g} {run.wall_s:7.1f}")
+
+    try:
+        result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show)
+    except (ConfigError, InstabilityError) as exc:
+        fail(str(exc))
+    for note in result.notes:
+        click.echo(note)
+    path = write_calibrated(Path(out), base, result, targets, specimen)
+    best = result.runs[result.best]
+    click.echo(f"{path}: {'converged' if result.converged else 'NOT converged'} after "
+               f"{len(result.runs)} runs; run {best.run}: peak {best.peak_stress_mpa:.2f} MPa, "
+               f"modulus {best.modulus_gpa:.2f} GPa, peak strain {best.peak_strain:.5f}")
+    sys.exit(0 if result.converged else 1)
+
+
 def parse_end_friction(text: str) -> float:
     """A number >= 0, or 'fixed' (no slip) for infinite friction."""
     if str(text).strip().lower() == "fixed":
@@ -157,8 +410,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     Example:
       dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
     """
-    import yaml
-
+    from .batch.execute import run_config
     from .config import ConfigError, load_material, parse_set
     from .core import InstabilityError
     from .experiment.compression import Loading, run_compression
@@ -197,17 +449,11 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                                  diameter=None if packing_path else diameter_mm * 1e-3)
     except InstabilityError as exc:
         fail(str(exc))
-    config = {"material": mat.data, "material_file": mat.source,
-              "specimen": {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
-                           "packing": source, "seed": seed},
-              "loading": {"end_friction": "fixed" if math.isinf(mu) else mu,
-                          "transits_to_peak": transits,
-                          "expected_peak_strain": loading.expected_peak_strain,
-                          "stop_fraction": loading.stop_fraction,
-                          "strain_limit": loading.strain_limit}}
+    config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
+                              "packing": source, "seed": seed}, loading)
     result.attrs.update(packing_report)
     try:
-        write_run(out, result, yaml.safe_dump(config, sort_keys=False), seed)
+        write_run(out, result, config, seed)
     except ResultError as exc:
         fail(str(exc))
     click.echo(f"{out}: {summary_line(result.attrs)}")

@@ -84,7 +84,9 @@ def test_runs_once_then_skips_then_runs_only_new_values(tmp_path, cache, capsys)
     more = load_study(write_study(tmp_path, frictions=(0.0, 0.2, "fixed")))
     third = run_study(more, options(out, cache))
     assert third.done == 1 and third.skipped == 2
-    assert list(pd.read_csv(out / "summary.csv")["end_friction"]) == ["0.0", "0.2", "fixed"]
+    third_table = pd.read_csv(out / "summary.csv")
+    assert list(third_table["end_friction"]) == ["0", "0.2", "fixed"]
+    assert list(third_table["end_friction_value"]) == [0.0, 0.2, float("inf")]
 
     # a changed material gives every run a new id: all of them would run again
     changed = load_study(write_study(tmp_path, overrides={"bonds.mm.modulus_gpa": 41.0},
@@ -255,3 +257,33 @@ def test_a_packing_is_the_same_whether_made_now_or_read_from_the_cache(tmp_path)
     made, _ = cached_packing(0.02, 0.02, grading, 0, tmp_path / "c", threads=1)
     read, _ = cached_packing(0.02, 0.02, grading, 0, tmp_path / "c", threads=1)
     assert np.array_equal(made.x, read.x) and np.array_equal(made.radius, read.radius)
+
+
+def test_a_run_that_kills_its_worker_fails_alone(tmp_path, cache, monkeypatch):
+    import fault
+
+    from dem_size.batch import runner
+
+    monkeypatch.setattr(runner, "execute_run", fault.execute_or_die)
+    out = tmp_path / "results"
+    study = load_study(write_study(tmp_path, frictions=(0.2, "fixed", 0.0)))
+    outcome = run_study(study, options(out, cache, workers=2))
+    table = collect(out).set_index("end_friction")
+    assert outcome.exit_code == EXIT_FAILED
+    assert table.loc["fixed", "status"] == "failed"
+    assert "worker process died" in table.loc["fixed", "error"]
+    assert table.loc["0.2", "status"] == table.loc["0", "status"] == "done"
+
+
+def test_an_unreadable_run_file_is_set_aside_and_run_again(tmp_path, cache):
+    out = tmp_path / "results"
+    path = write_study(tmp_path, frictions=(0.2,))
+    assert run_study(load_study(path), options(out, cache)).exit_code == EXIT_OK
+    (run_file,) = (out / "runs").glob("*.h5")
+    run_file.write_bytes(run_file.read_bytes()[:100])  # a file cut short by a power cut
+    again = run_study(load_study(path), options(out, cache))
+    assert again.exit_code == EXIT_OK and again.done == 1
+    assert run_file.with_name(run_file.name + ".corrupt").exists()
+    assert read_run(run_file)["attrs"]["peak_stress_mpa"] > 0
+    quiet = cli("run", str(path), "--out", str(out), "--cache-dir", cache, "--quiet")
+    assert quiet.returncode == 0 and quiet.stdout == "" and quiet.stderr == ""

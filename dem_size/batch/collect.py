@@ -25,7 +25,8 @@ import pandas as pd
 
 from ..store.runfile import read_attrs
 
-COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction", "seed",
+COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
+           "end_friction_value", "seed",
            "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "n_particles",
            "n_bonds", "steps", "wall_s", "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "end_friction", "seed",
@@ -51,19 +52,46 @@ def failed_path(results: Path, run_id: str) -> Path:
 
 
 def write_atomic(path: Path, text: str | bytes) -> None:
-    """Write a file under a temporary name and rename it into place: a reader
-    (or a crash) never sees half a file."""
+    """Write a file under a temporary name, flush it to the disk and rename it
+    into place: a reader, a crash or a power cut never sees half a file."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    data = text if isinstance(text, bytes) else text.encode()
     try:
-        if isinstance(text, bytes):
-            tmp.write_bytes(text)
-        else:
-            tmp.write_text(text)
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
         os.replace(tmp, path)
+        sync_folder(path.parent)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def sync_folder(folder: Path) -> None:
+    """Flush a folder's entries (a rename) to the disk."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def stale_temporaries(folder: Path) -> list[Path]:
+    """Temporary files (`.NAME.tmp-PID`) in a folder whose writer is dead."""
+    out = []
+    for p in Path(folder).glob(".*.tmp-*"):
+        pid = p.name.rsplit(".tmp-", 1)[-1]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            out.append(p)
+        except PermissionError:
+            pass  # alive, someone else's
+    return out
 
 
 def write_plan(results: Path, plan: dict) -> None:
@@ -83,11 +111,49 @@ def read_plan(results: Path) -> dict | None:
     return plan
 
 
-def _label(value) -> object:
-    """An end friction as the table shows it: a number, or 'fixed'."""
-    if isinstance(value, str):
-        return value
-    return "fixed" if value is not None and math.isinf(value) else value
+def friction_label(value) -> str:
+    """An end friction as every table shows it: '0', '0.2', ..., or 'fixed'."""
+    if value is None:
+        return ""
+    text = str(value).strip().lower()
+    if text in ("fixed", "inf"):
+        return "fixed"
+    try:
+        number = float(text)
+    except ValueError:
+        return text
+    return "fixed" if math.isinf(number) else f"{number:g}"
+
+
+def friction_number(label: str) -> float:
+    """The coefficient of a friction label: inf for 'fixed', NaN if unknown."""
+    if label == "fixed":
+        return math.inf
+    try:
+        return float(label)
+    except ValueError:
+        return math.nan
+
+
+_ROWS: dict[tuple, dict] = {}  # run file (path, mtime, size) -> its row
+
+
+def _cached_row(path: Path) -> dict:
+    """A run file's row, read once per version of the file: a study rebuilds its
+    summary after every run without reading every file again."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _ROWS:
+        _ROWS[key] = _row_from_file(path)
+    return dict(_ROWS[key])
+
+
+def run_file_readable(path: Path) -> bool:
+    """Whether a run file opens and holds its summary (not cut short by a crash)."""
+    try:
+        return "peak_stress_mpa" in _cached_row(path)["_attrs"]
+    except (OSError, KeyError):
+        return False
 
 
 def _row_from_file(path: Path) -> dict:
@@ -96,9 +162,10 @@ def _row_from_file(path: Path) -> dict:
            "diameter_mm": attrs.get("nominal_diameter_mm", attrs.get("diameter_mm")),
            "aspect_ratio": attrs.get("aspect_ratio"),
            "height_mm": attrs.get("nominal_height_mm", attrs.get("height_mm")),
-           "end_friction": _label(attrs.get("end_friction")),
+           "end_friction": attrs.get("end_friction"),
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
     row.update({k: attrs.get(k) for k in RESULT_COLUMNS})
+    row["_attrs"] = tuple(attrs)
     return row
 
 
@@ -128,7 +195,9 @@ def collect(results: str | Path) -> pd.DataFrame:
         row["run_id"] = run_id
         if run_id in done:
             try:
-                row.update({k: v for k, v in _row_from_file(done[run_id]).items()
+                found = _cached_row(done[run_id])
+                found.pop("_attrs")
+                row.update({k: v for k, v in found.items()
                             if v is not None or k not in SPEC_COLUMNS})
                 row.update(status="done", error="", file=str(done[run_id].relative_to(results)))
             except OSError as exc:  # unreadable: report it, never crash the summary
@@ -137,7 +206,7 @@ def collect(results: str | Path) -> pd.DataFrame:
         elif run_id in failed:
             try:
                 record = json.loads(failed[run_id].read_text())
-            except ValueError:
+            except (OSError, ValueError):
                 record = {"error": "unreadable failure record"}
             for k in SPEC_COLUMNS:
                 if row.get(k) is None:
@@ -146,15 +215,19 @@ def collect(results: str | Path) -> pd.DataFrame:
                        file=str(failed[run_id].relative_to(results)))
         else:
             row.update(status="missing", error="")
-        row["end_friction"] = _label(row["end_friction"])
+        row["end_friction"] = friction_label(row["end_friction"])
         rows.append(row)
-    table = pd.DataFrame(rows, columns=list(COLUMNS) + ["transits_to_peak"])
+    table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
+                         + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
               "modulus_gpa", "wall_s", "transits_to_peak"):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")
     table["end_friction"] = table["end_friction"].astype(str)
+    # the coefficient as a number (inf for 'fixed'), for sorting and plotting
+    table.insert(table.columns.get_loc("end_friction") + 1, "end_friction_value",
+                 table["end_friction"].map(friction_number).astype(float))
     return table
 
 

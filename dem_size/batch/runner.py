@@ -26,17 +26,20 @@ from pathlib import Path
 
 from ..config.study import RunSpec, Study, estimated_cost
 from ..store.runfile import ResultError, write_run
-from .collect import (counts, failed_path, run_path, runs_dir, stray_runs, write_atomic,
-                      write_plan, write_summary)
+from .collect import (counts, failed_path, run_file_readable, run_path, runs_dir,
+                      stale_temporaries, stray_runs, write_atomic, write_plan, write_summary)
 from .execute import RunOutcome, RunTask, execute_run, warm_kernels
 from .lock import StudyLock
 
 log = logging.getLogger("dem_size.run")
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_LOCKED = 0, 1, 2, 3
-# a run in flight when its worker process dies is tried again this many times
-# before it is recorded as failed (the death may have been another run's doing)
-WORKER_DEATH_RETRIES = 1
+# the summary is rewritten after a finished run at most this often [s] (and at the end)
+SUMMARY_INTERVAL_S = 5.0
+
+
+class ClusterLost(RuntimeError):
+    """The Dask scheduler went away: the runs not finished stay missing."""
 
 
 class Interrupted(Exception):
@@ -163,6 +166,8 @@ class _Study:
         self.bar = None
         self.total = 0
         self.todo_cost = 0.0
+        self.summary_written = 0.0
+        self.capacity = 1  # runs that can run at once
 
     # files
     def to_do(self) -> tuple[list[RunSpec], int, int]:
@@ -170,7 +175,13 @@ class _Study:
         todo, done, failed = [], 0, 0
         for spec in self.study.runs:
             run_id = self.ids[spec]
-            if run_path(self.results, run_id).exists():
+            path = run_path(self.results, run_id)
+            if path.exists() and not run_file_readable(path):
+                # cut short by a crash of the disk or the machine: set it aside, run again
+                aside = path.with_name(path.name + ".corrupt")
+                os.replace(path, aside)
+                log.warning("run file %s cannot be read; moved to %s and run again", path, aside)
+            if path.exists():
                 done += 1
             elif failed_path(self.results, run_id).exists() and not self.options.retry_failed:
                 failed += 1
@@ -201,8 +212,13 @@ class _Study:
                           "wall_s": outcome.wall_s,
                           "finished": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
                 write_atomic(failed_path(self.results, run_id), json.dumps(record, indent=1))
-            write_summary(self.results)
-        self.cost_done += self.cost[spec]
+            if time.perf_counter() - self.summary_written > SUMMARY_INTERVAL_S:
+                write_summary(self.results)
+                self.summary_written = time.perf_counter()
+        if error:
+            self.todo_cost -= self.cost[spec]  # a failed run is no progress
+        else:
+            self.cost_done += self.cost[spec]
         label = (f"D {spec.diameter_mm:g} mm, H/D {spec.aspect_ratio:g}, "
                  f"friction {spec.end_friction}, seed {spec.seed}")
         finished = self.n_done + self.n_failed + 1
@@ -211,7 +227,7 @@ class _Study:
             log.error("run %s (%s) failed after %.1f s on %s: %s", run_id, label, outcome.wall_s,
                       outcome.worker, error)
             if outcome.detail:
-                log.debug("%s", outcome.detail)
+                log.info("traceback of run %s:\n%s", run_id, outcome.detail.rstrip())
             self.say(f"[{finished}/{self.total}] FAILED {run_id} ({label}): {error}")
         else:
             self.n_done += 1
@@ -237,6 +253,7 @@ class _Study:
         show = self.options.progress
         if show is None:
             show = not self.options.quiet and sys.stderr.isatty()
+        self.t0 = time.perf_counter()  # the estimate counts from the first run on
         if show and total:
             from tqdm import tqdm
             self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True,
@@ -248,16 +265,22 @@ class _Study:
             return
         if count:
             self.bar.update(1)
-        elapsed = time.perf_counter() - self.t0
-        left_cost = self.cost_left()
-        if self.cost_done > 0:
-            left = f"{elapsed * left_cost / self.cost_done / 60:.0f} min left"
-        else:
-            left = "time left: after the first run"
+        left = self.time_left()
+        left = "time left: after the first run" if left is None else (
+            f"about {left / 60:.0f} min left" if left >= 90 else f"about {left:.0f} s left")
         self.bar.set_postfix_str(f"running {len(self.running)}, failed {self.n_failed}, {left}")
 
-    def cost_left(self) -> float:
-        return self.todo_cost - self.cost_done
+    def time_left(self) -> float | None:
+        """Seconds left: the estimated cost (particle-steps) still to run over
+        the rate the finished runs achieved, less the part of the runs in flight
+        that has already run (taken as half of them)."""
+        if self.cost_done <= 0:
+            return None
+        elapsed = time.perf_counter() - self.t0
+        rate = self.cost_done / elapsed  # with `capacity` runs at a time
+        flying = sum(self.cost[s] for s in self.running)
+        left = self.todo_cost - self.cost_done - 0.5 * flying
+        return max(0.0, left / rate)
 
     def close_bar(self) -> None:
         if self.bar is not None:
@@ -278,41 +301,58 @@ def _terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
 
 
 def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
-    """A spawn-started process pool, kept ``workers`` runs in flight."""
+    """A spawn-started process pool, kept ``workers`` runs in flight. When a
+    worker process dies (killed, out of memory, a crash in native code), the
+    pool breaks and every run in flight with it comes back unfinished; those
+    runs are then run again one at a time, so that the run that kills its
+    worker is recorded as failed and the others are not."""
     context = multiprocessing.get_context("spawn")
     queue = list(todo)
-    attempts = {spec: 0 for spec in todo}
-    while queue:
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+    suspects: list[RunSpec] = []
+    while queue or suspects:
+        alone = bool(suspects)
+        size = 1 if alone else workers
+        pool = cf.ProcessPoolExecutor(max_workers=size, mp_context=context,
                                       initializer=_worker_init,
                                       initargs=(state.options.threads_per_run,))
         flying: dict[cf.Future, RunSpec] = {}
         broken = False
         try:
-            while queue or flying:
-                while queue and len(flying) < workers and not broken:
-                    spec = queue.pop(0)
-                    flying[pool.submit(execute_run, tasks[spec])] = spec
+            while (suspects if alone else queue) or flying:
+                source = suspects if alone else queue
+                while source and len(flying) < size and not broken:
+                    spec = source.pop(0)
+                    try:
+                        future = pool.submit(execute_run, tasks[spec])
+                    except cf.process.BrokenProcessPool:
+                        source.insert(0, spec)
+                        broken = True
+                        break
+                    flying[future] = spec
                     state.running.add(spec)
+                if not flying:
+                    break
                 state.update_bar(count=False)
-                finished, _ = cf.wait(flying, return_when=cf.FIRST_COMPLETED)
+                finished, _ = cf.wait(flying, timeout=2.0, return_when=cf.FIRST_COMPLETED)
                 for future in finished:
                     spec = flying.pop(future)
                     try:
                         outcome = future.result()
                     except cf.process.BrokenProcessPool:
                         broken = True
-                        attempts[spec] += 1
                         state.running.discard(spec)
-                        if attempts[spec] > WORKER_DEATH_RETRIES:
+                        if alone:
                             state.record(spec, RunOutcome(
                                 tasks[spec].run_id, None, "",
-                                "the worker process died during this run (out of memory, or "
-                                "killed)", "", 0.0, "?"))
+                                "the worker process died during this run (killed, out of "
+                                "memory, or a crash in native code)", "", 0.0, "?"))
                         else:
-                            log.warning("run %s: its worker process died; trying it again",
-                                        tasks[spec].run_id)
-                            queue.insert(0, spec)
+                            log.warning("run %s: a worker process died while it ran; it runs "
+                                        "again on its own", tasks[spec].run_id)
+                            suspects.append(spec)
+                    except Exception as exc:  # noqa: BLE001 - e.g. a result that cannot be unpickled
+                        state.record(spec, RunOutcome(tasks[spec].run_id, None, "",
+                                                      f"{type(exc).__name__}: {exc}", "", 0.0, "?"))
                     else:
                         state.record(spec, outcome)
                 if broken and not flying:
@@ -320,53 +360,74 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) ->
         except BaseException:
             _terminate_pool(pool)
             raise
-        pool.shutdown(wait=True)
+        if broken:
+            _terminate_pool(pool)
+        else:
+            pool.shutdown(wait=True)
 
 
 def _run_dask(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
     """The same runs on a Dask cluster: an existing one (tcp://HOST:PORT) or a
-    LocalCluster of ``workers`` single-threaded processes."""
+    LocalCluster of ``workers`` single-threaded processes. A run whose worker
+    died (KilledWorker) is recorded as failed; losing the scheduler is not a
+    failure of the runs: they stay missing, and ClusterLost is raised."""
     from distributed import Client, LocalCluster, as_completed
+    from distributed.scheduler import KilledWorker
 
     scheduler = state.options.scheduler
     cluster = None
     if scheduler == "local-dask":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        # the workers inherit an ignored SIGINT: Ctrl-C is the parent's to answer
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         client = Client(cluster)
     else:
-        client = Client(scheduler, timeout="30s")
+        try:
+            client = Client(scheduler, timeout="30s")
+        except OSError as exc:
+            raise ClusterLost(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
     log.info("Dask scheduler %s", client.scheduler.address)
     futures = {}
     try:
+        state.capacity = max(1, sum(client.nthreads().values()))
         for spec in todo:
             future = client.submit(execute_run, tasks[spec], pure=False,
                                    key=f"dem-size-run-{tasks[spec].run_id}-{os.getpid()}",
                                    priority=int(state.cost[spec] // 1e6))
             futures[future] = spec
-        state.running = set(todo[:workers])
+        state.running = set(todo[:state.capacity])
         for future in as_completed(list(futures)):
             spec = futures[future]
             try:
                 outcome = future.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
+            except KilledWorker as exc:
                 outcome = RunOutcome(tasks[spec].run_id, None, "",
-                                     f"{type(exc).__name__} on the Dask cluster: {exc}")
+                                     f"the Dask workers running this run died: {exc}")
+            except Exception as exc:  # cancelled, connection lost: the cluster is gone
+                raise ClusterLost(f"lost the Dask cluster {scheduler} "
+                                  f"({type(exc).__name__}: {exc})") from None
             state.record(spec, outcome)
             left = [s for f, s in futures.items() if not f.done()]
-            state.running = set(left[:workers])
+            state.running = set(left[:state.capacity])
     finally:
         with contextlib.suppress(Exception):
             client.cancel(list(futures))
-        client.close()
+        with contextlib.suppress(Exception):
+            client.close()
         if cluster is not None:
-            cluster.close()
+            with contextlib.suppress(Exception):
+                cluster.close()
 
 
 def _log_to(results: Path) -> logging.Handler:
     handler = logging.FileHandler(results / "run.log")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s",
                                            "%Y-%m-%d %H:%M:%S"))
+    handler.setLevel(logging.INFO)
     log.addHandler(handler)
     log.setLevel(logging.INFO)
     return handler
@@ -397,8 +458,8 @@ def run_study(study: Study, options: RunOptions) -> StudyOutcome:
 
 def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
                 signals: _Signals) -> StudyOutcome:
-    for stale in list(runs_dir(results).glob(".*.tmp-*")) + list(results.glob(".*.tmp-*")):
-        stale.unlink(missing_ok=True)  # left by a study killed while writing
+    for stale in stale_temporaries(runs_dir(results)) + stale_temporaries(results):
+        stale.unlink(missing_ok=True)  # left by a process killed while writing
     write_plan(results, plan_record(study))
     state = _Study(study, results, options, signals)
     todo, done_before, failed_before = state.to_do()
@@ -423,6 +484,7 @@ def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
         if not options.scheduler or options.scheduler == "local-dask":
             seconds = warm_kernels()  # compile once; workers then load the cache
             log.info("kernels ready in %.1f s", seconds)
+        state.capacity = workers
         state.open_bar(len(todo))
         try:
             if options.scheduler:
@@ -431,6 +493,8 @@ def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
                 _run_local(state, todo, tasks, workers)
         finally:
             state.close_bar()
+            with signals.critical():
+                write_summary(results)  # also when stopped: the summary is up to date
     table = write_summary(results)
     summary = counts(table)
     code = EXIT_OK if summary["done"] == len(study.runs) else EXIT_FAILED

@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from .. import MODEL_VERSION
-from ..specimen.generate import SOLID_FRACTION, fuller_diameters, uniform_diameters
+from ..specimen.generate import (GENERATOR_VERSION, SOLID_FRACTION, fuller_diameters,
+                                 uniform_diameters)
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
                        read_yaml)
 
@@ -59,7 +60,10 @@ class RunSpec:
                              "seed": self.seed},
                 "loading": {"end_friction": self.end_friction,
                             "transits_to_peak": self.transits_to_peak},
-                "model_version": MODEL_VERSION}
+                "model_version": MODEL_VERSION,
+                # the packing generator makes the specimen: a new one is a new run
+                "packing": {"generator_version": GENERATOR_VERSION,
+                            "solid_fraction": SOLID_FRACTION}}
 
     def run_id(self, material: Material) -> str:
         text = json.dumps(self.resolved(material), sort_keys=True, separators=(",", ":"))

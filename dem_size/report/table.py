@@ -99,8 +99,11 @@ def group_summary(rows: pd.DataFrame) -> pd.DataFrame:
         out.append(rec)
     table = pd.DataFrame(out, columns=list(GROUP_COLUMNS))
     table["strength_ratio_to_ar2"] = strength_ratios(table)
+    def nan_last(v):
+        return (1, 0.0) if not np.isfinite(v) else (0, float(v))
+
     order = sorted(range(len(table)), key=lambda i: (
-        table["diameter_mm"].iat[i], table["aspect_ratio"].iat[i],
+        nan_last(table["diameter_mm"].iat[i]), nan_last(table["aspect_ratio"].iat[i]),
         friction_order(table["end_friction"].iat[i])))
     return table.iloc[order].reset_index(drop=True)
 

@@ -37,13 +37,29 @@ def write_run(path: str | Path, result: CompressionResult, config_yaml: str, see
                 g.create_dataset(name, data=arr)
             g.attrs["mode_codes"] = "1 = tension, 2 = shear"
             g.attrs["family_codes"] = "0 = mm, 1 = itz"
+            if result.particles:
+                g = f.create_group("particles")
+                for name, arr in result.particles.items():
+                    g.create_dataset(name, data=arr)
             for k, v in result.attrs.items():
                 f.attrs[k] = v
             f.attrs["config"] = config_yaml
             f.attrs["seed"] = int(seed)
             f.attrs["version"] = __version__
             f.attrs["model_version"] = MODEL_VERSION
+        # on the disk before it gets its name: a power cut leaves the old state
+        # or the whole file, never a named file with missing blocks
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -51,12 +67,20 @@ def write_run(path: str | Path, result: CompressionResult, config_yaml: str, see
 
 
 def read_run(path: str | Path) -> dict:
-    """The datasets and attributes of a run file, as plain numpy arrays and values."""
+    """The datasets and attributes of a run file, as plain numpy arrays and values;
+    ``particles`` is empty for a file written before the particles were recorded."""
     with h5py.File(path, "r") as f:
         out = {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
         out["breaks"] = {k: f["breaks"][k][()] for k in f["breaks"]}
+        out["particles"] = {k: f["particles"][k][()] for k in f.get("particles", {})}
         out["attrs"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return out
+
+
+def read_attrs(path: str | Path) -> dict:
+    """The summary attributes of a run file alone (no datasets read)."""
+    with h5py.File(path, "r") as f:
+        return {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
 
 
 def summary_line(attrs: dict) -> str:

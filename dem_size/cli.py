@@ -398,12 +398,16 @@ def parse_end_friction(text: str) -> float:
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
 @click.option("--transits", type=float, default=40.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
+@click.option("--loading", "test", type=click.Choice(["compression", "tension"]),
+              default="compression", show_default=True,
+              help="compression between the platens, or direct tension with the end "
+                   "particles held by them (--end-friction is then unused)")
 @click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="run file (.h5)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @click.option("--quiet", is_flag=True, help="no progress display")
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, transits, threads, out, cache_dir, quiet):
+             seed, transits, test, threads, out, cache_dir, quiet):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -414,6 +418,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     from .config import ConfigError, load_material, parse_set
     from .core import InstabilityError
     from .experiment.compression import Loading, run_compression
+    from .experiment.tension import run_tension, tension_loading
     from .specimen.cache import cached_packing
     from .specimen.packing import PackingError, read_packing_csv
     from .store.runfile import ResultError, summary_line, write_run
@@ -442,15 +447,20 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             packing_report = {f"packing_{k}": v for k, v in record["report"].items()}
     except (ConfigError, PackingError) as exc:
         fail(str(exc))
-    loading = Loading(end_friction=mu, transits_to_peak=transits)
     progress = not quiet and sys.stderr.isatty()
+    diameter = None if packing_path else diameter_mm * 1e-3
     try:
-        result = run_compression(packing, prm, loading, threads=threads, progress=progress,
-                                 diameter=None if packing_path else diameter_mm * 1e-3)
-    except InstabilityError as exc:
+        if test == "tension":
+            loading = tension_loading(transits_to_peak=transits)
+            result = run_tension(packing, prm, loading, threads=threads, diameter=diameter)
+        else:
+            loading = Loading(end_friction=mu, transits_to_peak=transits)
+            result = run_compression(packing, prm, loading, threads=threads, progress=progress,
+                                     diameter=diameter)
+    except (InstabilityError, ValueError) as exc:
         fail(str(exc))
     config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
-                              "packing": source, "seed": seed}, loading)
+                              "packing": source, "seed": seed}, loading, test=test)
     result.attrs.update(packing_report)
     try:
         write_run(out, result, config, seed)

@@ -80,12 +80,13 @@ def test_same_seed_same_packing_other_seed_other_packing(small_packing):
 def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
     a, rec = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
     files = sorted(p.name for p in tmp_path.iterdir())
-    assert len(files) == 2  # the CSV and its record
+    # the CSV, its record, and the lock that runs sharing the packing wait on
+    assert [f.rsplit(".", 1)[1] for f in files] == ["csv", "json", "lock"]
     b, rec2 = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path)
-    np.testing.assert_allclose(a.x, b.x, rtol=1e-8)
+    np.testing.assert_array_equal(a.x, b.x)  # the one made and the one read are the same
     assert rec2["key"] == rec["key"]
     # a half-written entry (no record) is made again, never used
-    (tmp_path / files[1]).unlink() if files[1].endswith(".json") else (tmp_path / files[0]).unlink()
+    (tmp_path / files[1]).unlink()
     c, _ = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
     np.testing.assert_allclose(a.x, c.x, rtol=1e-8)
     cached_packing(D, H, SMALL, 13, cache_dir=tmp_path, threads=1)

@@ -94,7 +94,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, words):
 
 def test_unstable_time_step_is_an_error_not_a_result(small_run, tmp_path):
     out = tmp_path / "run.h5"
-    # (dt_crit is conservative: this scene still runs at 3; 10 is far beyond)
+    # (dt_crit is conservative: the largest stable dt_safety is about 2, BENCHMARKS.md)
     res = run_cli("--packing", str(small_run), "--set", "numerics.dt_safety=10", "--out",
                   str(out), "--quiet", "--threads", "1")
     assert res.exit_code == 2 and "dt_safety" in res.output

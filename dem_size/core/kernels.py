@@ -58,7 +58,15 @@ PLATEN_FORCE_BOTTOM = 4  # compressive reaction on the bottom platen [N], >= 0
 PLATEN_FORCE_TOP = 5
 PLATEN_WORK = 6  # accumulated work done by both platens on the particles [J]
 PLATEN_WALL_RADIUS = 7  # radius of a rigid cylindrical wall about the z axis [m] (inf: none)
-N_PLATEN_SLOTS = 8
+PLATEN_FRICTION_WORK = 8  # energy dissipated by slip of the particle-platen contacts [J]
+N_PLATEN_SLOTS = 9
+
+# Columns of the per-chunk energy ledger ``dissipation`` (n_chunks, N_DISSIPATION),
+# each row written only by the chunk that owns it (see `interaction_forces`).
+DISS_FRICTION = 0  # slip of the particle contacts (and of broken bonds) [J]
+DISS_SOFTENING = 1  # stiffness lost by bond damage at the current deformation [J]
+DISS_BREAKAGE = 2  # energy in a bond when it broke, less that of the contact it became [J]
+N_DISSIPATION = 3
 
 
 # --------------------------------------------------------------------------
@@ -291,6 +299,43 @@ def bond_elastic_energy(x, theta, radius, bond_i, bond_j, bond_geom, bond_family
     return energy
 
 
+@njit(cache=True, error_model="numpy")
+def _block_bond_energy(k, tin, alpha, rotational_factor):
+    """Undamaged elastic energy (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 +
+    k_t th_t^2) / 2 of bond k of a gathered block, with the kinematics of
+    `_bond_law_block`. Serial and scalar: it runs only for the few bonds that
+    soften or break in a step (energy bookkeeping)."""
+    d = np.empty(3)
+    du = np.empty(3)
+    r = np.empty(3)
+    rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
+    rho_j = 1.0 - rho_i
+    for c in range(3):
+        d[c] = tin[(IN_DX + c) * BLOCK + k]
+    dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    for c in range(3):
+        c1 = (c + 1) % 3
+        c2 = (c + 2) % 3
+        thi1 = tin[(IN_THI + c1) * BLOCK + k]
+        thi2 = tin[(IN_THI + c2) * BLOCK + k]
+        thj1 = tin[(IN_THJ + c1) * BLOCK + k]
+        thj2 = tin[(IN_THJ + c2) * BLOCK + k]
+        r[c] = tin[(IN_THJ + c) * BLOCK + k] - tin[(IN_THI + c) * BLOCK + k]
+        # (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
+        du[c] = ((d[c] - tin[(IN_GEOM + GEOM_D0 + c) * BLOCK + k])
+                 - rho_j * (thj1 * d[c2] - thj2 * d[c1]) - rho_i * (thi1 * d[c2] - thi2 * d[c1]))
+    un = dist - tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
+    dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
+    us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
+    rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
+    tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
+    kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
+    rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+    rb2 = rotational_factor * rb * rb
+    return 0.5 * kn * (un * un + alpha * max(us2, 0.0) + 0.25 * rb2 * max(tb2, 0.0)
+                       + 0.5 * alpha * rb2 * rn * rn)
+
+
 @njit(cache=True)
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -299,6 +344,20 @@ def _dot(a, b):
 # --------------------------------------------------------------------------
 # Contacts (MODEL.md section 4)
 # --------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _slip_dissipation(kt, scale, sx, sy, sz, px, py, pz):
+    """Energy dissipated when a tangential spring is cut back to the Coulomb
+    limit: with s_prev the spring at the start of the step (in the current
+    tangent plane), s_trial = s_prev + the step's tangential displacement and
+    s = scale s_trial the capped spring, k_t (s_trial - s) . (s_prev + s) / 2.
+    That is the step's work of the spring force (trapezoidal, the force going
+    from k_t s_prev to k_t s) less the change of its elastic energy, so the
+    energy balance closes step by step: mu F_n times the slip for steady
+    sliding, and the released spring energy when the normal force drops."""
+    g = 0.5 * kt * (1.0 - scale)
+    return g * (sx * (px + scale * sx) + sy * (py + scale * sy) + sz * (pz + scale * sz))
+
+
 @njit(cache=True, error_model="numpy")
 def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
                  us_hist, p):
@@ -309,7 +368,8 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
     displacement ``us_hist[p]`` (updated here), carried into the current tangent
     plane with its length kept, and capped at mu |F_n|, mu the smaller friction
     of the two phases. Contact-point arms as for bonds (Eq. 2).
-    Returns (F_j, T_i, T_j) as 9 numbers, like the bond law."""
+    Returns (F_j, T_i, T_j) as 9 numbers, like the bond law, and the energy
+    dissipated by slip in this step (see `_slip_dissipation`)."""
     ri = radius[i]
     rj = radius[j]
     dx = x[j, 0] - x[i, 0]
@@ -321,7 +381,7 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
         us_hist[p, 0] = 0.0
         us_hist[p, 1] = 0.0
         us_hist[p, 2] = 0.0
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
     delta = reach - dist
     inv = 1.0 / dist
@@ -360,14 +420,19 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
             sx *= scale
             sy *= scale
             sz *= scale
+    px = sx
+    py = sy
+    pz = sz
     sx += (dvx - dvn * nx) * dt
     sy += (dvy - dvn * ny) * dt
     sz += (dvz - dvn * nz) * dt
     fn = kn * delta
     ft = kt * math.sqrt(sx * sx + sy * sy + sz * sz)
     cap = mu * fn
+    slip = 0.0
     if ft > cap:
         scale = cap / ft
+        slip = _slip_dissipation(kt, scale, sx, sy, sz, px, py, pz)
         sx *= scale
         sy *= scale
         sz *= scale
@@ -379,7 +444,7 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
     fjz = fn * nz - kt * sz
     return (fjx, fjy, fjz,
             -(aiy * fjz - aiz * fjy), -(aiz * fjx - aix * fjz), -(aix * fjy - aiy * fjx),
-            ajy * fjz - ajz * fjy, ajz * fjx - ajx * fjz, ajx * fjy - ajy * fjx)
+            ajy * fjz - ajz * fjy, ajz * fjx - ajx * fjz, ajx * fjy - ajy * fjx, slip)
 
 
 @njit(cache=True, error_model="numpy")
@@ -420,7 +485,8 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
     mark it broken, and evaluate the contact law instead (a broken bond is a
     contact from that step on). ``bond_us[b, :3]`` holds its tangential
     history; the caller passes the bond constants there, whose d_ij(0) columns
-    a broken bond no longer needs. Returns (newly broken, F_j, T_i, T_j)."""
+    a broken bond no longer needs. Returns (newly broken, F_j, T_i, T_j, slip
+    dissipation)."""
     fresh = 0
     if bond_state[b] == BOND_INTACT:
         bond_state[b] = np.int8(code)
@@ -431,7 +497,41 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
         bond_us[b, 2] = 0.0
     c = _contact_law(bond_i[b], bond_j[b], x, v, w, radius, phase_modulus, phase_friction,
                      phase, contact_shear_ratio, dt, bond_us, b)
-    return fresh, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]
+    return fresh, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
+
+
+@njit(cache=True, error_model="numpy")
+def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family,
+                           rotational_factor):
+    """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
+    from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
+    undamaged energy there and g = 1 - D (kappa = inf: all of it, the bond
+    breaks). Summed over the steps, this is the area of the softening triangle
+    k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
+    f = bond_family[b]
+    u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+    uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
+    g_old = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
+    g_new = 0.0 if kappa >= uf else 1.0 - _bond_damage(kappa, u0, uf)
+    if g_old <= g_new:
+        return 0.0
+    return (g_old - g_new) * _block_bond_energy(k, tin, family[f, FAM_SHEAR_RATIO],
+                                                rotational_factor)
+
+
+@njit(cache=True, error_model="numpy")
+def _contact_normal_energy(i, j, x, radius, phase_modulus, phase):
+    """k_n delta^2 / 2 of the contact law for the pair (i, j) at x (0 apart)."""
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    delta = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy + dz * dz)
+    if delta <= 0.0:
+        return 0.0
+    rb = min(radius[i], radius[j])
+    kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
+                              + radius[j] / phase_modulus[phase[j]])
+    return 0.5 * kn * delta * delta
 
 
 @njit(cache=True)
@@ -449,12 +549,13 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                   contact_shear_ratio, rotational_factor, dt,
                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
                   bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                  chunk_first, chunk_offset, chunk_buffer):
+                  chunk_first, chunk_offset, chunk_buffer, dissipation):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
     torque side by side, one cache line per particle). Within the chunk,
     the contributions of a particle's own interactions (it is i) are summed in
     registers and added once; those where it is j are added one by one.
-    Returns the number of bonds that broke."""
+    Adds the energy its interactions dissipated in this step to row c of
+    ``dissipation`` (DISS_*). Returns the number of bonds that broke."""
     p0 = chunk_first[c]
     p1 = chunk_first[c + 1]
     base = chunk_offset[c] - p0  # buffer row of particle p: base + p
@@ -464,6 +565,9 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
     tin = np.empty(N_IN * BLOCK)
     tout = np.empty(N_OUT * BLOCK)
     n_broken = 0
+    friction = 0.0
+    softening = 0.0
+    breakage = 0.0
     owner = -1
     fx = fy = fz = tx = ty = tz = 0.0
     b_end = bond_start[p1]
@@ -478,7 +582,13 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
             j = bond_j[b]
             code = tout[OUT_CODE * BLOCK + k]
             if bond_state[b] == BOND_INTACT and code == 0.0:
-                bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
+                kappa = tout[OUT_KAPPA * BLOCK + k]
+                if kappa > bond_kappa[b] and kappa > tin[(IN_GEOM + GEOM_U0) * BLOCK + k]:
+                    # the bond softens: the stiffness it loses takes its share of the
+                    # stored energy with it
+                    softening += _softening_dissipation(k, b, kappa, tin, bond_family,
+                                                        bond_kappa, family, rotational_factor)
+                bond_kappa[b] = kappa
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
                 fjz = tout[(OUT_FJ + 2) * BLOCK + k]
@@ -489,10 +599,17 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                 tjy = tout[(OUT_TJ + 1) * BLOCK + k]
                 tjz = tout[(OUT_TJ + 2) * BLOCK + k]
             else:
-                fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz = _broken_pair(
+                if bond_state[b] == BOND_INTACT:
+                    # it breaks: what it stored is lost, less what the contact it
+                    # becomes stores at once
+                    breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
+                                                        bond_kappa, family, rotational_factor)
+                                 - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
+                fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
                     contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us)
                 n_broken += fresh
+                friction += sl
             if i != owner:
                 if owner >= 0:
                     _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
@@ -525,8 +642,12 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
         ty += r[4]
         tz += r[5]
         _add6(chunk_buffer, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
+        friction += r[9]
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
+    dissipation[c, DISS_FRICTION] += friction
+    dissipation[c, DISS_SOFTENING] += softening
+    dissipation[c, DISS_BREAKAGE] += breakage
     return n_broken
 
 
@@ -535,11 +656,14 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
                        contact_shear_ratio, rotational_factor, dt, force, torque,
                        bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
                        bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer):
+                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
+                       dissipation):
     """Bond and contact forces and torques into ``force``/``torque``
     (overwritten). Chunk c covers particles chunk_first[c] <= p < chunk_end[c]
     in buffer rows from chunk_offset[c]; chunk_cover[c] is the first chunk whose
-    buffer reaches into chunk c. Returns the number of bonds that broke."""
+    buffer reaches into chunk c. Chunk c adds the energy its interactions
+    dissipate to ``dissipation[c]`` (n_chunks, N_DISSIPATION). Returns the
+    number of bonds that broke."""
     n = x.shape[0]
     for p in prange(n):
         for k in range(3):
@@ -552,7 +676,8 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
                                   contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
                                   bond_geom, pstate, bond_family, bond_kappa, bond_state,
                                   bond_us, family, bond_start, pair_i, pair_j, pair_us,
-                                  pair_start, chunk_first, chunk_offset, chunk_buffer)
+                                  pair_start, chunk_first, chunk_offset, chunk_buffer,
+                                  dissipation)
     for c in prange(n_chunks):
         for p in range(chunk_first[c], chunk_first[c + 1]):
             fx = fy = fz = tx = ty = tz = 0.0
@@ -596,9 +721,11 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
     tangential spring shear_ratio k_n capped at end_friction |F_n|;
     end_friction = inf means no slip and 0 means frictionless (no tangential
     history is kept). Adds to ``force``/``torque``; returns the compressive
-    reaction on the platen [N]. Serial: the candidates are few, and the sum is
+    reaction on the platen [N] and the energy dissipated by slip in this step
+    [J] (`_slip_dissipation`). Serial: the candidates are few, and the sums are
     then taken in a fixed order."""
     reaction = 0.0
+    slip = 0.0
     frictional = end_friction > 0.0
     for c in range(candidates.shape[0]):
         i = candidates[c]
@@ -625,6 +752,8 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
         cap = end_friction * fn
         if ft > cap:
             scale = cap / ft
+            slip += _slip_dissipation(kt, scale, sx, sy, 0.0, platen_us[i, 0],
+                                      platen_us[i, 1], 0.0)
             sx *= scale
             sy *= scale
         platen_us[i, 0] = sx
@@ -636,7 +765,7 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
         # (0, 0, arm_z) x (ftx, fty, 0)
         torque[i, 0] += -arm_z * fty
         torque[i, 1] += arm_z * ftx
-    return reaction
+    return reaction, slip
 
 
 @njit(cache=True)
@@ -698,13 +827,21 @@ def _damped(f, v_mid, damping):
 
 
 @njit(cache=True, parallel=True)
-def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref, damping, dt,
-               half_skin, do_kick, do_drift):
+def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_work, x_ref,
+               damping, dt, half_skin, do_kick, do_drift):
     """Leapfrog update of every particle: the kick v += dt F_d / m,
     w += dt T_d / I (with the damped force F_d written back into ``force`` and
     ``torque``: it is what the velocity really felt), then the drift x += dt v,
-    theta += dt w. Returns how many particles are, after the drift, more than
-    half the Verlet skin away from where the neighbour list was built."""
+    theta += dt w. The kick adds to ``damping_work[p]`` the energy the damping
+    took out of particle p, (F - F_d) . (v_old + v_new) / 2 dt and the same
+    for the rotation: exactly the drop it caused in the mid-step kinetic
+    energy. A particle with inv_mass and inv_inertia 0 is held (a grip of the
+    tension test): it keeps its velocity, feels no damping, ``force`` keeps
+    the undamped force on it (its reaction), and ``damping_work[p]`` takes
+    F . v dt, the work the specimen does on the grip (minus the grip's work on
+    the specimen; `Simulation` counts it as such). Returns how many particles are,
+    after the drift, more than half the Verlet skin away from where the
+    neighbour list was built."""
     half = 0.5 * dt
     limit = half_skin * half_skin
     n_moved = 0
@@ -712,13 +849,24 @@ def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref, damp
         if do_kick:
             im = inv_mass[p]
             ii = inv_inertia[p]
+            lost = 0.0
+            grip = 2.0 if im == 0.0 else 0.0  # a held particle: count its reaction's work
             for k in range(3):
-                f = _damped(force[p, k], v[p, k] + half * force[p, k] * im, damping)
+                f0 = force[p, k]
+                v0 = v[p, k]
+                f = _damped(f0, v0 + half * f0 * im, damping) if im > 0.0 else f0
                 force[p, k] = f
-                v[p, k] += dt * f * im
-                t = _damped(torque[p, k], w[p, k] + half * torque[p, k] * ii, damping)
+                v1 = v0 + dt * f * im
+                v[p, k] = v1
+                t0 = torque[p, k]
+                w0 = w[p, k]
+                t = _damped(t0, w0 + half * t0 * ii, damping) if ii > 0.0 else t0
                 torque[p, k] = t
-                w[p, k] += dt * t * ii
+                w1 = w0 + dt * t * ii
+                w[p, k] = w1
+                lost += (f0 - f) * (v0 + v1) + (t0 - t) * (w0 + w1) + grip * (
+                    f0 * v0 + t0 * w0)
+            damping_work[p] += half * lost
         if do_drift:
             d2 = 0.0
             for k in range(3):
@@ -739,6 +887,8 @@ def kinetic_energy(v, w, force, torque, inv_mass, inv_inertia, dt):
     energy = 0.0
     half = 0.5 * dt
     for p in range(v.shape[0]):
+        if inv_mass[p] == 0.0:
+            continue  # held: part of the grip, not of the specimen
         m = 1.0 / inv_mass[p]
         inertia = 1.0 / inv_inertia[p]
         for k in range(3):
@@ -787,22 +937,27 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
                bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
                family, bond_start, pair_i, pair_j, pair_us, pair_start,
-               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
+               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
                bottom_candidates, top_candidates, wall_candidates, platen, platen_us):
     """Forces and torques of every interaction at the current positions, and the
-    platen reactions into ``platen``; returns the number of bonds broken."""
+    platen reactions into ``platen``; the energy dissipated by the interactions
+    in ``dissipation`` and platen[PLATEN_FRICTION_WORK]. Returns the number of
+    bonds broken."""
     n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                                   contact_shear_ratio, rotational_factor, dt, force, torque,
                                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
                                   bond_state, bond_us, family, bond_start, pair_i, pair_j,
                                   pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                                  chunk_offset, chunk_buffer)
-    platen[PLATEN_FORCE_BOTTOM] = platen_forces(
+                                  chunk_offset, chunk_buffer, dissipation)
+    bottom, slip_bottom = platen_forces(
         x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
         bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
-    platen[PLATEN_FORCE_TOP] = platen_forces(
+    top, slip_top = platen_forces(
         x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
         top_candidates, -1, platen[PLATEN_Z_TOP], platen_us, force, torque)
+    platen[PLATEN_FORCE_BOTTOM] = bottom
+    platen[PLATEN_FORCE_TOP] = top
+    platen[PLATEN_FRICTION_WORK] += slip_bottom + slip_top
     wall_forces(x, radius, phase_modulus, phase, wall_candidates, platen[PLATEN_WALL_RADIUS],
                 force)
     return n_broken
@@ -812,10 +967,10 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
 def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
               end_friction, contact_shear_ratio, rotational_factor,
               x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
-              phase, phase_modulus, phase_friction,
+              damping_work, phase, phase_modulus, phase_friction,
               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
               family, bond_start, pair_i, pair_j, pair_us, pair_start,
-              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
+              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
               bottom_candidates, top_candidates, wall_candidates, platen, platen_us,
               log_step, log_bond, log_position, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
@@ -834,8 +989,8 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
     dz = platen_velocity * dt
     n_moved = 0
     if not drifted:
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref,
-                             damping, dt, half_skin, False, True)
+        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
+                             damping_work, x_ref, damping, dt, half_skin, False, True)
         platen[PLATEN_Z_BOTTOM] += dz
         platen[PLATEN_Z_TOP] -= dz
     for s in range(n_steps):
@@ -844,23 +999,27 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
                 or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
             return s, CHUNK_NEEDS_REBUILD, n_logged
         step = step0 + s + 1
+        reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
         n_broken = all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                               contact_shear_ratio, rotational_factor, end_friction, dt, force,
                               torque, bond_i, bond_j, bond_geom, pstate, bond_family,
                               bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
                               pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                              chunk_offset, chunk_buffer, bottom_candidates,
+                              chunk_offset, chunk_buffer, dissipation, bottom_candidates,
                               top_candidates, wall_candidates, platen, platen_us)
-        # the platens advance into the specimen against their reactions
-        platen[PLATEN_WORK] += (platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]) * dz
+        # the platens advance into the specimen against their reactions; the
+        # trapezoidal rule (reactions before and after the drift) makes the work
+        # of a linear platen contact equal its change of energy, step by step
+        platen[PLATEN_WORK] += 0.5 * (reaction + platen[PLATEN_FORCE_BOTTOM]
+                                      + platen[PLATEN_FORCE_TOP]) * dz
         log_full = False
         if n_broken > 0:
             n_logged = collect_breaks(x, radius, bond_i, bond_j, bond_state, step,
                                       log_step, log_bond, log_position, n_logged)
             log_full = n_logged >= log_step.shape[0] and _any_just_broken(bond_state)
         last = s == n_steps - 1 or log_full
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, x_ref,
-                             damping, dt, half_skin, True, not last)
+        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
+                             damping_work, x_ref, damping, dt, half_skin, True, not last)
         if log_full:
             return s + 1, CHUNK_LOG_FULL, n_logged
         if not last:

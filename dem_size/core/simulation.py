@@ -83,6 +83,11 @@ class Simulation:
     pair_*: the neighbour list (candidate contacts of unbonded pairs), grouped by
         the first particle, with its tangential histories pair_us (P, 3).
     chunk_*: the fixed chunks of the force sums and their buffer (see kernels).
+    damping_work: (N,) energy the local damping took out of each particle [J];
+    dissipation: (n_chunks, kernels.N_DISSIPATION) energy dissipated by the
+        interactions each chunk owns (slip, bond softening, bond breakage) [J];
+        with platen[PLATEN_WORK] and platen[PLATEN_FRICTION_WORK] they make up
+        the energy budget (`energy_budget`).
     """
 
     def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,
@@ -114,6 +119,7 @@ class Simulation:
         self.x0 = self.x.copy()
         self.x_ref = self.x.copy()
         self.platen_us = np.zeros((n, 2))
+        self.damping_work = np.zeros(n)
 
         nb = len(bonds)
         self.family = params.family_table()
@@ -159,7 +165,7 @@ class Simulation:
         # start the leapfrog from rest: v_{1/2} = v_0 + dt F_0 / (2 m)
         self.v += 0.5 * self.dt * self.force * self.inv_mass[:, None]
         self.w += 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
-        self.initial_energy = self.total_energy()
+        self.reset_energy_reference()
         self._extent = float(np.max(np.ptp(self.x, axis=0))) + 2.0 * float(self.radius.max())
 
     def evaluate_forces(self) -> int:
@@ -219,17 +225,26 @@ class Simulation:
         self.dt_crit = self.critical_time_step()
         self.dt = self.params.dt_safety * self.dt_crit
         self.evaluate_forces()
+        self.reset_energy_reference()
+
+    def reset_energy_reference(self) -> None:
+        """Take the energy now as the start of the energy budget (and of the
+        stability check): the platen work and the dissipated energies restart
+        from zero."""
         self.platen[kernels.PLATEN_WORK] = 0.0
+        self.platen[kernels.PLATEN_FRICTION_WORK] = 0.0
+        self.damping_work[:] = 0.0
+        self.dissipation[:] = 0.0
         self.initial_energy = self.total_energy()
 
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
         """Give the particles velocities v [m/s] and w [rad/s] at the current step
         (the mid-step values are derived from them) and take the energy now as
-        the reference of the stability check."""
+        the reference of the stability check and the energy budget."""
         self.v[:] = v + 0.5 * self.dt * self.force * self.inv_mass[:, None]
         if w is not None:
             self.w[:] = w + 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
-        self.initial_energy = self.total_energy()
+        self.reset_energy_reference()
 
     # ------------------------------------------------------------------
     def _with_threads(self, fn):
@@ -293,6 +308,12 @@ class Simulation:
         if getattr(self, "chunk_buffer", np.zeros((0, 8))).shape[0] != offset[-1]:
             # force and torque of a particle side by side, padded to 64 bytes
             self.chunk_buffer = np.zeros((offset[-1], 8))
+        old = getattr(self, "dissipation", None)
+        if old is None or old.shape[0] != end.shape[0]:
+            # (the chunks are fixed by N alone, so this happens once)
+            self.dissipation = np.zeros((end.shape[0], kernels.N_DISSIPATION))
+            if old is not None:
+                self.dissipation[0] = old.sum(axis=0)
 
     def critical_time_step(self) -> float:
         """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
@@ -360,11 +381,15 @@ class Simulation:
                 self.bond_state, self.bond_geom, self.family, self.bond_start,
                 self.pair_i, self.pair_j, self.pair_us, self.pair_start,
                 self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
-                self.chunk_buffer)
+                self.chunk_buffer, self.dissipation)
 
     # ------------------------------------------------------------------
     #: steps between two stability checks inside `run` (a check costs about one step)
     check_interval = 200
+    #: the stability check stops a run whose energy budget (`energy_budget`)
+    #: accounts for this fraction more than was supplied; a stable run stays
+    #: within a few per cent from its first steps on (BENCHMARKS.md)
+    energy_tolerance = 0.25
 
     def run(self, n_steps: int) -> None:
         """Advance by n_steps steps, checking every `check_interval` steps and at
@@ -386,7 +411,7 @@ class Simulation:
                 prm.local_damping, 0.5 * self.skin, self.platen_speed, self.end_friction,
                 prm.contact_shear_ratio, prm.rotational_stiffness_factor,
                 self.x, self.v, self.theta, self.w, self.force, self.torque,
-                self.x_ref, self.radius, self.inv_mass, self.inv_inertia,
+                self.x_ref, self.radius, self.inv_mass, self.inv_inertia, self.damping_work,
                 self.phase, self.phase_modulus, self.phase_friction,
                 *self._interaction_args(), self.bottom_candidates, self.top_candidates,
                 self.wall_candidates, self.platen, self.platen_us,
@@ -410,9 +435,9 @@ class Simulation:
         self.n_logged = 0
 
     def check_stability(self) -> None:
-        """Raise InstabilityError if the state is non-finite, the kinetic energy
-        exceeds what the platens and the initial state could have supplied, or
-        particles have flown off."""
+        """Raise InstabilityError if the state is non-finite, the energy budget
+        holds more than the platens and the initial state supplied (by
+        `energy_tolerance`), or particles have flown off."""
         hint = (f"The time step is too large for these stiffnesses: lower dt_safety "
                 f"(now {self.params.dt_safety:g}; 0.5 or less is stable) or check the bond "
                 f"and contact moduli against the particle densities.")
@@ -421,16 +446,17 @@ class Simulation:
                 and np.isfinite(self.w).all()):
             raise InstabilityError(f"Unstable run: non-finite positions or velocities {where}. "
                                    + hint)
-        # damping, friction and breakage only take energy out: the mechanical
-        # energy can never exceed what the initial state and the platens supplied
-        ke = self.kinetic_energy()
-        mechanical = ke + self.elastic_energy()
-        budget = self.initial_energy + max(self.platen[kernels.PLATEN_WORK], 0.0)
-        if mechanical > 1.5 * budget + 1e-300:
+        # the stored energy plus what damping, friction and the bonds dissipated
+        # is what the initial state and the platens supplied, to the integration
+        # error: much more means that the integration creates energy
+        b = self.energy_budget()
+        supplied = max(b["supplied_j"], 0.0)
+        excess = b["accounted_j"] - supplied
+        if excess > self.energy_tolerance * supplied + 1e-300:
             raise InstabilityError(
-                f"Unstable run: the kinetic and elastic energy {mechanical:.3e} J exceed the "
-                f"{budget:.3e} J that the platens and the initial state supplied {where}. "
-                + hint)
+                f"Unstable run: the stored and dissipated energy {b['accounted_j']:.3e} J "
+                f"exceed the {supplied:.3e} J that the platens and the initial state supplied "
+                f"{where}: the integration creates energy. " + hint)
         drift = np.abs(self.x - self.x0).max(initial=0.0)
         if drift > self._extent:
             raise InstabilityError(
@@ -472,10 +498,53 @@ class Simulation:
     def total_energy(self) -> float:
         return self.kinetic_energy() + self.elastic_energy()
 
+    def energy_budget(self) -> dict[str, float]:
+        """Where the energy went since the reference state [J] (docs/model.md,
+        Energy): the work of the platens and the energy of the initial state
+        (``supplied``) against what is stored (elastic, kinetic) and what was
+        dissipated by the local damping, by slip (particle contacts, broken
+        bonds and platen contacts) and by the bonds (softening and breakage).
+        ``balance_error`` = |supplied - accounted| / supplied (0 when nothing
+        was supplied)."""
+        d = self.dissipation.sum(axis=0)
+        out = {
+            "platen_work_j": self.platen_work,
+            "initial_j": float(self.initial_energy),
+            "elastic_j": self.elastic_energy(),
+            "kinetic_j": self.kinetic_energy(),
+            "damping_j": float(self.damping_work[self.inv_mass > 0.0].sum()),
+            "friction_j": float(d[kernels.DISS_FRICTION]
+                                + self.platen[kernels.PLATEN_FRICTION_WORK]),
+            "platen_friction_j": float(self.platen[kernels.PLATEN_FRICTION_WORK]),
+            "bond_softening_j": float(d[kernels.DISS_SOFTENING]),
+            "bond_breakage_j": float(d[kernels.DISS_BREAKAGE]),
+        }
+        out["bond_dissipation_j"] = out["bond_softening_j"] + out["bond_breakage_j"]
+        supplied = out["platen_work_j"] + out["initial_j"]
+        accounted = (out["elastic_j"] + out["kinetic_j"] + out["damping_j"]
+                     + out["friction_j"] + out["bond_dissipation_j"])
+        out["supplied_j"] = supplied
+        out["accounted_j"] = accounted
+        out["balance_error"] = abs(supplied - accounted) / supplied if supplied > 0 else 0.0
+        return out
+
     @property
     def platen_work(self) -> float:
-        """Work done by the platens on the particles so far [J]."""
-        return float(self.platen[kernels.PLATEN_WORK])
+        """Work done by the platens on the particles so far [J], the grips'
+        (held particles, `hold`) included."""
+        grips = float(self.damping_work[self.inv_mass == 0.0].sum())
+        return float(self.platen[kernels.PLATEN_WORK]) - grips
+
+    def hold(self, mask: np.ndarray, velocity) -> None:
+        """Hold the particles of ``mask`` (a grip, as in a tension test): from now
+        on they move at ``velocity`` [m/s] and do not rotate, whatever the forces
+        on them; ``force[mask]`` is then their reaction, and the work they do on
+        the rest counts as platen work. Call again to change the velocity."""
+        mask = np.asarray(mask, dtype=bool)
+        self.inv_mass[mask] = 0.0
+        self.inv_inertia[mask] = 0.0
+        self.v[mask] = velocity
+        self.w[mask] = 0.0
 
     @property
     def platen_reactions(self) -> tuple[float, float]:

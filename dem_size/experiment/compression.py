@@ -34,6 +34,9 @@ class Loading:
     samples_to_peak: measurements up to the expected peak (sets the interval).
     ramp_transits: the platens speed up linearly over this many transits (at most
         a quarter of the time to the peak), so that the start rings no wave.
+    elastic_rate_factor: the platens move this many times faster until the first
+        bond breaks (the response is elastic up to there), then slow down to the
+        set rate over ``ramp_transits`` (benchmarks: BENCHMARKS.md, issue 6).
     """
 
     end_friction: float = 0.2
@@ -43,6 +46,7 @@ class Loading:
     strain_limit: float = 0.01
     samples_to_peak: int = 200
     ramp_transits: float = 3.0
+    elastic_rate_factor: float = 1.0
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -50,6 +54,21 @@ class Loading:
         require(0 < self.stop_fraction < 1, "stop_fraction", self.stop_fraction, "in (0, 1)")
         require(self.end_friction >= 0, "end_friction", self.end_friction, ">= 0 or 'fixed'")
         require(self.ramp_transits >= 0, "ramp_transits", self.ramp_transits, ">= 0")
+        require(self.elastic_rate_factor >= 1, "elastic_rate_factor",
+                self.elastic_rate_factor, ">= 1")
+
+
+def speed_factor(t: float, t_ramp: float, elastic_factor: float, t_first_break: float
+                 ) -> float:
+    """The platen speed at time t over the set speed: the start ramp (0 to 1 over
+    t_ramp) times ``elastic_factor`` until the first break at t_first_break,
+    which falls linearly to 1 over t_ramp after it."""
+    ramp = min(1.0, t / t_ramp) if t_ramp > 0 else 1.0
+    after = t - t_first_break
+    if after <= 0:
+        return ramp * elastic_factor
+    fade = max(0.0, 1.0 - after / t_ramp) if t_ramp > 0 else 0.0
+    return ramp * (1.0 + (elastic_factor - 1.0) * fade)
 
 
 def p_wave_speed(sim: Simulation) -> float:
@@ -75,6 +94,13 @@ class Curve:
     bottom_force_n: list = field(default_factory=list)
     broken_bonds: list = field(default_factory=list)  # per family and mode
     kinetic_energy_j: list = field(default_factory=list)
+    # the energy budget so far (Simulation.energy_budget, docs/model.md, Energy)
+    platen_work_j: list = field(default_factory=list)
+    elastic_energy_j: list = field(default_factory=list)
+    damping_energy_j: list = field(default_factory=list)
+    friction_energy_j: list = field(default_factory=list)
+    bond_energy_j: list = field(default_factory=list)  # dissipated by softening and breaks
+    energy_balance_error: list = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v, dtype=np.int64 if k in ("step", "broken_bonds") else float)
@@ -113,9 +139,14 @@ def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, flo
 
 @dataclass
 class CompressionResult:
+    """A run's measurements: the curve (one row per sample), the break records,
+    the summary attributes, and the particles at the end of the test (see
+    `final_particles`; empty where not recorded)."""
+
     curve: dict[str, np.ndarray]
     breaks: dict[str, np.ndarray]
     attrs: dict
+    particles: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
@@ -147,22 +178,32 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
     curve = Curve()
     peak = 0.0
     last_report = time.perf_counter()
+    t_first_break = math.inf
     while True:
-        t = sim.step_count * sim.dt
-        sim.platen_speed = speed * (min(1.0, (t + 0.5 * interval * sim.dt) / t_ramp)
-                                    if t_ramp > 0 else 1.0)
+        t = sim.step_count * sim.dt + 0.5 * interval * sim.dt  # mid-interval
+        sim.platen_speed = speed * speed_factor(t, t_ramp, loading.elastic_rate_factor,
+                                                t_first_break)
         sim.run(interval)
         bottom, top = sim.platen_reactions
         strain = (height - sim.platen_gap) / height
         stress = 0.5 * (bottom + top) / area / 1e6
         counts = sim.broken_count()
+        if math.isinf(t_first_break) and sum(counts.values()):
+            t_first_break = sim.step_count * sim.dt
         curve.step.append(sim.step_count)
         curve.strain.append(strain)
         curve.stress_mpa.append(stress)
         curve.top_force_n.append(top)
         curve.bottom_force_n.append(bottom)
         curve.broken_bonds.append([counts[c] for c in BROKEN_COLUMNS])
-        curve.kinetic_energy_j.append(sim.kinetic_energy())
+        budget = sim.energy_budget()
+        curve.kinetic_energy_j.append(budget["kinetic_j"])
+        curve.platen_work_j.append(budget["platen_work_j"])
+        curve.elastic_energy_j.append(budget["elastic_j"])
+        curve.damping_energy_j.append(budget["damping_j"])
+        curve.friction_energy_j.append(budget["friction_j"])
+        curve.bond_energy_j.append(budget["bond_dissipation_j"])
+        curve.energy_balance_error.append(budget["balance_error"])
         peak = max(peak, stress)
         if progress and time.perf_counter() - last_report > 2.0:
             last_report = time.perf_counter()
@@ -172,8 +213,11 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
             print(f"\r  step {sim.step_count}  strain {strain:.5f}  stress {stress:7.2f} MPa  "
                   f"broken {sum(counts.values())}  about {left:.0f} s left   ", end="",
                   file=sys.stderr, flush=True)
+        # (not before a quarter of the expected peak strain: a stiff particle
+        # touching a platen first can ring a spike that is not the peak)
         if peak > 0 and stress < loading.stop_fraction * peak and strain > curve.strain[
-                int(np.argmax(curve.stress_mpa))]:
+                int(np.argmax(curve.stress_mpa))] and (
+                    strain >= 0.25 * loading.expected_peak_strain):
             stop = "post-peak"
             break
         if strain >= loading.strain_limit:
@@ -195,7 +239,46 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
         "height_mm": height * 1e3, "p_wave_speed_m_s": c_p,
         "platen_speed_m_s": speed, "output_interval_steps": interval,
         "reaction_mismatch_before_peak": mismatch, "stop_reason": stop,
+        **energy_attrs(sim.energy_budget()),
     }
     breaks = {"step": log.step, "position_m": log.position, "family": log.family,
               "mode": log.mode}
-    return CompressionResult(arrays, breaks, attrs)
+    return CompressionResult(arrays, breaks, attrs, final_particles(sim, log.bond))
+
+
+def energy_attrs(budget: dict[str, float]) -> dict[str, float]:
+    """The final energy budget as run-file attributes: energy_balance_error
+    (|supplied - accounted| / supplied) and energy_<term>_j for every term."""
+    out = {"energy_balance_error": budget["balance_error"]}
+    out.update({f"energy_{k}": v for k, v in budget.items() if k.endswith("_j")})
+    return out
+
+
+def final_particles(sim: Simulation, broken: np.ndarray) -> dict[str, np.ndarray]:
+    """The particles at the end of a test, for the crack pattern and the VTK
+    export: x0_m and x_m (N, 3) positions at bond creation and now [m],
+    radius_m (N,), phase (N,) int8, damage (N,) from `particle_damage`, and
+    broken_bond_ends (K, 2) int64, the two particles of each broken bond in the
+    order of the break records (``broken``: their bond indices)."""
+    ends = np.stack([sim.bonds.i[broken], sim.bonds.j[broken]], axis=1).astype(np.int64)
+    return {"x0_m": sim.x0.copy(), "x_m": sim.x.copy(), "radius_m": sim.radius.copy(),
+            "phase": sim.phase.copy(), "damage": particle_damage(sim),
+            "broken_bond_ends": ends.reshape(-1, 2)}
+
+
+def particle_damage(sim: Simulation) -> np.ndarray:
+    """(N,) the mean damage of each particle's bonds, in [0, 1]: a broken bond
+    counts 1, an intact one its softening damage D = 1 - u0 (uf - kappa) /
+    (kappa (uf - u0)) (docs/model.md, Bonds); 0 for a particle without bonds."""
+    b = sim.bonds
+    u0 = sim.bond_geom[:, kernels.GEOM_U0]
+    uf = (1.0 + sim.family[b.family, kernels.FAM_SOFTENING_RATIO]) * u0
+    kappa = sim.bond_kappa
+    softening = (kappa > u0) & (uf > u0)
+    d = np.zeros(len(b))
+    k, a, f = kappa[softening], u0[softening], uf[softening]
+    d[softening] = np.clip(1.0 - a * (f - k) / (k * (f - a)), 0.0, 1.0)
+    d[sim.bond_state != kernels.BOND_INTACT] = 1.0
+    total = np.bincount(b.i, d, minlength=sim.n) + np.bincount(b.j, d, minlength=sim.n)
+    count = np.bincount(b.i, minlength=sim.n) + np.bincount(b.j, minlength=sim.n)
+    return np.divide(total, count, out=np.zeros(sim.n), where=count > 0)

@@ -41,8 +41,13 @@ def write_run(path: str | Path, result: CompressionResult, config_yaml: str, see
                 g = f.create_group("particles")
                 for name, arr in result.particles.items():
                     g.create_dataset(name, data=arr)
+            unmeasured = []
             for k, v in result.attrs.items():
+                if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+                    unmeasured.append(k)  # e.g. no modulus: left out, never NaN or inf
+                    continue
                 f.attrs[k] = v
+            f.attrs["unmeasured"] = ",".join(unmeasured)
             f.attrs["config"] = config_yaml
             f.attrs["seed"] = int(seed)
             f.attrs["version"] = __version__
@@ -84,10 +89,11 @@ def read_attrs(path: str | Path) -> dict:
 
 
 def summary_line(attrs: dict) -> str:
-    mod = attrs["modulus_gpa"]
+    mod = attrs.get("modulus_gpa", math.nan)
     mod_s = f"{mod:.1f} GPa" if math.isfinite(mod) else "n/a"
-    return (f"D {attrs['diameter_mm']:.1f} mm x H {attrs['height_mm']:.1f} mm: peak "
+    test = "tension, " if attrs.get("test") == "tension" else ""
+    return (f"D {attrs['diameter_mm']:.1f} mm x H {attrs['height_mm']:.1f} mm: {test}peak "
             f"{attrs['peak_stress_mpa']:.2f} MPa at strain {attrs['peak_strain']:.5f}, "
             f"modulus {mod_s}, {attrs['n_particles']} particles, {attrs['n_bonds']} bonds, "
             f"{attrs['steps']} steps in {attrs['wall_s']:.1f} s (top/bottom mismatch "
-            f"{100 * attrs['reaction_mismatch_before_peak']:.1f} %)")
+            f"{100 * attrs.get('reaction_mismatch_before_peak', math.nan):.1f} %)")

@@ -40,13 +40,13 @@ class Loading:
     """
 
     end_friction: float = 0.2
-    transits_to_peak: float = 40.0
+    transits_to_peak: float = 160.0
     expected_peak_strain: float = 0.0025
     stop_fraction: float = 0.5
     strain_limit: float = 0.01
     samples_to_peak: int = 200
     ramp_transits: float = 3.0
-    elastic_rate_factor: float = 1.0
+    elastic_rate_factor: float = 4.0
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -102,6 +102,27 @@ class Curve:
     bond_energy_j: list = field(default_factory=list)  # dissipated by softening and breaks
     energy_balance_error: list = field(default_factory=list)
 
+    def record(self, sim: Simulation, strain: float, stress_mpa: float, top_n: float,
+               bottom_n: float) -> dict[str, int]:
+        """Append a sample: the measurements given, the broken bonds and the
+        energy budget of ``sim`` now. Returns the broken-bond counts."""
+        counts = sim.broken_count()
+        budget = sim.energy_budget()
+        self.step.append(sim.step_count)
+        self.strain.append(strain)
+        self.stress_mpa.append(stress_mpa)
+        self.top_force_n.append(top_n)
+        self.bottom_force_n.append(bottom_n)
+        self.broken_bonds.append([counts[c] for c in BROKEN_COLUMNS])
+        self.kinetic_energy_j.append(budget["kinetic_j"])
+        self.platen_work_j.append(budget["platen_work_j"])
+        self.elastic_energy_j.append(budget["elastic_j"])
+        self.damping_energy_j.append(budget["damping_j"])
+        self.friction_energy_j.append(budget["friction_j"])
+        self.bond_energy_j.append(budget["bond_dissipation_j"])
+        self.energy_balance_error.append(budget["balance_error"])
+        return counts
+
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v, dtype=np.int64 if k in ("step", "broken_bonds") else float)
                 for k, v in vars(self).items()}
@@ -149,6 +170,16 @@ class CompressionResult:
     particles: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+def nominal_diameter(packing: Packing, diameter: float | None) -> float:
+    """The diameter a stress is taken over [m]: the nominal one when given, else
+    the packing's own (twice the largest distance of a particle's surface from
+    the axis)."""
+    if diameter is not None:
+        return float(diameter)
+    rho = np.hypot(packing.x[:, 0], packing.x[:, 1])
+    return 2.0 * float(np.max(rho + packing.radius))
+
+
 def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
                     threads: int | None = None, progress: bool = False,
                     diameter: float | None = None) -> CompressionResult:
@@ -159,9 +190,7 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
     t0 = time.perf_counter()
     zb, zt = packing.bounds_z()
     height = zt - zb
-    if diameter is None:
-        rho = np.hypot(packing.x[:, 0], packing.x[:, 1])
-        diameter = 2.0 * float(np.max(rho + packing.radius))
+    diameter = nominal_diameter(packing, diameter)
     area = math.pi * diameter ** 2 / 4.0
     bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
     sim = Simulation(packing.x, packing.radius, packing.phase, bonds, params,
@@ -187,23 +216,9 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
         bottom, top = sim.platen_reactions
         strain = (height - sim.platen_gap) / height
         stress = 0.5 * (bottom + top) / area / 1e6
-        counts = sim.broken_count()
+        counts = curve.record(sim, strain, stress, top, bottom)
         if math.isinf(t_first_break) and sum(counts.values()):
             t_first_break = sim.step_count * sim.dt
-        curve.step.append(sim.step_count)
-        curve.strain.append(strain)
-        curve.stress_mpa.append(stress)
-        curve.top_force_n.append(top)
-        curve.bottom_force_n.append(bottom)
-        curve.broken_bonds.append([counts[c] for c in BROKEN_COLUMNS])
-        budget = sim.energy_budget()
-        curve.kinetic_energy_j.append(budget["kinetic_j"])
-        curve.platen_work_j.append(budget["platen_work_j"])
-        curve.elastic_energy_j.append(budget["elastic_j"])
-        curve.damping_energy_j.append(budget["damping_j"])
-        curve.friction_energy_j.append(budget["friction_j"])
-        curve.bond_energy_j.append(budget["bond_dissipation_j"])
-        curve.energy_balance_error.append(budget["balance_error"])
         peak = max(peak, stress)
         if progress and time.perf_counter() - last_report > 2.0:
             last_report = time.perf_counter()

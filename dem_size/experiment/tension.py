@@ -22,8 +22,8 @@ import numpy as np
 from ..core import Simulation, create_bonds
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .compression import (BROKEN_COLUMNS, CompressionResult, Curve, Loading, energy_attrs,
-                          final_particles, p_wave_speed, peak_and_modulus, speed_factor)
+from .compression import (CompressionResult, Curve, Loading, energy_attrs, final_particles,
+                          nominal_diameter, p_wave_speed, peak_and_modulus, speed_factor)
 
 # concrete fails in tension at about f_t / E ~ 1e-4
 TENSION_EXPECTED_PEAK_STRAIN = 1.5e-4
@@ -60,9 +60,7 @@ def run_tension(packing: Packing, params: ModelParameters, loading: Loading | No
     t0 = time.perf_counter()
     zb, zt = packing.bounds_z()
     height = zt - zb
-    if diameter is None:
-        rho = np.hypot(packing.x[:, 0], packing.x[:, 1])
-        diameter = 2.0 * float(np.max(rho + packing.radius))
+    diameter = nominal_diameter(packing, diameter)
     area = math.pi * diameter ** 2 / 4.0
     grip = float(np.mean(packing.radius)) if grip_depth is None else float(grip_depth)
     z, r = packing.x[:, 2], packing.radius
@@ -102,21 +100,7 @@ def run_tension(packing: Packing, params: ModelParameters, loading: Loading | No
         f_top = -float(sim.force[top, 2].sum()) - tare
         f_bottom = float(sim.force[bottom, 2].sum()) - tare
         stress = 0.5 * (f_top + f_bottom) / area / 1e6
-        counts = sim.broken_count()
-        budget = sim.energy_budget()
-        curve.step.append(sim.step_count)
-        curve.strain.append(strain)
-        curve.stress_mpa.append(stress)
-        curve.top_force_n.append(f_top)
-        curve.bottom_force_n.append(f_bottom)
-        curve.broken_bonds.append([counts[c] for c in BROKEN_COLUMNS])
-        curve.kinetic_energy_j.append(budget["kinetic_j"])
-        curve.platen_work_j.append(budget["platen_work_j"])
-        curve.elastic_energy_j.append(budget["elastic_j"])
-        curve.damping_energy_j.append(budget["damping_j"])
-        curve.friction_energy_j.append(budget["friction_j"])
-        curve.bond_energy_j.append(budget["bond_dissipation_j"])
-        curve.energy_balance_error.append(budget["balance_error"])
+        curve.record(sim, strain, stress, f_top, f_bottom)
         peak = max(peak, stress)
         k = int(np.argmax(curve.stress_mpa))
         if (peak > 0 and stress < loading.stop_fraction * peak and strain > curve.strain[k]

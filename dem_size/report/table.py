@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..batch.collect import COLUMNS, collect
+from ..batch.collect import COLUMNS, collect, friction_label
 from ..store.runfile import read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
@@ -23,18 +23,6 @@ REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
 GROUP_COLUMNS = (*GROUP_KEYS, "n_runs", "n_done", "n_failed", "n_missing",
                  *(f"{m}_{s}" for m in MEASURES for s in ("mean", "std")),
                  "strength_ratio_to_ar2")
-
-
-def friction_label(value) -> str:
-    """An end friction as the report shows it: '0', '0.2', or 'fixed'."""
-    text = str(value).strip().lower()
-    if text in ("fixed", "inf"):
-        return "fixed"
-    try:
-        number = float(text)
-    except ValueError:
-        return text  # e.g. 'none' for a run whose friction is not recorded
-    return "fixed" if math.isinf(number) else f"{number:g}"
 
 
 def friction_order(label: str) -> tuple:

@@ -48,5 +48,5 @@ contacts:
 
 numerics:
   local_damping: 0.4                      # alpha_d of the local non-viscous damping, in [0, 1)
-  dt_safety: 0.5                          # dt = dt_safety * dt_crit (dt_crit is computed)
+  dt_safety: 1.0                          # dt = dt_safety * dt_crit (dt_crit is computed; 2.0 is stable)
   verlet_skin_ratio: 0.3                  # Verlet skin / smallest radius

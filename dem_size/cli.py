@@ -294,7 +294,7 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=40.0, show_default=True,
+@click.option("--transits", type=float, default=200.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
 @click.option("--material", "material_path", type=click.Path(dir_okay=False),
@@ -396,8 +396,11 @@ def parse_end_friction(text: str) -> float:
 @click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
               help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=40.0, show_default=True,
+@click.option("--transits", type=float, default=200.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
+@click.option("--elastic-rate-factor", type=float, default=4.0, show_default=True,
+              help="the platens move this many times faster until the first bond breaks "
+                   "(compression; 1 = off)")
 @click.option("--loading", "test", type=click.Choice(["compression", "tension"]),
               default="compression", show_default=True,
               help="compression between the platens, or direct tension with the end "
@@ -407,7 +410,7 @@ def parse_end_friction(text: str) -> float:
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @click.option("--quiet", is_flag=True, help="no progress display")
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, transits, test, threads, out, cache_dir, quiet):
+             seed, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -454,7 +457,8 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             loading = tension_loading(transits_to_peak=transits)
             result = run_tension(packing, prm, loading, threads=threads, diameter=diameter)
         else:
-            loading = Loading(end_friction=mu, transits_to_peak=transits)
+            loading = Loading(end_friction=mu, transits_to_peak=transits,
+                              elastic_rate_factor=elastic_rate_factor)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
                                      diameter=diameter)
     except (InstabilityError, ValueError) as exc:

@@ -4,13 +4,15 @@
 # results/quick/.
 name: quick
 material: ../configs/concrete.yaml    # relative to this file
-overrides:                            # any material key, dotted
-  numerics.dt_safety: 0.5
+# overrides:                          # any material key, dotted, e.g.
+#   bonds.mm.tensile_strength_mpa: 4.5
 specimen:
   diameter_mm: [25, 35]
   aspect_ratio: [1.0, 2.0]
 loading:
   end_friction: [0.0, 0.2]            # a number, or "fixed" for no slip
-  transits_to_peak: 40                # P-wave transits of the specimen up to the peak
+  transits_to_peak: 40                # P-wave transits up to the peak: 5 times faster than
+                                      # the default 200, peak stress about 10 % high
+                                      # (BENCHMARKS.md, accuracy against run time)
 replicates: 1                         # packing seeds per geometry
 first_seed: 0

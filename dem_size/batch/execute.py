@@ -67,6 +67,7 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
               "specimen": specimen,
               "loading": {"end_friction": friction_label(loading.end_friction),
                           "transits_to_peak": loading.transits_to_peak,
+                          "elastic_rate_factor": loading.elastic_rate_factor,
                           "expected_peak_strain": loading.expected_peak_strain,
                           "stop_fraction": loading.stop_fraction,
                           "strain_limit": loading.strain_limit},

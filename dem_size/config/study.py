@@ -9,6 +9,7 @@ runs, with the file and the key in the message.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .. import MODEL_VERSION
+from ..experiment.compression import Loading
 from ..specimen.generate import (GENERATOR_VERSION, SOLID_FRACTION, fuller_diameters,
                                  uniform_diameters)
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
@@ -58,7 +60,9 @@ class RunSpec:
         return {"material": material.data,
                 "specimen": {"diameter_mm": self.diameter_mm, "aspect_ratio": self.aspect_ratio,
                              "seed": self.seed},
-                "loading": {"end_friction": self.end_friction,
+                # the loading settings a study does not set count too: a new
+                # default is a new run
+                "loading": {**dataclasses.asdict(Loading()), "end_friction": self.end_friction,
                             "transits_to_peak": self.transits_to_peak},
                 "model_version": MODEL_VERSION,
                 # the packing generator makes the specimen: a new one is a new run
@@ -122,7 +126,7 @@ def load_study(path: str | Path) -> Study:
                           lambda v: v > 0, "aspect ratios > 0")
     frictions = _number_list(data["loading"]["end_friction"], "loading.end_friction", source,
                              lambda v: v >= 0, "frictions >= 0 or 'fixed'", allow=("fixed",))
-    transits = data["loading"].get("transits_to_peak", 40.0)
+    transits = data["loading"].get("transits_to_peak", 200.0)
     transits = _number_list(transits, "loading.transits_to_peak", source, lambda v: v > 0,
                             "a number > 0")
     if len(transits) != 1:

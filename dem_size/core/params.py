@@ -119,7 +119,7 @@ class ModelParameters:
     gamma: float = 0.5
     contact_shear_ratio: float = 0.3
     local_damping: float = 0.4
-    dt_safety: float = 0.5
+    dt_safety: float = 1.0
     rotational_stiffness_factor: float = 1.0
     verlet_skin_ratio: float = 0.3
 

@@ -1,0 +1,256 @@
+"""What a scene skips, and what each skip saves (issue 6).
+
+The same compression run (one cached packing, the default material; the
+loading rate and time step of BENCHMARKS.md's figures, those before issue 6,
+unless given) with and without each piece of work that the code leaves out
+where the scene does not need it. The "without" runs switch a skip off from
+this script only (a wrapped kernel or a Simulation subclass); nothing in the
+package changes. With and without alternate, ``--repeats`` times each (once for
+the two slowest), and their medians are compared:
+
+  verlet      the neighbour list is rebuilt only when a particle or a platen has
+              moved half the skin; without: rebuilt at every step
+  candidates  platen contacts are checked only for particles within a skin of
+              the ends; without: every particle (against the platen of its
+              half), every step
+  frictionless  no tangential history for frictionless platens (end friction
+              0); without: the history is kept at end friction 1e-300
+  diagnostics the curve, the break counts, the energies and the stability check
+              only every output interval; without: at every step
+  stop        the run stops once the stress has fallen to half the peak;
+              without: it runs to the strain limit (0.01)
+  packing     the packing comes from the cache; without: it is made again
+  skin        (a speed knob, not a skip) the same run with Verlet skins of 0.1,
+              0.3, 0.6 and 1.0 times the smallest radius, alternating runs
+  broken      (not a skip of the code: broken bonds stay in the bond loop as
+              contacts) the step time at the end of a run, with the broken bonds
+              in the loop and with them moved to the neighbour list
+
+Example (about 25 minutes on 2 shared cores, D = 30 mm; --only picks items):
+
+    python scripts/bench_skips.py --diameter-mm 30 --repeats 3
+    python scripts/bench_skips.py --only verlet stop --transits 160 --dt-safety 1 \
+        --elastic-rate-factor 4
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import dem_size.experiment.compression as compression
+from dem_size.config import load_material
+from dem_size.core import Platens, Simulation, kernels
+from dem_size.core.bonds import BondSet
+from dem_size.experiment.compression import Loading, run_compression
+from dem_size.specimen.cache import cached_packing
+
+
+class AllCandidates(Simulation):
+    """Checks every particle against a platen (after the time step is set, so
+    that it is the same as the normal run's)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._check_all = True
+        self.rebuild()
+
+    def rebuild(self):
+        super().rebuild()
+        if getattr(self, "_check_all", False):
+            # each particle against the platen of its half: the two platens share
+            # one tangential-history slot per particle
+            lower = self.x[:, 2] < 0.5 * (self.platen[kernels.PLATEN_Z_BOTTOM]
+                                          + self.platen[kernels.PLATEN_Z_TOP])
+            self.bottom_candidates = np.flatnonzero(lower)
+            self.top_candidates = np.flatnonzero(~lower)
+
+
+class Recorded(Simulation):
+    """Keeps the last instance, to time steps on the state a run ended in."""
+
+    last = None
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        Recorded.last = self
+
+
+def rebuild_every_step(run_chunk):
+    """run_chunk with a zero half-skin: any motion asks for a rebuild."""
+    def wrapped(*args):
+        return run_chunk(*args[:5], 0.0, *args[6:])
+    return wrapped
+
+
+def timed_run(packing, d, prm, loading, threads, simulation=Simulation, chunk=None):
+    """Wall time and result of one run with the given Simulation class and
+    run_chunk kernel swapped in for its duration."""
+    orig_sim, orig_chunk = compression.Simulation, kernels.run_chunk
+    compression.Simulation = simulation
+    if chunk is not None:
+        kernels.run_chunk = chunk
+    try:
+        t0 = time.perf_counter()
+        res = run_compression(packing, prm, loading, threads=threads, diameter=d)
+        return time.perf_counter() - t0, res
+    finally:
+        compression.Simulation, kernels.run_chunk = orig_sim, orig_chunk
+
+
+def step_time(sim: Simulation, steps: int, repeats: int = 3) -> float:
+    """Median seconds per step over ``repeats`` blocks of ``steps``."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        out.append((time.perf_counter() - t0) / steps)
+    return statistics.median(out)
+
+
+def broken_bonds_out_of_the_loop(sim: Simulation, prm, steps: int) -> dict:
+    """Step time of the end state as it is (broken bonds evaluated as contacts
+    in the bond loop) and of the same positions with only the intact bonds, the
+    broken pairs then found by the neighbour search like any other contact."""
+    intact = sim.bond_state == kernels.BOND_INTACT
+    b = sim.bonds
+    kept = BondSet(b.i[intact], b.j[intact], b.l0[intact].copy(), b.rb[intact].copy(),
+                   b.family[intact])
+    zb, zt = (float(sim.platen[kernels.PLATEN_Z_BOTTOM]), float(sim.platen[kernels.PLATEN_Z_TOP]))
+    other = Simulation(sim.x, sim.radius, sim.phase, kept, prm,
+                       platens=Platens(zb, zt, speed=0.0, end_friction=sim.end_friction),
+                       threads=sim.threads)
+    other.dt = sim.dt
+    sim.platen_speed = other.platen_speed = 0.0
+    step_time(sim, 50, 1)
+    step_time(other, 50, 1)
+    a, c = [], []
+    for _ in range(5):  # alternating blocks, so that both see the machine's phases
+        a.append(step_time(sim, steps, 1))
+        c.append(step_time(other, steps, 1))
+    with_broken, without = statistics.median(a), statistics.median(c)
+    return {"bonds": len(b), "broken": int((~intact).sum()),
+            "contacts_in_list_before": int(sim.pair_j.shape[0]),
+            "contacts_in_list_after": int(other.pair_j.shape[0]),
+            "ms_per_step_broken_in_loop": 1e3 * with_broken,
+            "ms_per_step_broken_removed": 1e3 * without}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--diameter-mm", type=float, default=30.0)
+    ap.add_argument("--aspect-ratio", type=float, default=2.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="alternating runs with and without a skip (medians)")
+    # the settings of the figures in BENCHMARKS.md: the defaults before issue 6
+    ap.add_argument("--transits", type=float, default=40.0, help="transits to the peak")
+    ap.add_argument("--dt-safety", type=float, default=0.5)
+    ap.add_argument("--elastic-rate-factor", type=float, default=1.0)
+    ap.add_argument("--only", nargs="*", default=None, help="run only these items")
+    ap.add_argument("--json", action="store_true", help="print the rows as JSON lines too")
+    args = ap.parse_args(argv)
+    d = args.diameter_mm * 1e-3
+    numerics = {"numerics.dt_safety": args.dt_safety}
+    mat = load_material(None, numerics)
+    prm = mat.model_parameters()
+    packing, record = cached_packing(d, args.aspect_ratio * d, mat.grading(), args.seed)
+    want = lambda item: args.only is None or item in args.only  # noqa: E731
+    log = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
+    def loading(**kw):
+        return Loading(transits_to_peak=args.transits,
+                       elastic_rate_factor=args.elastic_rate_factor, **kw)
+
+    base = loading()
+    run_compression(packing, prm, Loading(transits_to_peak=1.0), threads=args.threads,
+                    diameter=d)  # compile, untimed
+    rows = []
+
+    def add(item, without, with_, note=""):
+        rows.append({"item": item, "without_s": without, "with_s": with_,
+                     "speed_up": without / with_, "note": note})
+        log(f"{item}: without {without:.2f}, with {with_:.2f}, x{without / with_:.2f} {note}")
+
+    def pair(without, with_, repeats):
+        """Medians of alternating runs, so that both see the machine's phases;
+        each argument returns (wall, result)."""
+        a, b = [], []
+        for _ in range(repeats):
+            a.append(without())
+            b.append(with_())
+        return (statistics.median(w for w, _ in a), statistics.median(w for w, _ in b),
+                a[-1][1], b[-1][1])
+
+    plain = lambda loading=base, p=prm, **kw: (  # noqa: E731
+        lambda: timed_run(packing, d, p, loading, args.threads, **kw))
+    same = lambda r, s: abs(r.attrs["peak_stress_mpa"] / s.attrs["peak_stress_mpa"] - 1)  # noqa
+    n = args.repeats
+    if want("verlet"):
+        w0, w1, r0, r1 = pair(plain(chunk=rebuild_every_step(kernels.run_chunk)), plain(), 1)
+        add("verlet", w0, w1, f"peak differs by {same(r0, r1):.1e}")
+    if want("candidates"):
+        w0, w1, r0, r1 = pair(plain(simulation=AllCandidates), plain(), n)
+        add("candidates", w0, w1, f"peak differs by {same(r0, r1):.1e}")
+    if want("frictionless"):
+        w0, w1, r0, r1 = pair(plain(loading(end_friction=1e-300)),
+                              plain(loading(end_friction=0.0)), n)
+        add("frictionless", w0, w1, "end friction 1e-300 against 0")
+    if want("diagnostics"):
+        w0, w1, r0, r1 = pair(plain(loading(samples_to_peak=10 ** 9)), plain(), n)
+        add("diagnostics", w0, w1, f"every step against every {r1.attrs['output_interval_steps']}"
+            f"; peak differs by {same(r0, r1):.1e}")
+    if want("stop"):
+        w0, w1, r0, r1 = pair(plain(loading(stop_fraction=1e-9)), plain(), 1)
+        add("stop", w0, w1, f"{r0.attrs['steps']} steps against {r1.attrs['steps']}")
+    if want("packing"):
+        with tempfile.TemporaryDirectory() as tmp:
+            cached_packing(0.01, 0.01, mat.grading(), 0, tmp)  # compile the packer, untimed
+            t0 = time.perf_counter()
+            cached_packing(d, args.aspect_ratio * d, mat.grading(), args.seed, tmp)
+            miss = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            cached_packing(d, args.aspect_ratio * d, mat.grading(), args.seed, tmp)
+            hit = time.perf_counter() - t0
+        add("packing", miss, hit, "making the packing against reading it from the cache")
+    if want("skin"):
+        skins = (0.1, 0.3, 0.6, 1.0)
+        times = {k: [] for k in skins}
+        for _ in range(n):
+            for k in skins:
+                p = load_material(None, {**numerics, "numerics.verlet_skin_ratio": k}
+                                  ).model_parameters()
+                times[k].append(timed_run(packing, d, p, base, args.threads)[0])
+        t_default = statistics.median(times[prm.verlet_skin_ratio])
+        for k in skins:
+            if k != prm.verlet_skin_ratio:
+                add(f"skin {k:g}", statistics.median(times[k]), t_default,
+                    f"against skin {prm.verlet_skin_ratio:g}; same results")
+    if want("broken"):
+        timed_run(packing, d, prm, base, args.threads, simulation=Recorded)
+        ref = Recorded.last
+        b = broken_bonds_out_of_the_loop(ref, prm, 200)
+        add("broken", b["ms_per_step_broken_in_loop"], b["ms_per_step_broken_removed"],
+            f"ms per step at the end state: {b['broken']} of {b['bonds']} bonds broken, "
+            f"neighbour list {b['contacts_in_list_before']} -> {b['contacts_in_list_after']}")
+    print(f"\n{packing.x.shape[0]} particles, D = {args.diameter_mm:g} mm, "
+          f"{args.threads} thread(s); medians of {args.repeats} alternating runs")
+    print("| skip | without | with | speed-up | note |\n|---|---:|---:|---:|---|")
+    for r in rows:
+        unit = "ms/step" if r["item"] == "broken" else "s"
+        print(f"| {r['item']} | {r['without_s']:.2f} {unit} | {r['with_s']:.2f} {unit} | "
+              f"{r['speed_up']:.2f} | {r['note']} |")
+    if args.json:
+        for r in rows:
+            print(json.dumps(r))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

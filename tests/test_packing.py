@@ -10,7 +10,8 @@ from dem_size.core.params import AGGREGATE, MORTAR
 from dem_size.specimen.packing import (Packing, PackingError, read_packing_csv,
                                        write_packing_csv)
 
-BENCH = Path(__file__).resolve().parents[1] / ".." / "shared" / "bench" / (
+# the repository's copy of ../shared/bench/ (benchmarks/data/), so CI runs it too
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / (
     "cylinder_d50_h100_r1.5mm.csv")
 
 GOOD = "x,y,z,radius,phase\n0,0,0.001,0.001,mortar\n0.002,0,0.001,0.0012,aggregate\n"

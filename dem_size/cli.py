@@ -294,7 +294,7 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=200.0, show_default=True,
+@click.option("--transits", type=float, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
 @click.option("--material", "material_path", type=click.Path(dir_okay=False),
@@ -396,7 +396,7 @@ def parse_end_friction(text: str) -> float:
 @click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
               help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=200.0, show_default=True,
+@click.option("--transits", type=float, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=float, default=4.0, show_default=True,
               help="the platens move this many times faster until the first bond breaks "

@@ -55,7 +55,7 @@ REFINEMENT = ({"transits_to_peak": 40.0, "dt_safety": 0.5},
               {"transits_to_peak": 160.0, "dt_safety": 0.25},
               {"transits_to_peak": 320.0, "dt_safety": 0.25},
               {"transits_to_peak": 640.0, "dt_safety": 0.25})
-NEW_DEFAULTS = {"transits_to_peak": 200.0, "elastic_rate_factor": 4.0, "dt_safety": 1.0}
+NEW_DEFAULTS = {"transits_to_peak": 240.0, "elastic_rate_factor": 4.0, "dt_safety": 1.0}
 # one setting at a time around the base, then combinations
 SWEEP = ([{}]
          + [{"transits_to_peak": v} for v in (10.0, 20.0, 60.0, 80.0, 120.0, 160.0, 240.0)]

@@ -9,6 +9,6 @@ specimen:
   aspect_ratio: [1.0, 1.5, 2.0, 2.5]
 loading:
   end_friction: [0.02, 0.2]           # lubricated, steel
-  transits_to_peak: 200               # the default: peak stress within 2 % of converged
+  transits_to_peak: 240               # the default: peak stress within 2 % of converged
 replicates: 3
 first_seed: 0

@@ -126,7 +126,7 @@ def load_study(path: str | Path) -> Study:
                           lambda v: v > 0, "aspect ratios > 0")
     frictions = _number_list(data["loading"]["end_friction"], "loading.end_friction", source,
                              lambda v: v >= 0, "frictions >= 0 or 'fixed'", allow=("fixed",))
-    transits = data["loading"].get("transits_to_peak", 200.0)
+    transits = data["loading"].get("transits_to_peak", 240.0)
     transits = _number_list(transits, "loading.transits_to_peak", source, lambda v: v > 0,
                             "a number > 0")
     if len(transits) != 1:

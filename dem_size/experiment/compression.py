@@ -40,7 +40,7 @@ class Loading:
     """
 
     end_friction: float = 0.2
-    transits_to_peak: float = 200.0
+    transits_to_peak: float = 240.0
     expected_peak_strain: float = 0.0025
     stop_fraction: float = 0.5
     strain_limit: float = 0.01

@@ -12,7 +12,7 @@ specimen:
 loading:
   end_friction: [0.0, 0.2]            # a number, or "fixed" for no slip
   transits_to_peak: 40                # P-wave transits up to the peak: 5 times faster than
-                                      # the default 240, peak stress about 10 % high
+                                      # the default 240, peak stress roughly 7-10 % high
                                       # (BENCHMARKS.md, accuracy against run time)
 replicates: 1                         # packing seeds per geometry
 first_seed: 0

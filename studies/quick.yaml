@@ -11,7 +11,7 @@ specimen:
   aspect_ratio: [1.0, 2.0]
 loading:
   end_friction: [0.0, 0.2]            # a number, or "fixed" for no slip
-  transits_to_peak: 40                # P-wave transits up to the peak: 5 times faster than
+  transits_to_peak: 40                # P-wave transits up to the peak: 6 times faster than
                                       # the default 240, peak stress roughly 7-10 % high
                                       # (BENCHMARKS.md, accuracy against run time)
 replicates: 1                         # packing seeds per geometry

@@ -308,10 +308,10 @@ def export_vtk(run_file, out_dir):
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
               aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
               out, threads, cache_dir):
-    """Fit a material's bond moduli, strengths and softening to a concrete.
+    """Fit a material's bond moduli, strengths and moment factor to a concrete.
 
     Runs one cylinder a few times: the stiffnesses are scaled for the modulus,
-    the bond strengths for the peak stress and the softening for the peak strain
+    the bond strengths for the peak stress and the bonds' moment factor for the peak strain
     (see dem_size/experiment/calibrate.py); stops when all are within 2 % (peak
     stress), 5 % (modulus) and 5 % (peak strain), or after --max-runs.
 
@@ -348,14 +348,14 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
                 f"({len(packing)} particles, seed {seed}), end friction {end_friction}")
     click.echo(f"calibrating {base.source} on {specimen}")
     click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {'peak_strain':>11} "
-               f"{'E_b mm [GPa]':>12} {'sigma_t mm [MPa]':>16} {'softening mm':>12} {'wall_s':>7}")
+               f"{'E_b mm [GPa]':>12} {'sigma_t mm [MPa]':>16} {'moment factor':>13} {'wall_s':>7}")
 
     def show(run):
         v = run.values
         click.echo(f"{run.run:3d} {run.peak_stress_mpa:15.2f} {run.modulus_gpa:11.2f} "
                    f"{run.peak_strain:11.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
                    f"{v['bonds.mm.tensile_strength_mpa']:16.4g} "
-                   f"{v['bonds.mm.softening_ratio']:12.4g} {run.wall_s:7.1f}")
+                   f"{v['bonds.mm.moment_factor']:13.4g} {run.wall_s:7.1f}")
 
     try:
         result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show)

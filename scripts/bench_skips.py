@@ -22,9 +22,9 @@ the two slowest), and their medians are compared:
   packing     the packing comes from the cache; without: it is made again
   skin        (a speed knob, not a skip) the same run with Verlet skins of 0.1,
               0.3, 0.6 and 1.0 times the smallest radius, alternating runs
-  broken      (not a skip of the code: broken bonds stay in the bond loop as
-              contacts) the step time at the end of a run, with the broken bonds
-              in the loop and with them moved to the neighbour list
+  broken      broken bonds leave the bond loop at a rebuild (their pairs then
+              in the neighbour list like any contact); without: they stay in
+              the loop, evaluated as contacts there
 
 Example (about 25 minutes on 2 shared cores, D = 30 mm; --only picks items):
 
@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 import tempfile
@@ -46,8 +47,7 @@ import numpy as np
 
 import dem_size.experiment.compression as compression
 from dem_size.config import load_material
-from dem_size.core import Platens, Simulation, kernels
-from dem_size.core.bonds import BondSet
+from dem_size.core import Simulation, kernels
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.cache import cached_packing
 
@@ -72,14 +72,10 @@ class AllCandidates(Simulation):
             self.top_candidates = np.flatnonzero(~lower)
 
 
-class Recorded(Simulation):
-    """Keeps the last instance, to time steps on the state a run ended in."""
+class KeepBroken(Simulation):
+    """Leaves the broken bonds in the bond loop, evaluated as contacts there."""
 
-    last = None
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        Recorded.last = self
+    compact_fraction = math.inf
 
 
 def rebuild_every_step(run_chunk):
@@ -112,34 +108,6 @@ def step_time(sim: Simulation, steps: int, repeats: int = 3) -> float:
         sim.run(steps)
         out.append((time.perf_counter() - t0) / steps)
     return statistics.median(out)
-
-
-def broken_bonds_out_of_the_loop(sim: Simulation, prm, steps: int) -> dict:
-    """Step time of the end state as it is (broken bonds evaluated as contacts
-    in the bond loop) and of the same positions with only the intact bonds, the
-    broken pairs then found by the neighbour search like any other contact."""
-    intact = sim.bond_state == kernels.BOND_INTACT
-    b = sim.bonds
-    kept = BondSet(b.i[intact], b.j[intact], b.l0[intact].copy(), b.rb[intact].copy(),
-                   b.family[intact])
-    zb, zt = (float(sim.platen[kernels.PLATEN_Z_BOTTOM]), float(sim.platen[kernels.PLATEN_Z_TOP]))
-    other = Simulation(sim.x, sim.radius, sim.phase, kept, prm,
-                       platens=Platens(zb, zt, speed=0.0, end_friction=sim.end_friction),
-                       threads=sim.threads)
-    other.dt = sim.dt
-    sim.platen_speed = other.platen_speed = 0.0
-    step_time(sim, 50, 1)
-    step_time(other, 50, 1)
-    a, c = [], []
-    for _ in range(5):  # alternating blocks, so that both see the machine's phases
-        a.append(step_time(sim, steps, 1))
-        c.append(step_time(other, steps, 1))
-    with_broken, without = statistics.median(a), statistics.median(c)
-    return {"bonds": len(b), "broken": int((~intact).sum()),
-            "contacts_in_list_before": int(sim.pair_j.shape[0]),
-            "contacts_in_list_after": int(other.pair_j.shape[0]),
-            "ms_per_step_broken_in_loop": 1e3 * with_broken,
-            "ms_per_step_broken_removed": 1e3 * without}
 
 
 def main(argv=None) -> int:
@@ -233,17 +201,15 @@ def main(argv=None) -> int:
                 add(f"skin {k:g}", statistics.median(times[k]), t_default,
                     f"against skin {prm.verlet_skin_ratio:g}; same results")
     if want("broken"):
-        timed_run(packing, d, prm, base, args.threads, simulation=Recorded)
-        ref = Recorded.last
-        b = broken_bonds_out_of_the_loop(ref, prm, 200)
-        add("broken", b["ms_per_step_broken_in_loop"], b["ms_per_step_broken_removed"],
-            f"ms per step at the end state: {b['broken']} of {b['bonds']} bonds broken, "
-            f"neighbour list {b['contacts_in_list_before']} -> {b['contacts_in_list_after']}")
+        w0, w1, r0, r1 = pair(plain(simulation=KeepBroken), plain(), n)
+        add("broken", w0, w1, f"{len(r1.breaks['step'])} of {r1.attrs['n_bonds']} "
+            f"bonds broken at the end, {r1.attrs['bond_compactions']} compactions; "
+            f"peak differs by {same(r0, r1):.1e}")
     print(f"\n{packing.x.shape[0]} particles, D = {args.diameter_mm:g} mm, "
           f"{args.threads} thread(s); medians of {args.repeats} alternating runs")
     print("| skip | without | with | speed-up | note |\n|---|---:|---:|---:|---|")
     for r in rows:
-        unit = "ms/step" if r["item"] == "broken" else "s"
+        unit = "s"
         print(f"| {r['item']} | {r['without_s']:.2f} {unit} | {r['with_s']:.2f} {unit} | "
               f"{r['speed_up']:.2f} | {r['note']} |")
     if args.json:

@@ -6,8 +6,9 @@ from __future__ import annotations
 import pytest
 
 from dem_size.config import load_material
-from dem_size.experiment.calibrate import (MODULUS_KEYS, STRENGTH_KEYS, Targets, calibrate,
-                                           scaled_material, write_calibrated)
+from dem_size.experiment.calibrate import (FIRST_DUCTILITY_SLOPE, MODULUS_KEYS, STRENGTH_KEYS,
+                                           Targets, _next_beta, calibrate, scaled_material,
+                                           write_calibrated)
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.cache import cached_packing
 
@@ -40,6 +41,27 @@ def test_scaled_material_scales_the_named_keys_only():
     assert m.data["bonds"]["mm"]["friction_angle_deg"] == base.data["bonds"]["mm"][
         "friction_angle_deg"]
     assert len(STRENGTH_KEYS) == 4
+    assert m.data["bonds"]["mm"]["moment_factor"] == base.data["bonds"]["mm"]["moment_factor"]
+    m = scaled_material(base, 1.0, 1.0, 0.25)
+    assert m.data["bonds"]["mm"]["moment_factor"] == m.data["bonds"]["itz"]["moment_factor"] == 0.25
+
+
+def test_moment_factor_steps_by_the_secant_and_stays_in_range():
+    notes, history = [], []
+    # first step: the prior slope; r = 1.4 at beta 0.5, target 1.6: beta 0.5 + 0.2 / -0.5
+    beta = _next_beta(history, 0.5, 1.4, 1.6, notes, 1)
+    assert FIRST_DUCTILITY_SLOPE == -0.5 and beta == pytest.approx(0.1)
+    # second: the secant through (0.5, 1.4) and (0.1, 1.5) has slope -0.25
+    beta = _next_beta(history, beta, 1.5, 1.6, notes, 2)
+    assert beta == 0.0  # 0.1 + 0.1 / -0.25 = -0.3, kept at 0
+    assert not notes
+    # at beta 0 and still not ductile enough: out of reach, said once
+    for run in (3, 4):
+        assert _next_beta(history, 0.0, 1.55, 1.6, notes, run) == 0.0
+    assert len(notes) == 1 and "out of the moment factor's reach" in notes[0]
+    # a secant of the wrong sign (scatter) falls back to the prior slope
+    h = [(0.2, 1.5)]
+    assert _next_beta(h, 0.4, 1.6, 1.5, [], 1) == pytest.approx(0.4 + 0.1 / 0.5)
 
 
 def test_calibration_reaches_modulus_and_strength_and_the_file_reproduces_it(specimen, tmp_path):

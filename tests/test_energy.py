@@ -196,3 +196,29 @@ def test_run_file_records_the_energy_budget(tmp_path):
     for col in ("platen_work_j", "elastic_energy_j", "damping_energy_j", "friction_energy_j",
                 "bond_energy_j", "energy_balance_error"):
         np.testing.assert_array_equal(run[col], res.curve[col])
+
+
+def test_a_particle_thrown_off_is_parked_and_its_energy_booked():
+    """A free particle flying away at v is stopped once it is half the scene's
+    size beyond the scene's box; the budget books m v^2 / 2 as ejected, and the
+    run does not stop as unstable."""
+    from helpers import lattice_sim
+
+    sim = lattice_sim((3, 3, 3))
+    extent = float(np.ptp(sim.x, axis=0).max()) + 2e-3
+    far = np.array([[1e-3, 1e-3, -3e-3]])  # 4 mm below the lattice, free
+    sim2 = Simulation(np.vstack([sim.x, far]), np.append(sim.radius, 1e-3),
+                      np.append(sim.phase, 0).astype(np.int8),
+                      create_bonds(sim.x, sim.radius, sim.phase, 0.5), sim.params)
+    speed = 20.0  # m/s along -z, away from the lattice
+    v = np.zeros_like(sim2.x)
+    v[-1, 2] = -speed
+    sim2.set_velocity(v)
+    m = sim2.mass[-1]
+    steps = int(1.2 * extent / (speed * sim2.dt)) + 1000
+    sim2.run(steps)
+    assert sim2.parked.tolist() == [False] * (sim2.n - 1) + [True]
+    assert np.all(sim2.v[-1] == 0.0)
+    b = sim2.energy_budget()
+    assert b["ejected_j"] == pytest.approx(0.5 * m * speed ** 2, rel=1e-9)
+    assert b["balance_error"] < 1e-6

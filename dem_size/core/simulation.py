@@ -131,6 +131,14 @@ class Simulation:
         self.bond_kappa = np.zeros(nb)
         self.bond_state = np.zeros(nb, dtype=np.int8)
         self.bond_start = bond_csr(n, self.bonds)
+        # the bonds the kernels loop over ("live" bonds): all of them at first (the
+        # same arrays); `rebuild` drops the broken ones (`compact_fraction`)
+        self._live = np.arange(nb, dtype=np.int64)  # index of each live bond in `bonds`
+        self._live_i, self._live_j = self.bonds.i, self.bonds.j
+        self._live_family = self.bonds.family
+        self._live_geom, self._live_kappa = self.bond_geom, self.bond_kappa
+        self._live_state, self._live_start = self.bond_state, self.bond_start
+        self.n_compactions = 0
 
         self.phase_modulus = params.phase_modulus()
         self.phase_friction = params.phase_friction()
@@ -157,6 +165,13 @@ class Simulation:
         self.pair_start = np.zeros(n + 1, dtype=np.int64)
         self.pair_j = np.zeros(0, dtype=np.int64)
         self.pair_us = np.zeros((0, 3))
+        # a particle that leaves the specimen's box by more than half its size is
+        # parked where it is (`_park_escaped`)
+        lo, hi = (self.x - self.radius[:, None]).min(axis=0), (self.x + self.radius[:, None]).max(axis=0)
+        margin = 0.5 * float(np.max(hi - lo)) if n else 0.0
+        self._escape_lo, self._escape_hi = lo - margin, hi + margin
+        self.parked = np.zeros(n, dtype=bool)
+        self.ejected_energy = 0.0
         self.rebuild()
 
         self.dt_crit = self.critical_time_step()
@@ -176,6 +191,7 @@ class Simulation:
         n_broken = self._with_threads(lambda: kernels.all_forces(*self._force_args()))
         if n_broken:
             self._log_all_breaks()
+        self._sync_bonds()
         return n_broken
 
     def _log_all_breaks(self) -> None:
@@ -183,7 +199,7 @@ class Simulation:
         log as often as it fills."""
         while True:
             self.n_logged = kernels.collect_breaks(
-                self.x, self.radius, self.bonds.i, self.bonds.j, self.bond_state,
+                self.x, self.radius, self._live_i, self._live_j, self._live_state,
                 self.step_count, self.log_step, self.log_bond, self.log_position, self.n_logged)
             full = self.n_logged >= self.log_step.shape[0]
             self._drain_log()
@@ -235,6 +251,7 @@ class Simulation:
         self.platen[kernels.PLATEN_FRICTION_WORK] = 0.0
         self.damping_work[:] = 0.0
         self.dissipation[:] = 0.0
+        self.ejected_energy = 0.0
         self.initial_energy = self.total_energy()
 
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
@@ -266,10 +283,23 @@ class Simulation:
                 f"Unstable run: non-finite positions at step {self.step_count}. "
                 f"The time step is too large for these stiffnesses: lower dt_safety "
                 f"(now {self.params.dt_safety:g}; 0.5 or less is stable).")
+        self._park_escaped()
+        old_start, old_j, old_us = self.pair_start, self.pair_j, self.pair_us
+        moved = self._compact_bonds()
+        if moved is not None:
+            # the broken bonds leave the bond loop: from now on the neighbour search
+            # finds their pairs like any other contact, and their tangential springs
+            # carry over as those of the contacts in the old list do
+            old_i = np.concatenate([np.repeat(np.arange(n, dtype=np.int64), np.diff(old_start)),
+                                    moved[0]])
+            order = np.argsort(old_i, kind="stable")
+            old_j = np.concatenate([old_j, moved[1]])[order]
+            old_us = np.concatenate([old_us, moved[2]])[order]
+            old_start = np.concatenate([[0], np.cumsum(np.bincount(old_i, minlength=n))])
         start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, self.skin,
-                                            self.bond_start, self.bonds.j)
+                                            self._live_start, self._live_j)
         us = np.empty((pj.shape[0], 3))
-        kernels.carry_history(start, pj, self.pair_start, self.pair_j, self.pair_us, us)
+        kernels.carry_history(start, pj, old_start, old_j, old_us, us)
         self.pair_start, self.pair_j, self.pair_us = start, pj, us
         self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
         self._build_chunks()
@@ -286,6 +316,65 @@ class Simulation:
             rho + self.radius > self.platen[kernels.PLATEN_WALL_RADIUS] - self.skin)
         self.n_rebuilds += 1
 
+    def _park_escaped(self) -> None:
+        """Stop the particles that have flown out of the specimen's box by more
+        than half its size (fragments thrown off after failure; a free particle
+        feels no damping and would fly on for ever, stretching the cell grid and
+        asking for a rebuild every few hundred steps). Their kinetic energy is
+        booked as ``ejected_j`` in the energy budget."""
+        out = ((self.x < self._escape_lo) | (self.x > self._escape_hi)).any(axis=1)
+        out &= ~self.parked
+        if not out.any():
+            return
+        p = np.flatnonzero(out)
+        m = self.mass[p]
+        inertia = 0.4 * m * self.radius[p] ** 2
+        self.ejected_energy += float(0.5 * (m * (self.v[p] ** 2).sum(axis=1)
+                                            + inertia * (self.w[p] ** 2).sum(axis=1)).sum())
+        self.v[p] = 0.0
+        self.w[p] = 0.0
+        self.parked[p] = True
+
+    #: `rebuild` takes the broken bonds out of the bond loop once they are more
+    #: than this fraction of the bonds in it (math.inf: never; BENCHMARKS.md,
+    #: "Skips", measures the gain)
+    compact_fraction = 0.01
+
+    def _compact_bonds(self):
+        """Drop the broken bonds (those already in the break log) from the live
+        bond arrays if they are more than `compact_fraction` of them. Returns
+        their pairs and tangential histories (i, j, us) for the neighbour list,
+        or None if nothing was dropped."""
+        gone = self._live_state > 0
+        n_gone = int(np.count_nonzero(gone))
+        if n_gone == 0 or n_gone <= self.compact_fraction * gone.shape[0]:
+            return None
+        self._sync_bonds()
+        self._drain_log()  # the log holds live indices: translate them while they hold
+        d0 = kernels.GEOM_D0
+        moved = (self._live_i[gone], self._live_j[gone],
+                 np.ascontiguousarray(self._live_geom[gone, d0:d0 + 3]))
+        keep = ~gone
+        self._live = self._live[keep]
+        self._live_i = np.ascontiguousarray(self._live_i[keep])
+        self._live_j = np.ascontiguousarray(self._live_j[keep])
+        self._live_family = np.ascontiguousarray(self._live_family[keep])
+        self._live_geom = np.ascontiguousarray(self._live_geom[keep])
+        self._live_kappa = np.ascontiguousarray(self._live_kappa[keep])
+        self._live_state = np.ascontiguousarray(self._live_state[keep])
+        self._live_start = np.concatenate(
+            [[0], np.cumsum(np.bincount(self._live_i, minlength=self.n))]).astype(np.int64)
+        self.n_compactions += 1
+        return moved
+
+    def _sync_bonds(self) -> None:
+        """Copy the damage and states of the live bonds into `bond_kappa` and
+        `bond_state`, which cover every bond (nothing to do while the live arrays
+        are those arrays)."""
+        if self._live_state is not self.bond_state:
+            self.bond_kappa[self._live] = self._live_kappa
+            self.bond_state[self._live] = self._live_state
+
     def _build_chunks(self) -> None:
         """Cut the particles into chunks for the force sums: chunk c owns particles
         first[c]..first[c+1]-1 and the interactions whose i is one of them; its
@@ -295,7 +384,8 @@ class Simulation:
         first = np.unique(np.minimum(
             np.arange(0, n + self.chunk_particles, self.chunk_particles, dtype=np.int64), n))
         end = first[1:].copy()
-        for partners, starts in ((self.bonds.j, self.bond_start), (self.pair_j, self.pair_start)):
+        for partners, starts in ((self._live_j, self._live_start),
+                                 (self.pair_j, self.pair_start)):
             for c in range(end.shape[0]):
                 lo, hi = starts[first[c]], starts[first[c + 1]]
                 if hi > lo:
@@ -375,10 +465,10 @@ class Simulation:
                 self.platen, self.platen_us)
 
     def _interaction_args(self):
-        b = self.bonds
         # bond_us: a broken bond keeps its contact history in its d_ij(0) columns
-        return (b.i, b.j, self.bond_geom, self.pstate, b.family, self.bond_kappa,
-                self.bond_state, self.bond_geom, self.family, self.bond_start,
+        return (self._live_i, self._live_j, self._live_geom, self.pstate, self._live_family,
+                self._live_kappa, self._live_state, self._live_geom, self.family,
+                self._live_start,
                 self.pair_i, self.pair_j, self.pair_us, self.pair_start,
                 self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
                 self.chunk_buffer, self.dissipation)
@@ -426,11 +516,13 @@ class Simulation:
                 self._drain_log()
                 self._log_all_breaks()
         self._drain_log()
+        self._sync_bonds()
 
     def _drain_log(self) -> None:
         k = self.n_logged
         if k:
-            self._breaks.append((self.log_step[:k].copy(), self.log_bond[:k].copy(),
+            # the log holds indices of live bonds; the record, indices of `bonds`
+            self._breaks.append((self.log_step[:k].copy(), self._live[self.log_bond[:k]],
                                  self.log_position[:k].copy()))
         self.n_logged = 0
 
@@ -457,7 +549,7 @@ class Simulation:
                 f"Unstable run: the stored and dissipated energy {b['accounted_j']:.3e} J "
                 f"exceed the {supplied:.3e} J that the platens and the initial state supplied "
                 f"{where}: the integration creates energy. " + hint)
-        drift = np.abs(self.x - self.x0).max(initial=0.0)
+        drift = np.abs(self.x - self.x0)[~self.parked].max(initial=0.0)
         if drift > self._extent:
             raise InstabilityError(
                 f"Unstable run: a particle moved {drift:.3e} m, more than the specimen size "
@@ -471,20 +563,20 @@ class Simulation:
 
     def elastic_energy(self) -> float:
         """Energy stored in the bonds, contacts and platen contacts [J]."""
-        b = self.bonds
+        bi, bj, geom, state = self._live_i, self._live_j, self._live_geom, self._live_state
         e = kernels.bond_elastic_energy(self.x, self.theta, self.radius,
-                                        b.i, b.j, self.bond_geom, b.family, self.bond_kappa,
-                                        self.bond_state, self.family,
+                                        bi, bj, geom, self._live_family, self._live_kappa,
+                                        state, self.family,
                                         self.params.rotational_stiffness_factor)
         e += kernels.contact_elastic_energy(self.x, self.radius, self.phase_modulus,
                                             self.phase, self.params.contact_shear_ratio,
                                             self.pair_i, self.pair_j, self.pair_us)
-        broken = np.flatnonzero(self.bond_state)
-        if broken.shape[0]:  # broken bonds are contacts, their history in bond_geom
+        broken = np.flatnonzero(state)
+        if broken.shape[0]:  # broken live bonds are contacts, their history in the geometry
             e += kernels.contact_elastic_energy(
                 self.x, self.radius, self.phase_modulus, self.phase,
-                self.params.contact_shear_ratio, b.i[broken], b.j[broken],
-                np.ascontiguousarray(self.bond_geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]))
+                self.params.contact_shear_ratio, bi[broken], bj[broken],
+                np.ascontiguousarray(geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]))
         for cand, side, slot in ((self.bottom_candidates, 1, kernels.PLATEN_Z_BOTTOM),
                                  (self.top_candidates, -1, kernels.PLATEN_Z_TOP)):
             e += kernels.platen_elastic_energy(self.x, self.radius, self.phase_modulus,
@@ -503,8 +595,9 @@ class Simulation:
         Energy): the work of the platens and the energy of the initial state
         (``supplied``) against what is stored (elastic, kinetic) and what was
         dissipated by the local damping, by slip (particle contacts, broken
-        bonds and platen contacts) and by the bonds (softening and breakage).
-        ``balance_error`` = |supplied - accounted| / supplied (0 when nothing
+        bonds and platen contacts) and by the bonds (softening and breakage),
+        and the kinetic energy of the particles parked after flying off
+        (``ejected_j``, `_park_escaped`). ``balance_error`` = |supplied - accounted| / supplied (0 when nothing
         was supplied)."""
         d = self.dissipation.sum(axis=0)
         out = {
@@ -518,11 +611,12 @@ class Simulation:
             "platen_friction_j": float(self.platen[kernels.PLATEN_FRICTION_WORK]),
             "bond_softening_j": float(d[kernels.DISS_SOFTENING]),
             "bond_breakage_j": float(d[kernels.DISS_BREAKAGE]),
+            "ejected_j": self.ejected_energy,
         }
         out["bond_dissipation_j"] = out["bond_softening_j"] + out["bond_breakage_j"]
         supplied = out["platen_work_j"] + out["initial_j"]
         accounted = (out["elastic_j"] + out["kinetic_j"] + out["damping_j"]
-                     + out["friction_j"] + out["bond_dissipation_j"])
+                     + out["friction_j"] + out["bond_dissipation_j"] + out["ejected_j"])
         out["supplied_j"] = supplied
         out["accounted_j"] = accounted
         out["balance_error"] = abs(supplied - accounted) / supplied if supplied > 0 else 0.0

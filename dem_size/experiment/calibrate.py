@@ -18,15 +18,21 @@ target has one knob and the knobs interact little:
   peak and 1.06 times the modulus).
 - **ductility**: the dimensionless peak strain r = eps_c E_c / f_c (1 for a
   linear-brittle response, about 1.6 for concrete) does not change under the
-  two scalings above; it grows with the bonds' `softening_ratio` (both families,
-  times s_D). It is fitted by a secant on log r against log(1 + softening),
-  started with a slope of 1/2; where the secant shows that more softening no
-  longer makes the response more ductile, the softening stays at the most
-  ductile value tried (the peak-strain target is then out of this knob's reach,
-  and the report says so).
+  two scalings above. It is set by the bonds' `moment_factor` beta (both
+  families): how much of the bending and twisting moments counts in the bond
+  stresses. With beta = 1 the bonds of a particle chain that starts to buckle
+  fail in bending at once and the response is brittle up to the peak; with
+  beta = 0 only the forces count, the cracks spread gradually, and the
+  response is ductile before and after the peak (measured on a 30 x 60 mm
+  cylinder: r = 1.73 at beta = 0, 1.24 at beta = 1). The softening ratio of
+  the tension law, the knob one would try first, barely moves r (1.20-1.26 for
+  softening ratios from 0 to 10 on the same specimen) and is left as the
+  material file has it. beta is fitted by a secant on r against beta, started
+  with a slope of FIRST_DUCTILITY_SLOPE and kept in [0, 1]; a target beyond
+  r(0) or r(1) is out of reach, and the report says so.
 
 Each step runs the specimen, then updates s_E by E_target / E, s_S by f_target
-/ f and s_D by the secant, until the three values are within their tolerances
+/ f and beta by the secant, until the three values are within their tolerances
 or the run budget is spent. The same inputs give the same steps and the same
 file: the packing is one (cached) packing, the runs are deterministic, and every
 value is rounded to four significant figures before it is run, so that the file
@@ -48,9 +54,8 @@ MODULUS_KEYS = ("bonds.mm.modulus_gpa", "bonds.itz.modulus_gpa",
                 "phases.mortar.contact_modulus_gpa", "phases.aggregate.contact_modulus_gpa")
 STRENGTH_KEYS = ("bonds.mm.tensile_strength_mpa", "bonds.mm.cohesion_mpa",
                  "bonds.itz.tensile_strength_mpa", "bonds.itz.cohesion_mpa")
-SOFTENING_KEYS = ("bonds.mm.softening_ratio", "bonds.itz.softening_ratio")
-FIRST_DUCTILITY_SLOPE = 0.5  # d log r / d log(1 + softening), until a secant is known
-MIN_DUCTILITY_SLOPE = 0.05   # below this, softening is left alone
+MOMENT_KEYS = ("bonds.mm.moment_factor", "bonds.itz.moment_factor")
+FIRST_DUCTILITY_SLOPE = -0.5  # d r / d beta until a secant is known (measured: -0.49)
 
 
 @dataclass(frozen=True)
@@ -120,15 +125,17 @@ def round4(x: float) -> float:
     return float(f"{x:.4g}")
 
 
-def scaled_material(base: Material, s_e: float, s_s: float, s_d: float | None) -> Material:
-    """The base material with its stiffnesses times s_e, strengths times s_s and
-    softening ratios times s_d (None: unchanged), each value to 4 figures."""
+def scaled_material(base: Material, s_e: float, s_s: float, beta: float | None) -> Material:
+    """The base material with its stiffnesses times s_e, strengths times s_s
+    (each value to 4 figures) and the moment factor of both bond families set to
+    beta (None: unchanged)."""
     data = copy.deepcopy(base.data)
-    for keys, s in ((MODULUS_KEYS, s_e), (STRENGTH_KEYS, s_s), (SOFTENING_KEYS, s_d)):
-        if s is None:
-            continue
+    for keys, s in ((MODULUS_KEYS, s_e), (STRENGTH_KEYS, s_s)):
         for k in keys:
             _set(data, k, round4(_get(base.data, k) * s))
+    if beta is not None:
+        for k in MOMENT_KEYS:
+            _set(data, k, round4(beta))
     source = f"{base.source} (calibrating)"
     return Material(validate(data, source), source)
 
@@ -139,7 +146,7 @@ def _distance(targets: Targets, run: CalibrationRun) -> float:
 
 
 def calibrate(base: Material, targets: Targets, packing, diameter: float, end_friction: float,
-              transits_to_peak: float = 40.0, max_runs: int = 8, threads: int | None = None,
+              transits_to_peak: float = 240.0, max_runs: int = 8, threads: int | None = None,
               report=None) -> Calibration:
     """Fit ``base`` to ``targets`` on one specimen (``packing``, nominal
     ``diameter`` [m]); see the module's docstring. ``report(run)`` is called
@@ -151,20 +158,22 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
         raise ConfigError("the target peak strain must exceed peak stress / modulus (the "
                           "strain of a linear response up to the peak)")
     s_e, s_s = 1.0, 1.0
-    s_d = 1.0 if targets.peak_strain is not None else None
-    soft0 = _get(base.data, SOFTENING_KEYS[0])
-    history: list[tuple[float, float]] = []  # (log(1 + softening), log ductility)
-    s_d_frozen = False
+    beta = None
+    r_target = None
+    if targets.peak_strain is not None:
+        beta = _get(base.data, MOMENT_KEYS[0])
+        r_target = targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa
+    history: list[tuple[float, float]] = []  # (beta, ductility r)
     result = Calibration(base)
     loading = Loading(end_friction=end_friction, transits_to_peak=transits_to_peak)
     for k in range(max_runs):
-        material = scaled_material(base, s_e, s_s, s_d)
+        material = scaled_material(base, s_e, s_s, beta)
         t0 = time.perf_counter()
         out = run_compression(packing, material.model_parameters(), loading, threads=threads,
                               diameter=diameter)
         a = out.attrs
         values = {key: _get(material.data, key)
-                  for key in MODULUS_KEYS + STRENGTH_KEYS + SOFTENING_KEYS}
+                  for key in MODULUS_KEYS + STRENGTH_KEYS + MOMENT_KEYS}
         run = CalibrationRun(k + 1, values, a["peak_stress_mpa"], a["modulus_gpa"],
                              a["peak_strain"], time.perf_counter() - t0)
         result.runs.append(run)
@@ -182,27 +191,31 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
             break
         s_e *= targets.modulus_gpa / run.modulus_gpa
         s_s *= targets.peak_stress_mpa / run.peak_stress_mpa
-        if s_d is not None and not s_d_frozen:
-            soft = _get(material.data, SOFTENING_KEYS[0])
-            history.append((math.log1p(soft), math.log(run.ductility)))
-            r_target = targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa
-            slope = FIRST_DUCTILITY_SLOPE
-            if len(history) >= 2 and history[-1][0] != history[-2][0]:
-                slope = (history[-1][1] - history[-2][1]) / (history[-1][0] - history[-2][0])
-            if slope < MIN_DUCTILITY_SLOPE:
-                # softening no longer buys ductility: keep the value closest to the target
-                best_soft = min(history, key=lambda h: abs(h[1] - math.log(r_target)))[0]
-                s_d = math.expm1(best_soft) / soft0 if soft0 > 0 else None
-                s_d_frozen = True
-                result.notes.append(
-                    f"after run {k + 1}: more softening no longer raises the peak strain "
-                    f"(d log r / d log(1 + softening) = {slope:.2f}); softening kept at "
-                    f"{math.expm1(best_soft):.4g}")
-            else:
-                step = (math.log(r_target) - history[-1][1]) / slope
-                step = max(-1.0, min(1.0, step))  # at most a factor e on 1 + softening a step
-                s_d = max(math.expm1(history[-1][0] + step), 0.0) / soft0 if soft0 > 0 else None
+        if beta is not None:
+            beta = _next_beta(history, beta, run.ductility, r_target, result.notes, k + 1)
     return result
+
+
+def _next_beta(history: list[tuple[float, float]], beta: float, r: float, r_target: float,
+               notes: list[str], run: int) -> float:
+    """The moment factor for the next run: a secant step on r(beta) towards
+    r_target from the runs so far (``history``, extended here), kept in [0, 1]."""
+    history.append((beta, r))
+    slope = FIRST_DUCTILITY_SLOPE
+    if len(history) >= 2 and history[-1][0] != history[-2][0]:
+        slope = (history[-1][1] - history[-2][1]) / (history[-1][0] - history[-2][0])
+    if not slope < 0.0:
+        # r did not fall as beta grew: the runs' scatter hides the trend; go back to
+        # the prior slope rather than stepping the wrong way
+        slope = FIRST_DUCTILITY_SLOPE
+    new = min(1.0, max(0.0, beta + (r_target - r) / slope))
+    if new == beta and new in (0.0, 1.0):
+        side = "above r(0)" if new == 0.0 else "below r(1)"
+        if not any("out of the moment factor's reach" in n for n in notes):
+            notes.append(f"after run {run}: the ductility target r = {r_target:.3f} is {side} "
+                         f"(r = {r:.3f} at moment factor {beta:g}); out of the moment "
+                         f"factor's reach")
+    return new
 
 
 def write_calibrated(path: Path, base: Material, calibration: Calibration, targets: Targets,

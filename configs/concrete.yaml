@@ -1,8 +1,11 @@
 # The default concrete of dem-size: the one parameter set that every sample of a
 # study uses (MODEL.md). Every key carries its unit in its name; numbers without a
 # unit are ratios. A study (`overrides:`) or a command (`--set KEY=VALUE`, dotted
-# keys) can change any key. The values are a first estimate of a normal-strength
-# concrete; `dem-size calibrate` (issue 7) fits them to a target.
+# keys) can change any key. The values are fitted to a normal-strength concrete
+# (40 MPa, 30 GPa, peak strain 0.002-0.003, f_c / f_t about 10): the bonds'
+# moment factor 0 and softening ratio 1 give the ductility, the two scalings of
+# `dem-size calibrate` the strength and the modulus (docs/calibration.md, with
+# every run it took).
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,
@@ -16,32 +19,32 @@ grading:
 phases:
   mortar:
     density_kg_m3: 2200
-    contact_modulus_gpa: 25               # E of the contact law (in series for two particles)
+    contact_modulus_gpa: 18.9             # E of the contact law (in series for two particles)
     friction: 0.5                         # particle-particle Coulomb coefficient
   aggregate:
     density_kg_m3: 2700
-    contact_modulus_gpa: 60
+    contact_modulus_gpa: 45.4
     friction: 0.5
 
 bonds:
   gamma: 0.5                              # bond distance factor of Eq. 1, > 0
   rotational_stiffness_factor: 1.0        # scales k_b and k_t; 0 = no bending/twisting springs
   mm:                                     # mortar-mortar bonds
-    modulus_gpa: 30                       # E_b: k_n = E_b A / L0
+    modulus_gpa: 22.7                     # E_b: k_n = E_b A / L0
     shear_ratio: 0.3                      # alpha = k_s / k_n (also scales k_t)
-    tensile_strength_mpa: 4.0             # sigma_t, onset of tension softening
-    cohesion_mpa: 12.0                    # c of tau_c = c - (F_n / A) tan(phi)
+    tensile_strength_mpa: 4.13            # sigma_t, onset of tension softening
+    cohesion_mpa: 9.92                    # c of tau_c = c - (F_n / A) tan(phi)
     friction_angle_deg: 30.0              # phi
-    softening_ratio: 3.0                  # opening at full damage / onset opening - 1 (0 = brittle)
-    moment_factor: 1.0                    # beta in [0, 1]: weight of the moments in sigma and tau
+    softening_ratio: 1.0                  # opening at full damage / onset opening - 1 (0 = brittle)
+    moment_factor: 0.0                    # beta in [0, 1]: weight of the moments in sigma and tau
   itz:                                    # mortar-aggregate bonds (interfacial transition zone)
-    modulus_gpa: 25
+    modulus_gpa: 18.9
     shear_ratio: 0.3
-    tensile_strength_mpa: 2.5
-    cohesion_mpa: 8.0
+    tensile_strength_mpa: 2.89
+    cohesion_mpa: 6.61
     friction_angle_deg: 30.0
-    softening_ratio: 2.0
-    moment_factor: 1.0
+    softening_ratio: 1.0
+    moment_factor: 0.0
 
 contacts:
   shear_ratio: 0.3                        # k_t / k_n of particle and platen contacts

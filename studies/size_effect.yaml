@@ -2,10 +2,13 @@
 # four usual aspect ratios, lubricated (teflon-like) and unlubricated (steel)
 # platens, three packings each: 3 x 4 x 2 x 3 = 72 runs of one material and
 # one grading. `dem-size plan studies/size_effect.yaml` gives the cost.
+# The diameters are 3 to 6 times the largest aggregate (10 mm; ASTM C31 asks
+# for 3): a run costs about D^4 (H/D)^2, and 50/75/100 mm would take 7.7 times
+# as long, about 19 h on 2 cores, against about 2.5 h for these.
 name: size_effect
 material: ../configs/concrete.yaml
 specimen:
-  diameter_mm: [50, 75, 100]
+  diameter_mm: [30, 45, 60]
   aspect_ratio: [1.0, 1.5, 2.0, 2.5]
 loading:
   end_friction: [0.02, 0.2]           # lubricated, steel

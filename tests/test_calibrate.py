@@ -12,7 +12,10 @@ from dem_size.experiment.calibrate import (FIRST_DUCTILITY_SLOPE, MODULUS_KEYS, 
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.cache import cached_packing
 
-SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4]}
+# a small grading, and bonds whose moments count in full (a brittle material):
+# on 584 particles the default, ductile one hardens up to the strain limit
+SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4],
+         "bonds.mm.moment_factor": 1.0, "bonds.itz.moment_factor": 1.0}
 D = 0.02
 
 

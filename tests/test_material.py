@@ -29,11 +29,16 @@ def test_default_material_matches_the_core_defaults():
 
 
 def test_units_are_converted_to_si():
-    prm = load_material().model_parameters()
+    mat = load_material(overrides=dict([parse_set("bonds.mm.modulus_gpa=30"),
+                                        parse_set("bonds.itz.tensile_strength_mpa=2.5"),
+                                        parse_set("phases.aggregate.contact_modulus_gpa=60"),
+                                        parse_set("bonds.mm.friction_angle_deg=45")]))
+    prm = mat.model_parameters()
     assert prm.families[0].modulus == 30e9
     assert prm.families[1].tensile_strength == 2.5e6
     assert prm.phases[1].contact_modulus == 60e9
     assert prm.phases[0].density == 2200
+    assert prm.families[0].friction_angle_deg == 45.0  # degrees, as the key says
 
 
 def test_set_overrides_any_key():

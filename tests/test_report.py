@@ -22,7 +22,10 @@ from dem_size.report.page import load_runs
 from dem_size.report.table import group_summary, results_rows
 from dem_size.store.runfile import read_run, write_run
 
-SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4]}
+# a small grading, and bonds whose moments count in full: a brittle material whose
+# runs stop soon after the peak (the default, ductile one goes on for 4 times longer)
+SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4],
+         "bonds.mm.moment_factor": 1.0, "bonds.itz.moment_factor": 1.0}
 # four packings; runs that differ only in their end friction share one
 DONE = [RunSpec(12, 2.0, 0.0, 0, 5.0), RunSpec(12, 2.0, "fixed", 0, 5.0),
         RunSpec(16, 1.0, 0.0, 0, 5.0), RunSpec(16, 1.0, "fixed", 0, 5.0),

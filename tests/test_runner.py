@@ -26,7 +26,10 @@ from dem_size.store.runfile import read_run
 
 MATERIAL = Path(__file__).resolve().parents[1] / "configs" / "concrete.yaml"
 # small aggregates, so that a 20 mm cylinder is a specimen of about 600 particles
-SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4]}
+# a small grading, and bonds whose moments count in full: a brittle material whose
+# runs stop soon after the peak (the default, ductile one goes on for 4 times longer)
+SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4],
+         "bonds.mm.moment_factor": 1.0, "bonds.itz.moment_factor": 1.0}
 
 
 def write_study(folder: Path, name="tiny", diameters=(20,), frictions=(0.0, 0.2),

@@ -45,8 +45,12 @@ def run_cli(*args):
 
 def test_simulate_writes_a_complete_run_file(small_run, tmp_path):
     out = tmp_path / "run.h5"
+    # bonds whose moments count in full: a brittle material that fails within the
+    # strain limit on these 24 mm, small-grading cylinders (the ductile default
+    # hardens up to it there)
     res = run_cli("--packing", str(small_run), "--end-friction", "0.2", "--out", str(out),
-                  "--quiet", "--threads", "1", "--transits", "20")
+                  "--quiet", "--threads", "1", "--transits", "20",
+                  "--set", "bonds.mm.moment_factor=1", "--set", "bonds.itz.moment_factor=1")
     assert res.exit_code == 0, res.output
     assert "peak" in res.output
     run = read_run(out)

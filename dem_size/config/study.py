@@ -164,11 +164,19 @@ def load_study(path: str | Path) -> Study:
     return Study(name.strip(), path, material, runs)
 
 
+#: steps of a run per P-wave transit and per mortar diameter of height (times
+#: dt_safety): measured on the default concrete, whose ductile runs go on well past
+#: the peak until the stress is half of it (D = 50 mm, H/D = 2: 160,308 steps at
+#: 240 transits); a brittle material stops sooner
+STEPS_PER_TRANSIT_PER_DIAMETER = 16.7
+
+
 def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     """(particles, steps) a run will take, roughly: the particles from the solid
     fraction and the mean particle volume of the grading, the steps from the
-    loading rate (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean mortar
-    diameter d, and dt ~ dt_safety sqrt(m / 12 k)) up to 1.6 times the peak strain."""
+    loading rate (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean
+    mortar diameter d, and dt ~ dt_safety sqrt(m / k)): steps ~ transits H / d /
+    dt_safety times STEPS_PER_TRANSIT_PER_DIAMETER."""
     g = material.grading()
     rng = np.random.default_rng(0)
     d_agg = fuller_diameters(rng, *g.aggregate_diameters, g.fuller_exponent, 1e-4)
@@ -180,5 +188,6 @@ def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     n = solid * (g.aggregate_volume_fraction / v_agg + (1 - g.aggregate_volume_fraction) / v_mor)
     d_bar = float(np.mean(d_mor))
     dt_safety = material.data["numerics"]["dt_safety"]
-    steps = 1.6 * run.transits_to_peak * (run.aspect_ratio * d / d_bar) * math.sqrt(12) / dt_safety
+    steps = (STEPS_PER_TRANSIT_PER_DIAMETER * run.transits_to_peak
+             * (run.aspect_ratio * d / d_bar) / dt_safety)
     return int(round(n)), int(round(steps))

@@ -90,15 +90,18 @@ class BondFamily:
 
 
 def _default_phases() -> tuple[Phase, Phase]:
-    return (Phase(density=2200.0, contact_modulus=25e9, friction=0.5),
-            Phase(density=2700.0, contact_modulus=60e9, friction=0.5))
+    # configs/concrete.yaml, the calibrated default concrete (docs/calibration.md)
+    return (Phase(density=2200.0, contact_modulus=18.9e9, friction=0.5),
+            Phase(density=2700.0, contact_modulus=45.4e9, friction=0.5))
 
 
 def _default_families() -> tuple[BondFamily, BondFamily]:
-    return (BondFamily(modulus=30e9, shear_ratio=0.3, tensile_strength=4e6, cohesion=12e6,
-                       friction_angle_deg=30.0, softening_ratio=3.0),
-            BondFamily(modulus=25e9, shear_ratio=0.3, tensile_strength=2.5e6, cohesion=8e6,
-                       friction_angle_deg=30.0, softening_ratio=2.0))
+    return (BondFamily(modulus=22.7e9, shear_ratio=0.3, tensile_strength=4.13e6,
+                       cohesion=9.92e6, friction_angle_deg=30.0, softening_ratio=1.0,
+                       moment_factor=0.0),
+            BondFamily(modulus=18.9e9, shear_ratio=0.3, tensile_strength=2.89e6,
+                       cohesion=6.61e6, friction_angle_deg=30.0, softening_ratio=1.0,
+                       moment_factor=0.0))
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from dem_size.core import Platens, Simulation, create_bonds, kernels
-from helpers import E_MORTAR, bonded_pair, family, lattice, params
+from dem_size.core import kernels
+import helpers
+from helpers import E_MORTAR, bonded_pair, params
 
 R = 1e-3
 
@@ -73,15 +74,7 @@ def test_the_tangential_spring_of_a_broken_bond_survives_the_move(step):
 
 
 def breaking_block(fraction, threads=1):
-    weak = family(tensile_strength=0.5e6, cohesion=1.0e6, softening_ratio=1.0,
-                  moment_factor=0.5)
-    prm = params(families=(weak, weak), local_damping=0.2)
-    x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
-    bonds = create_bonds(x, radius, phase, prm.gamma)
-    zb, zt = float((x[:, 2] - radius).min()), float((x[:, 2] + radius).max())
-    sim = Simulation(x, radius, phase, bonds, prm,
-                     platens=Platens(zb, zt, speed=100.0 * (zt - zb), end_friction=0.4),
-                     threads=threads, chunk_particles=50)
+    sim = helpers.breaking_block(threads)
     sim.compact_fraction = fraction
     return sim
 

@@ -7,6 +7,7 @@ import pytest
 
 from dem_size.core import (MORTAR, BondSet, InstabilityError, Platens, Simulation,
                            create_bonds, kernels)
+import helpers
 from helpers import bond_stiffness, family, lattice_sim, params
 
 
@@ -125,15 +126,7 @@ def test_non_finite_state_is_reported():
 
 # determinism ------------------------------------------------------------------------
 def breaking_block(threads, chunk_particles=50):
-    weak = family(tensile_strength=0.5e6, cohesion=1.0e6, softening_ratio=1.0, moment_factor=0.5)
-    prm = params(families=(weak, weak), local_damping=0.2)
-    from helpers import lattice
-    x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
-    bonds = create_bonds(x, radius, phase, prm.gamma)
-    zb, zt = float((x[:, 2] - radius).min()), float((x[:, 2] + radius).max())
-    sim = Simulation(x, radius, phase, bonds, prm,
-                     platens=Platens(zb, zt, speed=100.0 * (zt - zb), end_friction=0.4),
-                     threads=threads, chunk_particles=chunk_particles)
+    sim = helpers.breaking_block(threads, chunk_particles)
     sim.run(4000)
     return sim
 

@@ -11,7 +11,7 @@ from dem_size.core import MORTAR, BondSet, Platens, Simulation, create_bonds
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.packing import Packing
 from dem_size.store.runfile import read_run, write_run
-from helpers import E_MORTAR, bonded_pair, family, lattice, lattice_sim, params
+from helpers import E_MORTAR, breaking_block, bonded_pair, family, lattice, lattice_sim, params
 
 
 def test_damping_takes_exactly_the_energy_the_vibration_loses():
@@ -144,14 +144,7 @@ def broken_block(threads=1):
     """A bonded block with aggregates, compressed between frictional platens
     past its peak: bonds soften and break, contacts and platens slip, the
     damping works."""
-    weak = family(tensile_strength=0.5e6, cohesion=1.0e6, softening_ratio=1.0, moment_factor=0.5)
-    prm = params(families=(weak, weak), local_damping=0.2)
-    x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
-    bonds = create_bonds(x, radius, phase, prm.gamma)
-    zb, zt = float((x[:, 2] - radius).min()), float((x[:, 2] + radius).max())
-    return Simulation(x, radius, phase, bonds, prm,
-                      platens=Platens(zb, zt, speed=5.0 * (zt - zb), end_friction=0.4),
-                      threads=threads, chunk_particles=50)
+    return breaking_block(threads, platen_rate=5.0)
 
 
 def test_energy_balance_of_a_specimen_broken_in_compression():

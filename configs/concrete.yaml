@@ -2,10 +2,11 @@
 # study uses (MODEL.md). Every key carries its unit in its name; numbers without a
 # unit are ratios. A study (`overrides:`) or a command (`--set KEY=VALUE`, dotted
 # keys) can change any key. The values are fitted to a normal-strength concrete
-# (40 MPa, 30 GPa, peak strain 0.002-0.003, f_c / f_t about 10): the bonds'
-# moment factor 0 and softening ratio 1 give the ductility, the two scalings of
-# `dem-size calibrate` the strength and the modulus (docs/calibration.md, with
-# every run it took).
+# (40 MPa, 30 GPa, peak strain 0.002-0.003, f_c / f_t about 11) on the 100 x 200
+# mm cylinder: the bonds' moment factor 0, softening ratio 1 and shear ratio 0.15
+# give the ductility, their friction angle 15 deg keeps short restrained cylinders
+# from hardening, and the two scalings of `dem-size calibrate` set the strength and
+# the modulus (docs/calibration.md, with every run it took).
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,
@@ -19,30 +20,30 @@ grading:
 phases:
   mortar:
     density_kg_m3: 2200
-    contact_modulus_gpa: 18.9             # E of the contact law (in series for two particles)
+    contact_modulus_gpa: 21.49            # E of the contact law (in series for two particles)
     friction: 0.5                         # particle-particle Coulomb coefficient
   aggregate:
     density_kg_m3: 2700
-    contact_modulus_gpa: 45.4
+    contact_modulus_gpa: 51.62
     friction: 0.5
 
 bonds:
   gamma: 0.5                              # bond distance factor of Eq. 1, > 0
   rotational_stiffness_factor: 1.0        # scales k_b and k_t; 0 = no bending/twisting springs
   mm:                                     # mortar-mortar bonds
-    modulus_gpa: 22.7                     # E_b: k_n = E_b A / L0
-    shear_ratio: 0.3                      # alpha = k_s / k_n (also scales k_t)
-    tensile_strength_mpa: 4.13            # sigma_t, onset of tension softening
-    cohesion_mpa: 9.92                    # c of tau_c = c - (F_n / A) tan(phi)
-    friction_angle_deg: 30.0              # phi
+    modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
+    shear_ratio: 0.15                     # alpha = k_s / k_n (also scales k_t)
+    tensile_strength_mpa: 5.782           # sigma_t, onset of tension softening
+    cohesion_mpa: 13.89                   # c of tau_c = c - (F_n / A) tan(phi)
+    friction_angle_deg: 15.0              # phi
     softening_ratio: 1.0                  # opening at full damage / onset opening - 1 (0 = brittle)
     moment_factor: 0.0                    # beta in [0, 1]: weight of the moments in sigma and tau
   itz:                                    # mortar-aggregate bonds (interfacial transition zone)
-    modulus_gpa: 18.9
-    shear_ratio: 0.3
-    tensile_strength_mpa: 2.89
-    cohesion_mpa: 6.61
-    friction_angle_deg: 30.0
+    modulus_gpa: 21.49
+    shear_ratio: 0.15
+    tensile_strength_mpa: 2.8
+    cohesion_mpa: 6.44
+    friction_angle_deg: 15.0
     softening_ratio: 1.0
     moment_factor: 0.0
 

@@ -37,9 +37,9 @@ def test_scaled_material_scales_the_named_keys_only():
         node_b, node_m = base.data[group], m.data[group]
         for part in rest:
             node_b, node_m = node_b[part], node_m[part]
-        assert node_m == pytest.approx(2.0 * node_b)
-    assert m.data["bonds"]["mm"]["tensile_strength_mpa"] == 0.5 * base.data["bonds"]["mm"][
-        "tensile_strength_mpa"]
+        assert node_m == float(f"{2.0 * node_b:.4g}")  # each value to 4 figures
+    assert m.data["bonds"]["mm"]["tensile_strength_mpa"] == float(
+        f"{0.5 * base.data['bonds']['mm']['tensile_strength_mpa']:.4g}")
     assert m.data["bonds"]["mm"]["softening_ratio"] == base.data["bonds"]["mm"]["softening_ratio"]
     assert m.data["bonds"]["mm"]["friction_angle_deg"] == base.data["bonds"]["mm"][
         "friction_angle_deg"]

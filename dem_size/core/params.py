@@ -91,16 +91,16 @@ class BondFamily:
 
 def _default_phases() -> tuple[Phase, Phase]:
     # configs/concrete.yaml, the calibrated default concrete (docs/calibration.md)
-    return (Phase(density=2200.0, contact_modulus=18.9e9, friction=0.5),
-            Phase(density=2700.0, contact_modulus=45.4e9, friction=0.5))
+    return (Phase(density=2200.0, contact_modulus=21.49e9, friction=0.5),
+            Phase(density=2700.0, contact_modulus=51.62e9, friction=0.5))
 
 
 def _default_families() -> tuple[BondFamily, BondFamily]:
-    return (BondFamily(modulus=22.7e9, shear_ratio=0.3, tensile_strength=4.13e6,
-                       cohesion=9.92e6, friction_angle_deg=30.0, softening_ratio=1.0,
+    return (BondFamily(modulus=25.81e9, shear_ratio=0.15, tensile_strength=5.782e6,
+                       cohesion=13.89e6, friction_angle_deg=15.0, softening_ratio=1.0,
                        moment_factor=0.0),
-            BondFamily(modulus=18.9e9, shear_ratio=0.3, tensile_strength=2.89e6,
-                       cohesion=6.61e6, friction_angle_deg=30.0, softening_ratio=1.0,
+            BondFamily(modulus=21.49e9, shear_ratio=0.15, tensile_strength=2.8e6,
+                       cohesion=6.44e6, friction_angle_deg=15.0, softening_ratio=1.0,
                        moment_factor=0.0))
 
 

@@ -165,10 +165,11 @@ def load_study(path: str | Path) -> Study:
 
 
 #: steps of a run per P-wave transit and per mortar diameter of height (times
-#: dt_safety): measured on the default concrete, whose ductile runs go on well past
-#: the peak until the stress is half of it (D = 50 mm, H/D = 2: 160,308 steps at
-#: 240 transits); a brittle material stops sooner
-STEPS_PER_TRANSIT_PER_DIAMETER = 16.7
+#: dt_safety): measured on the default concrete, whose runs go on past the peak
+#: until the stress is half of it (the size-effect study's D = 60 mm, H/D = 2.5
+#: runs: 88,944-121,856 steps at 240 transits, 6.2-8.5); short cylinders under
+#: restraining platens soften more slowly and take up to 1.5 times as many
+STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
 
 
 def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:

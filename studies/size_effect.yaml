@@ -4,8 +4,8 @@
 # one grading. `dem-size plan studies/size_effect.yaml` gives the cost.
 # The diameters are 3 to 6 times the largest aggregate (10 mm; ASTM C31 asks
 # for 3): a run costs about D^4 (H/D)^2, and 50/75/100 mm would take 7.7 times
-# as long, about 16 h on 2 cores, against about 2.1 h for these (measured on the
-# first half of this study, README.md).
+# as long, about 16 h on 2 cores, against the 2.0 h these took (measured,
+# README.md; results in docs/results/size_effect/).
 name: size_effect
 material: ../configs/concrete.yaml
 specimen:

@@ -3,7 +3,9 @@ folder with done, failed and missing runs."""
 
 import json
 import math
+import shutil
 
+import h5py
 import meshio
 import numpy as np
 import pandas as pd
@@ -11,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 from matplotlib.collections import PathCollection
 
-from dem_size.batch.collect import write_summary
+from dem_size.batch.collect import _row_from_file, write_summary
 from dem_size.batch.execute import RunTask, execute_run
 from dem_size.cli import main
 from dem_size.config import load_material
@@ -19,7 +21,7 @@ from dem_size.config.study import RunSpec
 from dem_size.report import build_report, export_vtk
 from dem_size.report import figures
 from dem_size.report.page import load_runs
-from dem_size.report.table import group_summary, results_rows
+from dem_size.report.table import group_summary, results_rows, single_run_row
 from dem_size.store.runfile import read_run, write_run
 
 # a small grading, and bonds whose moments count in full: a brittle material whose
@@ -77,7 +79,7 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
     crack = f"crack_pattern_{study['ids'][DONE[0]]}.png"
     names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
              "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
-             "peak_strain.png", "strength_ratio_to_ar2.png", crack]
+             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", crack]
     for name in names:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
@@ -87,6 +89,23 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
         assert f"*{report.figures[path]}*" in page
     assert "| D [mm] |" in page
     assert not list(res.rglob(".*tmp*"))
+
+
+def test_a_run_file_without_the_post_peak_slope_gets_it_from_its_curve(study, tmp_path):
+    # files written before runs recorded the slope: the summary computes the
+    # same number from the stored curve
+    files = [p for p in sorted((study["results"] / "runs").glob("*.h5"))
+             if "post_peak_slope_gpa" in h5py.File(p, "r").attrs]
+    assert files
+    old = tmp_path / "old.h5"
+    shutil.copy(files[0], old)
+    with h5py.File(old, "a") as f:
+        slope = float(f.attrs["post_peak_slope_gpa"])
+        del f.attrs["post_peak_slope_gpa"]
+    assert slope < 0
+    assert _row_from_file(old)["post_peak_slope_gpa"] == slope
+    assert _row_from_file(files[0])["post_peak_slope_gpa"] == slope
+    assert single_run_row(old)["post_peak_slope_gpa"].iat[0] == slope
 
 
 def test_partial_results_say_what_is_missing(study, report):

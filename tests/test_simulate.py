@@ -9,7 +9,8 @@ from click.testing import CliRunner
 
 from dem_size.cli import main
 from dem_size.config import Grading, load_material
-from dem_size.experiment.compression import Loading, peak_and_modulus, run_compression
+from dem_size.experiment.compression import (Loading, peak_and_modulus, post_peak_slope,
+                                             run_compression)
 from dem_size.specimen.generate import pack_cylinder
 from dem_size.specimen.packing import write_packing_csv
 from dem_size.store.runfile import read_run
@@ -29,6 +30,26 @@ def test_peak_and_chord_modulus_of_a_synthetic_curve():
     # ASTM C469 chord from 50e-6 to 0.4 f_c on the linear part: exactly e0
     assert 0.4 * f_c / e0 < 0.6e-3
     assert mod == pytest.approx(e0, rel=1e-6)
+
+
+def test_post_peak_slope_is_the_secant_from_the_peak_to_half_of_it():
+    # up linearly to 40 MPa at 0.002, then down linearly to 10 MPa at 0.004:
+    # 50 % (20 MPa) is reached at 0.002 + 0.002 * 20 / 30, so the secant is
+    # -20 / (0.004 / 3) = -15 000 MPa, whatever the sampling
+    for n in (41, 57, 1001):
+        e = np.linspace(0.0, 0.004, n)
+        s = np.where(e <= 0.002, 20e3 * e, 40.0 - 15e3 * (e - 0.002))
+        s[np.argmin(np.abs(e - 0.002))] = 40.0  # the peak sampled on every grid
+        assert post_peak_slope(e, s) == pytest.approx(-15e3, rel=1e-9), n
+    # a later fall does not count: the first crossing of 50 % does
+    e = np.array([0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3])
+    s = np.array([0.0, 30.0, 10.0, 25.0, 5.0, 0.0])
+    # 15 MPa between 1e-3 (30) and 2e-3 (10): at 1.75e-3; slope -15 / 0.75e-3
+    assert post_peak_slope(e, s) == pytest.approx(-20e3, rel=1e-12)
+    # a curve that never falls to half of its peak has no slope (NaN, not 0)
+    assert math.isnan(post_peak_slope(e[:2], s[:2]))
+    assert math.isnan(post_peak_slope(np.array([0.0, 1e-3, 2e-3]), np.array([0.0, 30.0, 20.0])))
+    assert post_peak_slope(e, s, fraction=0.9) == pytest.approx(-3.0 / 0.15e-3, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -67,6 +88,7 @@ def test_simulate_writes_a_complete_run_file(small_run, tmp_path):
     assert a["peak_strain"] == run["strain"][k]
     # a peak and a softening branch down to the stop fraction
     assert run["stress_mpa"][-1] < 0.5 * a["peak_stress_mpa"]
+    assert a["post_peak_slope_gpa"] == post_peak_slope(run["strain"], run["stress_mpa"]) / 1e3 < 0
     assert run["broken_bonds"][-1].sum() == run["breaks"]["step"].shape[0] > 0
     assert yaml.safe_load(a["config"])["loading"]["end_friction"] == 0.2
     assert not list(tmp_path.glob(".*tmp*"))

@@ -23,16 +23,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..store.runfile import read_attrs
+from ..experiment.compression import post_peak_slope
+from ..store.runfile import read_attrs, read_curve
 
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
            "end_friction_value", "seed",
-           "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "n_particles",
-           "n_bonds", "steps", "wall_s", "error", "file")
+           "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
+           "n_particles", "n_bonds", "steps", "wall_s", "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "end_friction", "seed",
                 "transits_to_peak")
-RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "n_particles", "n_bonds",
-                  "steps", "wall_s")
+RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
+                  "n_particles", "n_bonds", "steps", "wall_s")
 
 
 class ResultsError(RuntimeError):
@@ -164,9 +165,22 @@ def _row_from_file(path: Path) -> dict:
            "height_mm": attrs.get("nominal_height_mm", attrs.get("height_mm")),
            "end_friction": attrs.get("end_friction"),
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
-    row.update({k: attrs.get(k) for k in RESULT_COLUMNS})
+    row.update(result_values(path, attrs))
     row["_attrs"] = tuple(attrs)
     return row
+
+
+def result_values(path: Path, attrs: dict) -> dict:
+    """The RESULT_COLUMNS of a run file (None where absent). A file written before
+    runs recorded the post-peak slope gets it from its stored curve; one whose
+    slope was unmeasured (listed in `unmeasured`) keeps None."""
+    out = {k: attrs.get(k) for k in RESULT_COLUMNS}
+    unmeasured = str(attrs.get("unmeasured", "")).split(",")
+    if (out["post_peak_slope_gpa"] is None and "peak_stress_mpa" in attrs
+            and "post_peak_slope_gpa" not in unmeasured):
+        curve = read_curve(path)
+        out["post_peak_slope_gpa"] = post_peak_slope(curve["strain"], curve["stress_mpa"]) / 1e3
+    return out
 
 
 def collect(results: str | Path) -> pd.DataFrame:
@@ -220,7 +234,7 @@ def collect(results: str | Path) -> pd.DataFrame:
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
-              "modulus_gpa", "wall_s", "transits_to_peak"):
+              "modulus_gpa", "post_peak_slope_gpa", "wall_s", "transits_to_peak"):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")

@@ -158,6 +158,33 @@ def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, flo
     return peak, peak_strain, (s2 - s1) / (e2 - e1)
 
 
+POST_PEAK_FRACTION = 0.5  # the post-peak slope is the secant down to this share of the peak
+
+
+def post_peak_slope(strain: np.ndarray, stress: np.ndarray,
+                    fraction: float = POST_PEAK_FRACTION) -> float:
+    """The softening branch's secant slope, from the peak to the first point after
+    it where the stress has fallen to `fraction` of the peak (interpolated between
+    the two samples around it), in stress units per unit strain: negative, and
+    the steeper (more negative) the more brittle. NaN where the curve never falls
+    that far (a run that stopped at its strain limit)."""
+    strain = np.asarray(strain, float)
+    stress = np.asarray(stress, float)
+    if strain.shape[0] < 2:
+        return math.nan
+    k = int(np.argmax(stress))
+    peak = float(stress[k])
+    if not peak > 0:
+        return math.nan
+    target = fraction * peak
+    below = np.nonzero(stress[k:] <= target)[0]
+    if below.shape[0] == 0:
+        return math.nan
+    j = k + int(below[0])
+    e = float(np.interp(target, [stress[j], stress[j - 1]], [strain[j], strain[j - 1]]))
+    return (target - peak) / (e - float(strain[k]))
+
+
 @dataclass
 class CompressionResult:
     """A run's measurements: the curve (one row per sample), the break records,
@@ -249,6 +276,7 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
     log = sim.break_log()
     attrs = {
         "peak_stress_mpa": f_c, "peak_strain": eps_c, "modulus_gpa": modulus / 1e3,
+        "post_peak_slope_gpa": post_peak_slope(arrays["strain"], arrays["stress_mpa"]) / 1e3,
         "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
         "bond_compactions": sim.n_compactions, "wall_s": time.perf_counter() - t0,
         "dt_s": sim.dt, "diameter_mm": diameter * 1e3,

@@ -182,6 +182,18 @@ def peak_strain_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
     return fig
 
 
+def post_peak_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+    """Mean post-peak slope (the secant from the peak down to half of it) against
+    aspect ratio (left) and diameter (right): the flatter, the more ductile."""
+    fig, (left, right) = new_figure(11.0, 4.4, ncols=2)
+    _by_ratio(groups, left, "post_peak_slope_gpa", styles)
+    _by_diameter(groups, right, "post_peak_slope_gpa", styles)
+    for ax in (left, right):
+        ax.set_ylabel("post-peak slope, peak to 50 % [GPa]")
+    fig.suptitle("Softening: the post-peak slope (closer to 0: more ductile)")
+    return fig
+
+
 def normalised_strength_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
     """Mean peak stress over that of the aspect-ratio-2 group of the same
     diameter and friction, against aspect ratio: the correction factors."""

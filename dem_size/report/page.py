@@ -114,6 +114,10 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         put("peak_strain.png", figures.peak_strain_figure(groups, styles),
             "Strain at the peak against aspect ratio (left) and diameter (right); bars: one "
             "standard deviation.")
+        if np.isfinite(groups["post_peak_slope_gpa_mean"]).any():
+            put("post_peak_slope.png", figures.post_peak_figure(groups, styles),
+                "Post-peak slope (secant from the peak to 50 % of it) against aspect ratio "
+                "(left) and diameter (right); bars: one standard deviation.")
         if np.isfinite(groups["strength_ratio_to_ar2"]).any():
             put("strength_ratio_to_ar2.png", figures.normalised_strength_figure(groups, styles),
                 "Peak stress relative to the H/D = 2 cylinder of the same diameter and end "

@@ -14,11 +14,11 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..batch.collect import COLUMNS, collect, friction_label
+from ..batch.collect import COLUMNS, collect, friction_label, result_values
 from ..store.runfile import read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
-MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa")
+MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa")
 REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
 GROUP_COLUMNS = (*GROUP_KEYS, "n_runs", "n_done", "n_failed", "n_missing",
                  *(f"{m}_{s}" for m in MEASURES for s in ("mean", "std")),
@@ -60,8 +60,7 @@ def single_run_row(path: str | Path) -> pd.DataFrame:
                 "end_friction": friction_label(a.get("end_friction",
                                                      loading.get("end_friction"))),
                 "seed": a.get("seed"), "status": "done", "error": "", "file": path.name,
-                **{k: a.get(k) for k in ("peak_stress_mpa", "peak_strain", "modulus_gpa",
-                                         "n_particles", "n_bonds", "steps", "wall_s")}})
+                **result_values(path, a)})
     row["path"] = str(path.resolve())
     return pd.DataFrame([row])
 
@@ -118,7 +117,8 @@ def markdown_table(table: pd.DataFrame) -> str:
 
 
 HEADERS = ("D [mm]", "H/D", "friction", "runs", "done", "failed", "missing",
-           "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]", "f / f(H/D=2)")
+           "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]",
+           "post-peak slope [GPa]", "f / f(H/D=2)")
 
 
 def _pm(mean: float, std: float, scale: float = 1.0, digits: int = 2) -> str:
@@ -135,6 +135,7 @@ def _cells(r) -> list[str]:
             _pm(r["peak_stress_mpa_mean"], r["peak_stress_mpa_std"]),
             _pm(r["peak_strain_mean"], r["peak_strain_std"], 1e3, 3),
             _pm(r["modulus_gpa_mean"], r["modulus_gpa_std"], digits=1),
+            _pm(r["post_peak_slope_gpa_mean"], r["post_peak_slope_gpa_std"], digits=1),
             f"{ratio:.3f}" if math.isfinite(ratio) else "-"]
 
 

@@ -82,6 +82,12 @@ def read_run(path: str | Path) -> dict:
     return out
 
 
+def read_curve(path: str | Path) -> dict[str, np.ndarray]:
+    """The curve datasets of a run file alone (strain, stress_mpa, ...)."""
+    with h5py.File(path, "r") as f:
+        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+
+
 def read_attrs(path: str | Path) -> dict:
     """The summary attributes of a run file alone (no datasets read)."""
     with h5py.File(path, "r") as f:

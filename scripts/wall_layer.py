@@ -15,7 +15,7 @@ It uses the packing cache (the packings a study made), making any packing
 that is missing. Figures per shell, all averaged over the seeds:
   solid   solid fraction (sphere volume with its centre in the shell / shell volume)
   agg     aggregate share of that sphere volume
-  bonds   bonds per particle (a bond counts half for each of its two particles)
+  bonds   bond coordination: the bonds a particle in the shell has, on average
   k_zz    axial bond stiffness per volume, sum(A L0 n_z^2) / V, relative to the core
           (s > d_max / 2): what the shell adds to the axial modulus
 """
@@ -29,6 +29,7 @@ import numpy as np
 
 from dem_size.config.material import load_material
 from dem_size.core.bonds import create_bonds
+from dem_size.core.params import AGGREGATE
 from dem_size.specimen.cache import cached_packing
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,14 +46,13 @@ def profile(diameter: float, height: float, material, seed: int, edges: np.ndarr
     mid = 0.5 * (x[bonds.i] + x[bonds.j])
     s_bond = radius - np.hypot(mid[:, 0], mid[:, 1])
     vol = 4.0 / 3.0 * np.pi * r ** 3
-    aggregate = ph != 0
+    aggregate = ph == AGGREGATE
     shell_volume = np.pi * ((radius - edges[:-1]) ** 2 - (radius - edges[1:]) ** 2) * height
     part = np.clip(np.digitize(s, edges) - 1, 0, len(edges) - 2)
     bond_bin = np.clip(np.digitize(s_bond, edges) - 1, 0, len(edges) - 2)
     count = np.bincount(part, minlength=len(edges) - 1)
-    per_particle = np.zeros(len(r))
-    np.add.at(per_particle, bonds.i, 0.5)
-    np.add.at(per_particle, bonds.j, 0.5)
+    per_particle = (np.bincount(bonds.i, minlength=len(r))
+                    + np.bincount(bonds.j, minlength=len(r))).astype(float)
     solid = np.bincount(part, weights=vol, minlength=len(edges) - 1)
     agg = np.bincount(part, weights=vol * aggregate, minlength=len(edges) - 1)
     kzz = np.bincount(bond_bin, weights=np.pi * bonds.rb ** 2 * bonds.l0 * nz2,
@@ -65,8 +65,9 @@ def profile(diameter: float, height: float, material, seed: int, edges: np.ndarr
     area = np.pi * radius ** 2
     end = np.sum(vol[t < shell]) / (2.0 * shell * area)
     inner = np.sum(vol[t >= d_max]) / ((zt - zb - 2.0 * d_max) * area)
-    return {"end": np.array([end, inner]), "solid": solid / shell_volume, "agg": agg / np.maximum(solid, 1e-30),
-            "bonds": 2.0 * np.bincount(part, weights=per_particle, minlength=len(edges) - 1)
+    return {"end": np.array([end, inner]), "solid": solid / shell_volume,
+            "agg": agg / np.maximum(solid, 1e-30),
+            "bonds": np.bincount(part, weights=per_particle, minlength=len(edges) - 1)
             / np.maximum(count, 1),
             "kzz": kzz / shell_volume}
 

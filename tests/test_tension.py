@@ -66,6 +66,8 @@ def test_a_concrete_cylinder_fails_in_tension_well_below_its_compressive_strengt
     assert t["reaction_mismatch_before_peak"] < 0.05
     assert t["energy_balance_error"] < 0.02
     assert abs(t["tare_stress_mpa"]) < 0.5 * t["peak_stress_mpa"]
+    # a tension run that stopped past its peak records its softening slope too
+    assert t["post_peak_slope_gpa"] < 0
 
 
 def test_grips_that_leave_nothing_between_them_are_refused(cylinder):

@@ -23,7 +23,8 @@ from ..core import Simulation, create_bonds
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .compression import (CompressionResult, Curve, Loading, energy_attrs, final_particles,
-                          nominal_diameter, p_wave_speed, peak_and_modulus, speed_factor)
+                          nominal_diameter, p_wave_speed, peak_and_modulus,
+                          post_peak_slope, speed_factor)
 
 # concrete fails in tension at about f_t / E ~ 1e-4
 TENSION_EXPECTED_PEAK_STRAIN = 1.5e-4
@@ -119,6 +120,7 @@ def run_tension(packing: Packing, params: ModelParameters, loading: Loading | No
     attrs = {
         "test": "tension", "peak_stress_mpa": f_t, "peak_strain": eps_t,
         "modulus_gpa": modulus / 1e3, "modulus_definition": "secant to 40 % of the peak",
+        "post_peak_slope_gpa": post_peak_slope(arrays["strain"], arrays["stress_mpa"]) / 1e3,
         "n_particles": sim.n, "n_bonds": len(sim.bonds), "n_held": int(bottom.sum() + top.sum()),
         "grip_depth_m": grip, "steps": sim.step_count, "wall_s": time.perf_counter() - t0,
         "dt_s": sim.dt, "diameter_mm": diameter * 1e3, "height_mm": height * 1e3,

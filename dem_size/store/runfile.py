@@ -75,7 +75,7 @@ def read_run(path: str | Path) -> dict:
     """The datasets and attributes of a run file, as plain numpy arrays and values;
     ``particles`` is empty for a file written before the particles were recorded."""
     with h5py.File(path, "r") as f:
-        out = {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+        out = _curve(f)
         out["breaks"] = {k: f["breaks"][k][()] for k in f["breaks"]}
         out["particles"] = {k: f["particles"][k][()] for k in f.get("particles", {})}
         out["attrs"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
@@ -85,7 +85,11 @@ def read_run(path: str | Path) -> dict:
 def read_curve(path: str | Path) -> dict[str, np.ndarray]:
     """The curve datasets of a run file alone (strain, stress_mpa, ...)."""
     with h5py.File(path, "r") as f:
-        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+        return _curve(f)
+
+
+def _curve(f: h5py.File) -> dict[str, np.ndarray]:
+    return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
 
 
 def read_attrs(path: str | Path) -> dict:

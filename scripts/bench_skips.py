@@ -4,8 +4,8 @@ The same compression run (one cached packing, the default material; the
 loading rate and time step of BENCHMARKS.md's figures, those before issue 6,
 unless given) with and without each piece of work that the code leaves out
 where the scene does not need it. The "without" runs switch a skip off from
-this script only (a wrapped kernel or a Simulation subclass); nothing in the
-package changes. With and without alternate, ``--repeats`` times each (once for
+this script only (a Simulation subclass handed to the test protocol as its
+``simulation=``); nothing in the package changes. With and without alternate, ``--repeats`` times each (once for
 the two slowest), and their medians are compared:
 
   verlet      the neighbour list is rebuilt only when a particle or a platen has
@@ -45,7 +45,6 @@ import time
 
 import numpy as np
 
-import dem_size.experiment.compression as compression
 from dem_size.config import load_material
 from dem_size.core import Simulation, kernels
 from dem_size.experiment.compression import Loading, run_compression
@@ -78,26 +77,41 @@ class KeepBroken(Simulation):
     compact_fraction = math.inf
 
 
-def rebuild_every_step(run_chunk):
-    """run_chunk with a zero half-skin: any motion asks for a rebuild."""
-    def wrapped(*args):
-        return run_chunk(*args[:5], 0.0, *args[6:])
-    return wrapped
+class RebuildEveryStep(Simulation):
+    """The step kernel sees a half-skin of zero, so that any motion asks for a
+    rebuild; the rebuild itself still uses the full skin."""
+
+    _zero_skin = False
+
+    @property
+    def skin(self):
+        return 0.0 if self._zero_skin else self._skin
+
+    @skin.setter
+    def skin(self, value):
+        self._skin = value
+
+    def _run(self, n_steps):
+        self._zero_skin = True
+        try:
+            super()._run(n_steps)
+        finally:
+            self._zero_skin = False
+
+    def rebuild(self):
+        zero, self._zero_skin = self._zero_skin, False
+        try:
+            super().rebuild()
+        finally:
+            self._zero_skin = zero
 
 
-def timed_run(packing, d, prm, loading, threads, simulation=Simulation, chunk=None):
-    """Wall time and result of one run with the given Simulation class and
-    run_chunk kernel swapped in for its duration."""
-    orig_sim, orig_chunk = compression.Simulation, kernels.run_chunk
-    compression.Simulation = simulation
-    if chunk is not None:
-        kernels.run_chunk = chunk
-    try:
-        t0 = time.perf_counter()
-        res = run_compression(packing, prm, loading, threads=threads, diameter=d)
-        return time.perf_counter() - t0, res
-    finally:
-        compression.Simulation, kernels.run_chunk = orig_sim, orig_chunk
+def timed_run(packing, d, prm, loading, threads, simulation=Simulation):
+    """Wall time and result of one run on the given Simulation class."""
+    t0 = time.perf_counter()
+    res = run_compression(packing, prm, loading, threads=threads, diameter=d,
+                          simulation=simulation)
+    return time.perf_counter() - t0, res
 
 
 def step_time(sim: Simulation, steps: int, repeats: int = 3) -> float:
@@ -161,7 +175,7 @@ def main(argv=None) -> int:
     same = lambda r, s: abs(r.attrs["peak_stress_mpa"] / s.attrs["peak_stress_mpa"] - 1)  # noqa
     n = args.repeats
     if want("verlet"):
-        w0, w1, r0, r1 = pair(plain(chunk=rebuild_every_step(kernels.run_chunk)), plain(), 1)
+        w0, w1, r0, r1 = pair(plain(simulation=RebuildEveryStep), plain(), 1)
         add("verlet", w0, w1, f"peak differs by {same(r0, r1):.1e}")
     if want("candidates"):
         w0, w1, r0, r1 = pair(plain(simulation=AllCandidates), plain(), n)

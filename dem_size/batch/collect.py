@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..experiment.compression import post_peak_slope
+from ..experiment.measure import post_peak_slope
 from ..store.runfile import read_attrs, read_curve
 
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",

@@ -20,7 +20,8 @@ import yaml
 from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
-from ..experiment.compression import CompressionResult, Loading, run_compression
+from ..experiment.compression import Loading, run_compression
+from ..experiment.protocol import TestResult
 from ..specimen.cache import cached_packing
 
 
@@ -40,7 +41,7 @@ class RunOutcome:
     """A finished run: its result, or the error that stopped it."""
 
     run_id: str
-    result: CompressionResult | None
+    result: TestResult | None
     config_yaml: str
     error: str = ""      # one line; empty when the run succeeded
     detail: str = ""     # the traceback, for the log

@@ -14,17 +14,20 @@ stress has fallen below ``stop_fraction`` of the peak.
 
 from __future__ import annotations
 
-import math
-import time
+from typing import Callable, Sequence
 
 import numpy as np
 
-from ..core import Simulation, create_bonds
+from ..core import Simulation
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .compression import (CompressionResult, Curve, Loading, energy_attrs, final_particles,
-                          nominal_diameter, p_wave_speed, peak_and_modulus,
-                          post_peak_slope, speed_factor)
+from .compression import Loading
+from .measure import secant_modulus
+from .observers import Observer
+from .protocol import LoadingTest, Specimen, TestResult, run_test
+
+__all__ = ["TENSION_EXPECTED_PEAK_STRAIN", "Tension", "run_tension", "secant_modulus",
+           "tension_loading"]
 
 # concrete fails in tension at about f_t / E ~ 1e-4
 TENSION_EXPECTED_PEAK_STRAIN = 1.5e-4
@@ -38,97 +41,67 @@ def tension_loading(**kw) -> Loading:
     return Loading(**kw)
 
 
-def secant_modulus(strain: np.ndarray, stress: np.ndarray, fraction: float = 0.4) -> float:
-    """Secant modulus from the origin to ``fraction`` of the peak, on the
-    ascending branch (stress units per unit strain); NaN without a peak."""
-    k = int(np.argmax(stress))
-    if k == 0 or stress[k] <= 0:
-        return math.nan
-    target = fraction * stress[k]
-    j = int(np.argmax(stress[:k + 1] >= target))
-    e = float(np.interp(target, stress[max(j - 1, 0):j + 1], strain[max(j - 1, 0):j + 1]))
-    return target / e if e > 0 else math.nan
+class Tension(LoadingTest):
+    """Direct tension by glued grips: the particles within ``grip_depth`` [m] of
+    each end face (default: the mean particle radius, about one layer) move
+    rigidly apart, each grip at the set speed, from the start of loading on
+    (the elastic rate factor is not used). Strain: the change of the grip
+    separation over H; the reactions: the forces on the grips, tared after the
+    specimen has settled in the still grips."""
+
+    def __init__(self, loading: Loading, packing: Packing, grip_depth: float | None = None):
+        super().__init__(loading)
+        zb, zt = packing.bounds_z()
+        self.grip = float(np.mean(packing.radius)) if grip_depth is None else float(grip_depth)
+        z, r = packing.x[:, 2], packing.radius
+        self.bottom = z - r < zb + self.grip
+        self.top = (z + r > zt - self.grip) & ~self.bottom
+        if not self.bottom.any() or not self.top.any() or (self.bottom | self.top).all():
+            raise ValueError(f"the grips of {self.grip:.3g} m leave no particle between them, "
+                             "or hold none: the specimen is too short for its particles")
+
+    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, 0.0))
+        sim.hold(self.top, (0.0, 0.0, 0.0))
+        # the packing's aggregate-aggregate overlaps (no bond holds such a pair)
+        # press on the grips: let that settle with the grips still, then tare the
+        # reactions, as a testing machine zeroes its load cell
+        sim.run(max(1, int(round(self.loading.ramp_transits * specimen.height / c_p / sim.dt))))
+        self.tare = 0.5 * (-float(sim.force[self.top, 2].sum())
+                           + float(sim.force[self.bottom, 2].sum()))
+        self.z_top0 = float(sim.x[self.top, 2][0])
+        self.z_bottom0 = float(sim.x[self.bottom, 2][0])
+
+    def drive(self, sim: Simulation, speed: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, -speed))
+        sim.hold(self.top, (0.0, 0.0, speed))
+
+    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
+        elongation = ((float(sim.x[self.top, 2][0]) - self.z_top0)
+                      - (float(sim.x[self.bottom, 2][0]) - self.z_bottom0))
+        # the specimen pulls the top grip down and the bottom one up
+        f_top = -float(sim.force[self.top, 2].sum()) - self.tare
+        f_bottom = float(sim.force[self.bottom, 2].sum()) - self.tare
+        return elongation / specimen.height, f_top, f_bottom
+
+    def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
+              specimen: Specimen) -> dict:
+        return {"test": "tension",
+                "modulus_gpa": secant_modulus(curve["strain"], curve["stress_mpa"]) / 1e3,
+                "modulus_definition": "secant to 40 % of the peak",
+                "n_held": int(self.bottom.sum() + self.top.sum()), "grip_depth_m": self.grip,
+                "tare_stress_mpa": self.tare / specimen.area / 1e6}
 
 
 def run_tension(packing: Packing, params: ModelParameters, loading: Loading | None = None,
                 threads: int | None = None, diameter: float | None = None,
-                grip_depth: float | None = None) -> CompressionResult:
+                grip_depth: float | None = None, progress: bool = False,
+                observers: Sequence[Observer] = (),
+                simulation: Callable[..., Simulation] = Simulation) -> TestResult:
     """Bond the packing, pull it apart by its end grips until it fails; return
     the curve (tension positive) and the summary. ``grip_depth`` [m]: how far
     from each end face a particle's surface may reach and still be held
-    (default: the mean particle radius, about one layer of particles)."""
-    loading = loading or tension_loading()
-    t0 = time.perf_counter()
-    zb, zt = packing.bounds_z()
-    height = zt - zb
-    diameter = nominal_diameter(packing, diameter)
-    area = math.pi * diameter ** 2 / 4.0
-    grip = float(np.mean(packing.radius)) if grip_depth is None else float(grip_depth)
-    z, r = packing.x[:, 2], packing.radius
-    bottom = z - r < zb + grip
-    top = (z + r > zt - grip) & ~bottom
-    if not bottom.any() or not top.any() or (bottom | top).all():
-        raise ValueError(f"the grips of {grip:.3g} m leave no particle between them, or hold "
-                         "none: the specimen is too short for its particles")
-    bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
-    sim = Simulation(packing.x, packing.radius, packing.phase, bonds, params, threads=threads)
-    c_p = p_wave_speed(sim)
-    t_peak = loading.transits_to_peak * height / c_p
-    speed = 0.5 * loading.expected_peak_strain * height / t_peak  # each grip moves half
-    t_ramp = min(loading.ramp_transits * height / c_p, 0.25 * t_peak)
-    interval = max(1, int(round(t_peak / sim.dt / loading.samples_to_peak)))
-    sim.hold(bottom, (0.0, 0.0, 0.0))
-    sim.hold(top, (0.0, 0.0, 0.0))
-    # the packing's aggregate-aggregate overlaps (no bond holds such a pair)
-    # press on the grips: let that settle with the grips still, then tare the
-    # reactions, as a testing machine zeroes its load cell
-    sim.run(max(1, int(round(loading.ramp_transits * height / c_p / sim.dt))))
-    tare = 0.5 * (-float(sim.force[top, 2].sum()) + float(sim.force[bottom, 2].sum()))
-    z_top0, z_bottom0 = float(sim.x[top, 2][0]), float(sim.x[bottom, 2][0])
-    step0 = sim.step_count
-    curve = Curve()
-    peak = 0.0
-    stop = "strain limit"
-    while True:
-        t = (sim.step_count - step0) * sim.dt + 0.5 * interval * sim.dt
-        v = speed * speed_factor(t, t_ramp, 1.0, math.inf)
-        sim.hold(bottom, (0.0, 0.0, -v))
-        sim.hold(top, (0.0, 0.0, v))
-        sim.run(interval)
-        elongation = (float(sim.x[top, 2][0]) - z_top0) - (float(sim.x[bottom, 2][0]) - z_bottom0)
-        strain = elongation / height
-        # the specimen pulls the top grip down and the bottom one up
-        f_top = -float(sim.force[top, 2].sum()) - tare
-        f_bottom = float(sim.force[bottom, 2].sum()) - tare
-        stress = 0.5 * (f_top + f_bottom) / area / 1e6
-        curve.record(sim, strain, stress, f_top, f_bottom)
-        peak = max(peak, stress)
-        k = int(np.argmax(curve.stress_mpa))
-        if (peak > 0 and stress < loading.stop_fraction * peak and strain > curve.strain[k]
-                and strain >= 0.25 * loading.expected_peak_strain):
-            stop = "post-peak"
-            break
-        if strain >= loading.strain_limit:
-            break
-    arrays = curve.arrays()
-    f_t, eps_t, _ = peak_and_modulus(arrays["strain"], arrays["stress_mpa"])
-    modulus = secant_modulus(arrays["strain"], arrays["stress_mpa"])
-    k = int(np.argmax(arrays["stress_mpa"]))
-    mismatch = float(np.max(np.abs(arrays["top_force_n"][:k + 1] - arrays["bottom_force_n"][
-        :k + 1])) / (f_t * 1e6 * area)) if f_t > 0 else math.nan
-    log = sim.break_log()
-    attrs = {
-        "test": "tension", "peak_stress_mpa": f_t, "peak_strain": eps_t,
-        "modulus_gpa": modulus / 1e3, "modulus_definition": "secant to 40 % of the peak",
-        "post_peak_slope_gpa": post_peak_slope(arrays["strain"], arrays["stress_mpa"]) / 1e3,
-        "n_particles": sim.n, "n_bonds": len(sim.bonds), "n_held": int(bottom.sum() + top.sum()),
-        "grip_depth_m": grip, "steps": sim.step_count, "wall_s": time.perf_counter() - t0,
-        "dt_s": sim.dt, "diameter_mm": diameter * 1e3, "height_mm": height * 1e3,
-        "p_wave_speed_m_s": c_p, "platen_speed_m_s": speed, "output_interval_steps": interval,
-        "stop_reason": stop, "reaction_mismatch_before_peak": mismatch,
-        "tare_stress_mpa": tare / area / 1e6,
-        **energy_attrs(sim.energy_budget()),
-    }
-    breaks = {"step": log.step, "position_m": log.position, "family": log.family,
-              "mode": log.mode}
-    return CompressionResult(arrays, breaks, attrs, final_particles(sim, log.bond))
+    (default: the mean particle radius, about one layer of particles);
+    ``observers`` and ``simulation``: see `run_test`."""
+    test = Tension(loading or tension_loading(), packing, grip_depth)
+    return run_test(test, packing, params, threads, diameter, progress, observers, simulation)

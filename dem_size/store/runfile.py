@@ -14,14 +14,15 @@ import h5py
 import numpy as np
 
 from .. import MODEL_VERSION, __version__
-from ..experiment.compression import BROKEN_COLUMNS, CompressionResult
+from ..experiment.observers import BROKEN_COLUMNS
+from ..experiment.protocol import TestResult
 
 
 class ResultError(RuntimeError):
     """A result that must not be written (non-finite numbers)."""
 
 
-def write_run(path: str | Path, result: CompressionResult, config_yaml: str, seed: int) -> Path:
+def write_run(path: str | Path, result: TestResult, config_yaml: str, seed: int) -> Path:
     path = Path(path)
     for name, arr in result.curve.items():
         if not np.all(np.isfinite(arr)):

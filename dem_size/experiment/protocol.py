@@ -1,0 +1,219 @@
+"""The test protocol: one loop for every test of a bonded cylinder (MODEL.md
+sections 5-7).
+
+A test (a `LoadingTest`: compression, tension) says how it drives the ends of
+the specimen and what it measures; `run_test` does the rest, for every test
+alike::
+
+    bond the packing, make the Simulation, let the test set up its ends
+    repeat every output interval:
+        drive the ends at the set speed times the rate schedule (`speed_factor`)
+        sim.run(interval)
+        measure (strain, the two end reactions) -> a Sample for every observer
+        stop when an observer says so (the post-peak stop, the strain limit)
+    the summary attributes: the common ones and the test's own
+
+The loading rate is set in P-wave transits of the specimen up to an expected
+peak strain, so that the same number gives the same quasi-static quality for
+every size. Curve sampling, progress, the break log and the stop rules are
+observers (`dem_size.experiment.observers`); ``simulation=`` takes the
+Simulation class (or any factory with its signature) for benchmarks that swap
+it. Nothing here writes files (see `dem_size.store`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..core import Platens, Simulation, create_bonds, kernels
+from ..core.params import ModelParameters
+from ..specimen.packing import Packing
+from .measure import peak_and_modulus, post_peak_slope, reaction_mismatch
+from .observers import (BreakRecords, Curve, Observer, PostPeakStop, Progress, Sample,
+                        StrainLimit)
+
+
+@dataclass
+class TestResult:
+    """What every test returns: the curve (one row per sample), the break
+    records, the summary attributes, and the particles at the end of the test
+    (see `observers.final_particles`; empty where not recorded)."""
+
+    __test__ = False  # not a pytest test class
+
+    curve: dict[str, np.ndarray]
+    breaks: dict[str, np.ndarray]
+    attrs: dict
+    particles: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+CompressionResult = TestResult  # its name before tension returned it too
+
+
+def speed_factor(t: float, t_ramp: float, elastic_factor: float, t_first_break: float
+                 ) -> float:
+    """The platen speed at time t over the set speed: the start ramp (0 to 1 over
+    t_ramp) times ``elastic_factor`` until the first break at t_first_break,
+    which falls linearly to 1 over t_ramp after it."""
+    ramp = min(1.0, t / t_ramp) if t_ramp > 0 else 1.0
+    after = t - t_first_break
+    if after <= 0:
+        return ramp * elastic_factor
+    fade = max(0.0, 1.0 - after / t_ramp) if t_ramp > 0 else 0.0
+    return ramp * (1.0 + (elastic_factor - 1.0) * fade)
+
+
+def p_wave_speed(sim: Simulation) -> float:
+    """An estimate of the P-wave speed of the bonded assembly [m/s]: the median
+    over bonds of the chain speed L0 sqrt(k_n / m) with m the mean mass of the
+    pair. It depends on the material and grading, not on the specimen size."""
+    b = sim.bonds
+    if len(b) == 0:
+        raise ValueError("the specimen has no bonds")
+    kn = sim.bond_geom[:, kernels.GEOM_KN]
+    m = 0.5 * (sim.mass[b.i] + sim.mass[b.j])
+    return float(np.median(b.l0 * np.sqrt(kn / m)))
+
+
+def nominal_diameter(packing: Packing, diameter: float | None) -> float:
+    """The diameter a stress is taken over [m]: the nominal one when given, else
+    the packing's own (twice the largest distance of a particle's surface from
+    the axis)."""
+    if diameter is not None:
+        return float(diameter)
+    rho = np.hypot(packing.x[:, 0], packing.x[:, 1])
+    return 2.0 * float(np.max(rho + packing.radius))
+
+
+def energy_attrs(budget: dict[str, float]) -> dict[str, float]:
+    """The final energy budget as run-file attributes: energy_balance_error
+    (|supplied - accounted| / supplied) and energy_<term>_j for every term."""
+    out = {"energy_balance_error": budget["balance_error"]}
+    out.update({f"energy_{k}": v for k, v in budget.items() if k.endswith("_j")})
+    return out
+
+
+@dataclass(frozen=True)
+class Specimen:
+    """The cylinder under test: its end planes, height and nominal diameter [m]
+    and the area a stress is taken over [m^2]."""
+
+    z_bottom: float
+    z_top: float
+    diameter: float
+
+    @property
+    def height(self) -> float:
+        return self.z_top - self.z_bottom
+
+    @property
+    def area(self) -> float:
+        return math.pi * self.diameter ** 2 / 4.0
+
+
+class LoadingTest:
+    """How a test drives the ends of the specimen and what it measures; the
+    protocol (`run_test`) does the rest. ``loading`` is the test's `Loading`."""
+
+    #: the end speed over the set speed until the first break (the response is
+    #: elastic up to there); 1 = the set rate throughout
+    elastic_rate_factor = 1.0
+
+    def __init__(self, loading):
+        self.loading = loading
+
+    def platens(self, specimen: Specimen) -> Platens | None:
+        """The platens of the scene (None: the Simulation's default, far away)."""
+        return None
+
+    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
+        """Set up the ends once the scene is made (grips, settling, tare)."""
+
+    def drive(self, sim: Simulation, speed: float) -> None:
+        """Move each end at ``speed`` [m/s] for the coming interval."""
+        raise NotImplementedError
+
+    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
+        """(strain, top reaction, bottom reaction [N]) now, positive in the
+        test's sense."""
+        raise NotImplementedError
+
+    def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
+              specimen: Specimen) -> dict:
+        """The test's own summary attributes (its modulus at least)."""
+        raise NotImplementedError
+
+
+def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
+             threads: int | None = None, diameter: float | None = None,
+             progress: bool = False, observers: Sequence[Observer] = (),
+             simulation: Callable[..., Simulation] = Simulation) -> TestResult:
+    """Bond the packing and run ``test`` on it to failure; returns the curve,
+    break records and summary. The stress is the mean of the two end reactions
+    over pi D^2 / 4, with D the nominal diameter when given, else the packing's
+    own. ``observers`` see every sample after the test's own (curve, stop rules,
+    break records; progress when asked)."""
+    t0 = time.perf_counter()
+    loading = test.loading
+    zb, zt = packing.bounds_z()
+    specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
+    height = specimen.height
+    bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
+    sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
+                     platens=test.platens(specimen), threads=threads)
+    c_p = p_wave_speed(sim)
+    t_peak = loading.transits_to_peak * height / c_p
+    speed = 0.5 * loading.expected_peak_strain * height / t_peak  # each end moves half
+    # the ends reach their speed smoothly over the first transits, so that the
+    # start sends no stress wave ringing through the specimen
+    t_ramp = min(loading.ramp_transits * height / c_p, 0.25 * t_peak)
+    interval = max(1, int(round(t_peak / sim.dt / loading.samples_to_peak)))
+    test.start(sim, specimen, c_p)
+    curve = Curve()
+    watch = [curve, PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
+             StrainLimit(loading.strain_limit), BreakRecords(), *observers]
+    if progress:
+        watch.append(Progress(loading.expected_peak_strain, t0))
+    for obs in watch:
+        obs.start(sim)
+    step0 = sim.step_count
+    t_first_break = math.inf
+    stop = None
+    while stop is None:
+        t = (sim.step_count - step0) * sim.dt + 0.5 * interval * sim.dt  # mid-interval
+        test.drive(sim, speed * speed_factor(t, t_ramp, test.elastic_rate_factor,
+                                             t_first_break))
+        sim.run(interval)
+        strain, top, bottom = test.measure(sim, specimen)
+        broken = sim.broken_count()
+        sample = Sample(sim.step_count, strain, 0.5 * (bottom + top) / specimen.area / 1e6,
+                        top, bottom, broken)
+        if math.isinf(t_first_break) and sum(broken.values()):
+            t_first_break = (sim.step_count - step0) * sim.dt
+        reasons = [obs.observe(sim, sample) for obs in watch]
+        stop = next((r for r in reasons if r), None)
+    result = TestResult({}, {}, {})
+    for obs in watch:
+        obs.finish(sim, result)
+    arrays = result.curve
+    peak, peak_strain, _ = peak_and_modulus(arrays["strain"], arrays["stress_mpa"])
+    result.attrs = {
+        "peak_stress_mpa": peak, "peak_strain": peak_strain,
+        "post_peak_slope_gpa": post_peak_slope(arrays["strain"], arrays["stress_mpa"]) / 1e3,
+        "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
+        "dt_s": sim.dt, "diameter_mm": specimen.diameter * 1e3, "height_mm": height * 1e3,
+        "p_wave_speed_m_s": c_p, "platen_speed_m_s": speed, "output_interval_steps": interval,
+        "reaction_mismatch_before_peak": reaction_mismatch(
+            arrays["top_force_n"], arrays["bottom_force_n"], arrays["stress_mpa"],
+            specimen.area),
+        "stop_reason": stop,
+        **test.attrs(sim, arrays, specimen),
+        "wall_s": time.perf_counter() - t0,
+        **energy_attrs(sim.energy_budget()),
+    }
+    return result

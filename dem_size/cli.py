@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
@@ -15,6 +14,38 @@ def fail(message: str) -> None:
     """Print a configuration or input error and exit with status 2."""
     click.echo(f"error: {message}", err=True)
     sys.exit(2)
+
+
+def material_options(material_help: str = "material YAML", set_help: str = "a material key"):
+    """The --material FILE and --set KEY=VALUE options of every command that
+    takes a material (read with `load_material_or_fail`)."""
+    def add(command):
+        command = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+                               help=f"override {set_help} (repeatable)")(command)
+        return click.option("--material", "material_path", type=click.Path(dir_okay=False),
+                            help=f"{material_help} (default: configs/concrete.yaml)")(command)
+    return add
+
+
+def load_material_or_fail(material_path, overrides):
+    """The material of --material with the --set overrides, or exit 2 naming the
+    file and key that are wrong."""
+    from .config import ConfigError, load_material, parse_set
+
+    try:
+        return load_material(material_path, dict(parse_set(item) for item in overrides))
+    except ConfigError as exc:
+        fail(str(exc))
+
+
+def end_friction_or_fail(text: str) -> float:
+    """--end-friction as the coefficient the core takes (math.inf for 'fixed')."""
+    from .config.loading import parse_end_friction
+
+    try:
+        return parse_end_friction(text)
+    except ValueError as exc:
+        fail(f"--end-friction {exc}")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -31,10 +62,7 @@ def main() -> None:
 
 
 @main.command()
-@click.option("--material", "material_path", type=click.Path(dir_okay=False),
-              help="material YAML (default: configs/concrete.yaml)")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="override a key, dotted for nested ones (repeatable)")
+@material_options(set_help="a key, dotted for nested ones")
 def material(material_path, overrides):
     """Check a material file and print it, overrides applied, as the runs see it.
 
@@ -42,13 +70,7 @@ def material(material_path, overrides):
     Example:
       dem-size material --material my.yaml --set numerics.dt_safety=0.4
     """
-    from .config import ConfigError, load_material, parse_set
-
-    try:
-        sets = dict(parse_set(item) for item in overrides)
-        mat = load_material(material_path, sets)
-    except ConfigError as exc:
-        fail(str(exc))
+    mat = load_material_or_fail(material_path, overrides)
     click.echo(f"# {mat.source}" + (f" with --set {' '.join(overrides)}" if overrides else ""))
     click.echo(mat.to_yaml(), nl=False)
 
@@ -57,10 +79,7 @@ def material(material_path, overrides):
 @click.option("--diameter-mm", type=float, required=True, help="cylinder diameter [mm]")
 @click.option("--aspect-ratio", type=float, required=True, help="height / diameter")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--material", "material_path", type=click.Path(dir_okay=False),
-              help="material YAML whose grading is used (default: configs/concrete.yaml)")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="override a material key (repeatable)")
+@material_options("material YAML whose grading is used")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="packing CSV to write (x,y,z,radius,phase in metres)")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
@@ -72,7 +91,6 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
     Example:
       dem-size pack --diameter-mm 50 --aspect-ratio 2 --seed 1 --out d50.csv
     """
-    from .config import ConfigError, load_material, parse_set
     from .specimen.cache import cached_packing, describe
     from .specimen.packing import write_packing_csv
 
@@ -80,10 +98,7 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
         fail(f"--diameter-mm must be > 0, got {diameter_mm}")
     if not aspect_ratio > 0:
         fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
-    try:
-        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
-    except ConfigError as exc:
-        fail(str(exc))
+    mat = load_material_or_fail(material_path, overrides)
     d = diameter_mm * 1e-3
     packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir)
     write_packing_csv(packing, out)
@@ -209,7 +224,8 @@ def collect(results_dir):
     Example:
       dem-size collect results/quick
     """
-    from .batch.collect import ResultsError, counts, write_summary
+    from .store.folder import ResultsError
+    from .store.summary import counts, write_summary
     from .batch.lock import FolderLocked, StudyLock
     from .batch.runner import EXIT_LOCKED
 
@@ -241,7 +257,7 @@ def report(source, run_id):
       dem-size report results/quick
       dem-size report results/quick/runs/0123456789abcdef.h5
     """
-    from .batch.collect import ResultsError
+    from .store.folder import ResultsError
     from .report import build_report
     from .report.page import describe
     from .report.table import format_table
@@ -297,10 +313,7 @@ def export_vtk(run_file, out_dir):
 @click.option("--transits", type=float, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
-@click.option("--material", "material_path", type=click.Path(dir_okay=False),
-              help="material YAML to start from (default: configs/concrete.yaml)")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="override a material key of the start (repeatable)")
+@material_options("material YAML to start from", "a material key of the start")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="calibrated material YAML to write (the start's comments are kept)")
 @click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
@@ -320,12 +333,12 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
       dem-size calibrate --target-peak-stress-mpa 40 --target-modulus-gpa 30 \\
           --target-peak-strain 0.0022 --out my-concrete.yaml
     """
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError
     from .core import InstabilityError
     from .experiment.calibrate import Targets, calibrate as fit, write_calibrated
     from .specimen.cache import cached_packing
 
-    mu = parse_end_friction(end_friction)
+    mu = end_friction_or_fail(end_friction)
     for name, value in (("--target-peak-stress-mpa", target_peak_stress_mpa),
                         ("--target-modulus-gpa", target_modulus_gpa),
                         ("--diameter-mm", diameter_mm), ("--aspect-ratio", aspect_ratio),
@@ -336,10 +349,7 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
         fail(f"--target-peak-strain must be in (0, 0.1), got {target_peak_strain}")
     if max_runs < 1:
         fail(f"--max-runs must be >= 1, got {max_runs}")
-    try:
-        base = load_material(material_path, dict(parse_set(item) for item in overrides))
-    except ConfigError as exc:
-        fail(str(exc))
+    base = load_material_or_fail(material_path, overrides)
     targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain)
     d = diameter_mm * 1e-3
     packing, _ = cached_packing(d, aspect_ratio * d, base.grading(), seed, cache_dir,
@@ -371,28 +381,12 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
     sys.exit(0 if result.converged else 1)
 
 
-def parse_end_friction(text: str) -> float:
-    """A number >= 0, or 'fixed' (no slip) for infinite friction."""
-    if str(text).strip().lower() == "fixed":
-        return math.inf
-    try:
-        value = float(text)
-    except ValueError:
-        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
-    if not value >= 0 or not math.isfinite(value):
-        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
-    return value
-
-
 @main.command()
 @click.option("--diameter-mm", type=float, help="cylinder diameter [mm] (made from the grading)")
 @click.option("--aspect-ratio", type=float, help="height / diameter")
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction coefficient, 0 = frictionless, or 'fixed' (no slip)")
-@click.option("--material", "material_path", type=click.Path(dir_okay=False),
-              help="material YAML (default: configs/concrete.yaml)")
-@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="override a material key (repeatable)")
+@material_options()
 @click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
               help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
 @click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
@@ -418,15 +412,16 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
       dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
     """
     from .batch.execute import run_config
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError
+    from .config.loading import Loading
     from .core import InstabilityError
-    from .experiment.compression import Loading, run_compression
+    from .experiment.compression import run_compression
     from .experiment.tension import run_tension, tension_loading
     from .specimen.cache import cached_packing
     from .specimen.packing import PackingError, read_packing_csv
     from .store.runfile import ResultError, summary_line, write_run
 
-    mu = parse_end_friction(end_friction)
+    mu = end_friction_or_fail(end_friction)
     if packing_path is None and (diameter_mm is None or aspect_ratio is None):
         fail("give --diameter-mm and --aspect-ratio, or --packing FILE")
     if diameter_mm is not None and not diameter_mm > 0:
@@ -435,8 +430,8 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
         fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
     if not transits > 0:
         fail(f"--transits must be > 0, got {transits}")
+    mat = load_material_or_fail(material_path, overrides)
     try:
-        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
         prm = mat.model_parameters()
         packing_report = {}
         if packing_path:

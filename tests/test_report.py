@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 from matplotlib.collections import PathCollection
 
-from dem_size.batch.collect import _row_from_file, write_summary
+from dem_size.store.summary import _row_from_file, write_summary
 from dem_size.batch.execute import RunTask, execute_run
 from dem_size.cli import main
 from dem_size.config import load_material

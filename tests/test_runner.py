@@ -17,7 +17,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from dem_size.batch.collect import COLUMNS, collect, read_plan
+from dem_size.store.folder import read_plan
+from dem_size.store.summary import COLUMNS, collect
 from dem_size.batch.lock import FolderLocked, StudyLock
 from dem_size.batch.runner import EXIT_FAILED, EXIT_OK, RunOptions, run_study
 from dem_size.config.study import load_study

@@ -8,7 +8,6 @@ process pool or a Dask cluster, possibly on other machines) ran the runs.
 
 from __future__ import annotations
 
-import math
 import os
 import socket
 import time
@@ -17,10 +16,11 @@ from dataclasses import dataclass
 
 import yaml
 
+from ..config.loading import Loading, end_friction_setting, parse_end_friction
 from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
-from ..experiment.compression import Loading, run_compression
+from ..experiment.compression import run_compression
 from ..experiment.protocol import TestResult
 from ..specimen.cache import cached_packing
 
@@ -53,20 +53,11 @@ class RunOutcome:
         return self.result is not None
 
 
-def friction_value(end_friction: float | str) -> float:
-    """A study's end friction (a number, or 'fixed') as the core takes it."""
-    return math.inf if end_friction == "fixed" else float(end_friction)
-
-
-def friction_label(mu: float) -> float | str:
-    return "fixed" if math.isinf(mu) else mu
-
-
 def run_config(material: Material, specimen: dict, loading: Loading, **extra) -> str:
     """The YAML a run file keeps: the resolved material and how the run was made."""
     config = {"material": material.data, "material_file": material.source,
               "specimen": specimen,
-              "loading": {"end_friction": friction_label(loading.end_friction),
+              "loading": {"end_friction": end_friction_setting(loading.end_friction),
                           "transits_to_peak": loading.transits_to_peak,
                           "elastic_rate_factor": loading.elastic_rate_factor,
                           "expected_peak_strain": loading.expected_peak_strain,
@@ -82,7 +73,7 @@ def execute_run(task: RunTask) -> RunOutcome:
     t0 = time.perf_counter()
     spec = task.spec
     worker = f"{socket.gethostname()}:{os.getpid()}"
-    loading = Loading(end_friction=friction_value(spec.end_friction),
+    loading = Loading(end_friction=parse_end_friction(spec.end_friction),
                       transits_to_peak=spec.transits_to_peak)
     d = spec.diameter_mm * 1e-3
     config = ""
@@ -103,7 +94,7 @@ def execute_run(task: RunTask) -> RunOutcome:
                           traceback.format_exc(), time.perf_counter() - t0, worker)
     result.attrs.update({f"packing_{k}": v for k, v in record["report"].items()})
     result.attrs.update({"run_id": task.run_id, "aspect_ratio": spec.aspect_ratio,
-                         "end_friction": friction_label(loading.end_friction),
+                         "end_friction": end_friction_setting(loading.end_friction),
                          "nominal_diameter_mm": spec.diameter_mm,
                          "nominal_height_mm": spec.height_mm,
                          "transits_to_peak": spec.transits_to_peak, "worker": worker})
@@ -117,9 +108,9 @@ def warm_kernels() -> float:
     """Compile (or load from Numba's cache) every kernel a run uses, by making and
     compressing a specimen of a few dozen particles; returns the seconds it took.
     Called in the parent before workers start, so they find the cache ready."""
-    from ..config.material import Grading
     from ..core.params import ModelParameters
     from ..specimen.generate import pack_cylinder
+    from ..specimen.grading import Grading
 
     t0 = time.perf_counter()
     grading = Grading((2.0e-3, 2.5e-3), 0.5, 0.3, (1.6e-3, 2.0e-3))

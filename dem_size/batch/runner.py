@@ -25,9 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config.study import RunSpec, Study, estimated_cost
+from ..store.folder import (failed_path, run_path, runs_dir, stale_temporaries, write_atomic,
+                            write_plan)
 from ..store.runfile import ResultError, write_run
-from .collect import (counts, failed_path, run_file_readable, run_path, runs_dir,
-                      stale_temporaries, stray_runs, write_atomic, write_plan, write_summary)
+from ..store.summary import counts, run_file_readable, stray_runs, write_summary
 from .execute import RunOutcome, RunTask, execute_run, warm_kernels
 from .lock import StudyLock
 

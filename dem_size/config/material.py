@@ -19,6 +19,7 @@ from typing import Any, Callable
 import yaml
 
 from ..core.params import BondFamily, ModelParameters, Phase
+from ..specimen.grading import Grading
 
 DEFAULT_MATERIAL = Path(__file__).resolve().parents[2] / "configs" / "concrete.yaml"
 
@@ -204,16 +205,6 @@ def validate(data: Any, source: str) -> dict:
     """Check a whole material against the schema; returns it unchanged."""
     _check(data, SCHEMA, "", source, all_keys(SCHEMA))
     return data
-
-
-@dataclass(frozen=True)
-class Grading:
-    """Particle sizes of a specimen [m] and the aggregate share of the solid."""
-
-    aggregate_diameters: tuple[float, float]
-    fuller_exponent: float
-    aggregate_volume_fraction: float
-    mortar_diameters: tuple[float, float]
 
 
 @dataclass(frozen=True)

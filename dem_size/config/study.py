@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from .. import MODEL_VERSION
-from ..experiment.compression import Loading
 from ..specimen.generate import (GENERATOR_VERSION, SOLID_FRACTION, fuller_diameters,
                                  uniform_diameters)
+from .loading import Loading
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
                        read_yaml)
 

@@ -11,6 +11,12 @@ import math
 import numpy as np
 
 
+def first_peak(stress: np.ndarray) -> tuple[int, float]:
+    """(index, value) of the first largest sample of a curve."""
+    k = int(np.argmax(stress))
+    return k, float(stress[k])
+
+
 def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, float, float]:
     """(peak stress, strain at the peak, chord modulus) of a stress-strain curve
     (stress in any unit; the modulus in stress units per unit strain). The chord
@@ -20,8 +26,8 @@ def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, flo
     stress = np.asarray(stress, float)
     if strain.shape[0] < 2:
         raise ValueError("a curve needs at least two points")
-    k = int(np.argmax(stress))
-    peak, peak_strain = float(stress[k]), float(strain[k])
+    k, peak = first_peak(stress)
+    peak_strain = float(strain[k])
     up_e, up_s = strain[:k + 1], stress[:k + 1]
     if peak <= 0 or k == 0:
         return peak, peak_strain, math.nan
@@ -64,8 +70,7 @@ def post_peak_slope(strain: np.ndarray, stress: np.ndarray,
     stress = np.asarray(stress, float)
     if strain.shape[0] < 2:
         return math.nan
-    k = int(np.argmax(stress))
-    peak = float(stress[k])
+    k, peak = first_peak(stress)
     if not peak > 0:
         return math.nan
     target = fraction * peak
@@ -82,8 +87,7 @@ def reaction_mismatch(top_n: np.ndarray, bottom_n: np.ndarray, stress_mpa: np.nd
     """The largest difference of the two end reactions up to the peak, over the
     peak force (peak stress times ``area`` [m^2]): how far from equilibrium the
     specimen was loaded; NaN without a positive peak."""
-    k = int(np.argmax(stress_mpa))
-    peak = float(stress_mpa[k])
+    k, peak = first_peak(stress_mpa)
     if not peak > 0:
         return math.nan
     return float(np.max(np.abs(top_n[:k + 1] - bottom_n[:k + 1])) / (peak * 1e6 * area))

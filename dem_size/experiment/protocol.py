@@ -52,9 +52,6 @@ class TestResult:
     particles: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-CompressionResult = TestResult  # its name before tension returned it too
-
-
 def speed_factor(t: float, t_ramp: float, elastic_factor: float, t_first_break: float
                  ) -> float:
     """The platen speed at time t over the set speed: the start ramp (0 to 1 over

@@ -18,10 +18,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..config.loading import Loading
 from ..core import Simulation
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .compression import Loading
 from .measure import secant_modulus
 from .observers import Observer
 from .protocol import LoadingTest, Specimen, TestResult, run_test

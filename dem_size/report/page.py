@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..batch.collect import ResultsError, read_plan, write_atomic
+from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
 from . import figures
 from .table import (REFERENCE_ASPECT_RATIO, group_summary, markdown_table, results_rows,

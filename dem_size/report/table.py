@@ -1,7 +1,7 @@
 """The rows a report is made of, and the summary table per group.
 
 A *group* is one (diameter, aspect ratio, end friction) of a study; its runs are
-the replicates (packing seeds). The rows come from `batch.collect.collect` for a
+the replicates (packing seeds). The rows come from `store.summary.collect` for a
 results folder, or from the file itself for a single run file.
 """
 
@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..batch.collect import COLUMNS, collect, friction_label, result_values
+from ..config.loading import end_friction_label
+from ..store.summary import COLUMNS, collect, result_values
 from ..store.runfile import read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
@@ -34,11 +35,11 @@ def friction_order(label: str) -> tuple:
 
 
 def results_rows(results: str | Path) -> pd.DataFrame:
-    """One row per planned run of a results folder (`batch.collect.collect`),
+    """One row per planned run of a results folder (`store.summary.collect`),
     with the friction as a label and `path`, the absolute run file of a done run."""
     results = Path(results)
     rows = collect(results)
-    rows["end_friction"] = rows["end_friction"].map(friction_label)
+    rows["end_friction"] = rows["end_friction"].map(end_friction_label)
     rows["path"] = [str(results / f) if s == "done" else ""
                     for s, f in zip(rows["status"], rows["file"])]
     return rows
@@ -57,7 +58,7 @@ def single_run_row(path: str | Path) -> pd.DataFrame:
     row = {k: None for k in COLUMNS}
     row.update({"run_id": a.get("run_id", path.stem), "diameter_mm": float(diameter),
                 "aspect_ratio": float(ratio), "height_mm": float(height),
-                "end_friction": friction_label(a.get("end_friction",
+                "end_friction": end_friction_label(a.get("end_friction",
                                                      loading.get("end_friction"))),
                 "seed": a.get("seed"), "status": "done", "error": "", "file": path.name,
                 **result_values(path, a)})

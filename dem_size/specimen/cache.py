@@ -10,8 +10,8 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
-from ..config.material import Grading
 from .generate import GENERATOR_VERSION, SOLID_FRACTION, PackingReport, pack_cylinder
+from .grading import Grading
 from .packing import Packing, read_packing_csv, write_packing_csv
 
 

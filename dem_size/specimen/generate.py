@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.material import Grading
 from ..core import BondSet, ModelParameters, Phase, Platens, Simulation
 from ..core.kernels import PLATEN_WALL_RADIUS, PLATEN_Z_TOP
 from ..core.params import AGGREGATE, MORTAR
+from .grading import Grading
 from .packing import Packing
 
 GENERATOR_VERSION = "1"

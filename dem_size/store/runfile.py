@@ -1,13 +1,13 @@
 """One run's HDF5 file: the curve, the break records and the summary attributes.
 
-Written to a temporary name in the same folder and renamed into place, so a run
-killed while writing leaves no half-written result under the final name.
+Written to a temporary name in the same folder and renamed into place
+(`store.folder.atomic_path`), so a run killed while writing leaves no
+half-written result under the final name.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import h5py
@@ -16,6 +16,7 @@ import numpy as np
 from .. import MODEL_VERSION, __version__
 from ..experiment.observers import BROKEN_COLUMNS
 from ..experiment.protocol import TestResult
+from .folder import atomic_path
 
 
 class ResultError(RuntimeError):
@@ -27,48 +28,30 @@ def write_run(path: str | Path, result: TestResult, config_yaml: str, seed: int)
     for name, arr in result.curve.items():
         if not np.all(np.isfinite(arr)):
             raise ResultError(f"{path}: dataset '{name}' has non-finite values; nothing written")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with h5py.File(tmp, "w") as f:
-            for name, arr in result.curve.items():
-                f.create_dataset(name, data=arr)
-            f["broken_bonds"].attrs["columns"] = ",".join(BROKEN_COLUMNS)
-            g = f.create_group("breaks")
-            for name, arr in result.breaks.items():
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        for name, arr in result.curve.items():
+            f.create_dataset(name, data=arr)
+        f["broken_bonds"].attrs["columns"] = ",".join(BROKEN_COLUMNS)
+        g = f.create_group("breaks")
+        for name, arr in result.breaks.items():
+            g.create_dataset(name, data=arr)
+        g.attrs["mode_codes"] = "1 = tension, 2 = shear"
+        g.attrs["family_codes"] = "0 = mm, 1 = itz"
+        if result.particles:
+            g = f.create_group("particles")
+            for name, arr in result.particles.items():
                 g.create_dataset(name, data=arr)
-            g.attrs["mode_codes"] = "1 = tension, 2 = shear"
-            g.attrs["family_codes"] = "0 = mm, 1 = itz"
-            if result.particles:
-                g = f.create_group("particles")
-                for name, arr in result.particles.items():
-                    g.create_dataset(name, data=arr)
-            unmeasured = []
-            for k, v in result.attrs.items():
-                if isinstance(v, (float, np.floating)) and not math.isfinite(v):
-                    unmeasured.append(k)  # e.g. no modulus: left out, never NaN or inf
-                    continue
-                f.attrs[k] = v
-            f.attrs["unmeasured"] = ",".join(unmeasured)
-            f.attrs["config"] = config_yaml
-            f.attrs["seed"] = int(seed)
-            f.attrs["version"] = __version__
-            f.attrs["model_version"] = MODEL_VERSION
-        # on the disk before it gets its name: a power cut leaves the old state
-        # or the whole file, never a named file with missing blocks
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
-        fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        unmeasured = []
+        for k, v in result.attrs.items():
+            if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+                unmeasured.append(k)  # e.g. no modulus: left out, never NaN or inf
+                continue
+            f.attrs[k] = v
+        f.attrs["unmeasured"] = ",".join(unmeasured)
+        f.attrs["config"] = config_yaml
+        f.attrs["seed"] = int(seed)
+        f.attrs["version"] = __version__
+        f.attrs["model_version"] = MODEL_VERSION
     return path
 
 

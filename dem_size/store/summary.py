@@ -1,14 +1,5 @@
-"""The results folder of a study and its summary table.
-
-A results folder holds::
-
-    plan.json                 the study's runs, in study order (written by `run`)
-    runs/<run_id>.h5          one file per completed run (`store.runfile`)
-    runs/<run_id>.failed.json one file per failed run: its spec, error, traceback
-    summary.csv               one row per planned run, rebuilt from the files above
-    summary.parquet           the same, where pyarrow is installed
-    run.log                   the log of every `dem-size run` on this folder
-    .lock                     held by the `dem-size run` writing the folder
+"""The summary table of a results folder: one row per planned run, from the
+plan and the run files (`store.folder` for the layout).
 
 The summary is derived data: `collect` rebuilds it from the run files at any
 time, so a lost or stale summary costs nothing.
@@ -18,13 +9,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import pandas as pd
 
+from ..config.loading import end_friction_label, parse_end_friction
 from ..experiment.measure import post_peak_slope
-from ..store.runfile import read_attrs, read_curve
+from .folder import ResultsError, atomic_path, read_plan, runs_dir, write_atomic
+from .runfile import read_attrs, read_curve
 
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
            "end_friction_value", "seed",
@@ -34,106 +26,6 @@ SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "end_friction", "see
                 "transits_to_peak")
 RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
                   "n_particles", "n_bonds", "steps", "wall_s")
-
-
-class ResultsError(RuntimeError):
-    """A results folder that cannot be read (no runs, a broken plan)."""
-
-
-def runs_dir(results: Path) -> Path:
-    return Path(results) / "runs"
-
-
-def run_path(results: Path, run_id: str) -> Path:
-    return runs_dir(results) / f"{run_id}.h5"
-
-
-def failed_path(results: Path, run_id: str) -> Path:
-    return runs_dir(results) / f"{run_id}.failed.json"
-
-
-def write_atomic(path: Path, text: str | bytes) -> None:
-    """Write a file under a temporary name, flush it to the disk and rename it
-    into place: a reader, a crash or a power cut never sees half a file."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    data = text if isinstance(text, bytes) else text.encode()
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-        sync_folder(path.parent)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def sync_folder(folder: Path) -> None:
-    """Flush a folder's entries (a rename) to the disk."""
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def stale_temporaries(folder: Path) -> list[Path]:
-    """Temporary files (`.NAME.tmp-PID`) in a folder whose writer is dead."""
-    out = []
-    for p in Path(folder).glob(".*.tmp-*"):
-        pid = p.name.rsplit(".tmp-", 1)[-1]
-        if not pid.isdigit():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            out.append(p)
-        except PermissionError:
-            pass  # alive, someone else's
-    return out
-
-
-def write_plan(results: Path, plan: dict) -> None:
-    write_atomic(Path(results) / "plan.json", json.dumps(plan, indent=1) + "\n")
-
-
-def read_plan(results: Path) -> dict | None:
-    path = Path(results) / "plan.json"
-    if not path.exists():
-        return None
-    try:
-        plan = json.loads(path.read_text())
-        plan["runs"] = [dict(r) for r in plan["runs"]]
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ResultsError(f"{path}: not a study plan ({exc}); delete it and run the study "
-                           "again to rebuild it") from None
-    return plan
-
-
-def friction_label(value) -> str:
-    """An end friction as every table shows it: '0', '0.2', ..., or 'fixed'."""
-    if value is None:
-        return ""
-    text = str(value).strip().lower()
-    if text in ("fixed", "inf"):
-        return "fixed"
-    try:
-        number = float(text)
-    except ValueError:
-        return text
-    return "fixed" if math.isinf(number) else f"{number:g}"
-
-
-def friction_number(label: str) -> float:
-    """The coefficient of a friction label: inf for 'fixed', NaN if unknown."""
-    if label == "fixed":
-        return math.inf
-    try:
-        return float(label)
-    except ValueError:
-        return math.nan
 
 
 _ROWS: dict[tuple, dict] = {}  # run file (path, mtime, size) -> its row
@@ -229,7 +121,7 @@ def collect(results: str | Path) -> pd.DataFrame:
                        file=str(failed[run_id].relative_to(results)))
         else:
             row.update(status="missing", error="")
-        row["end_friction"] = friction_label(row["end_friction"])
+        row["end_friction"] = end_friction_label(row["end_friction"])
         rows.append(row)
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
@@ -241,7 +133,8 @@ def collect(results: str | Path) -> pd.DataFrame:
     table["end_friction"] = table["end_friction"].astype(str)
     # the coefficient as a number (inf for 'fixed'), for sorting and plotting
     table.insert(table.columns.get_loc("end_friction") + 1, "end_friction_value",
-                 table["end_friction"].map(friction_number).astype(float))
+                 table["end_friction"].map(
+                     lambda label: parse_end_friction(label, math.nan)).astype(float))
     return table
 
 
@@ -268,13 +161,8 @@ def write_summary(results: str | Path) -> pd.DataFrame:
         if stale.exists():
             stale.unlink()  # never leave a parquet older than the csv
     else:
-        tmp = results / f".summary.parquet.tmp-{os.getpid()}"
-        try:
+        with atomic_path(results / "summary.parquet") as tmp:
             table.to_parquet(tmp, index=False)
-            os.replace(tmp, results / "summary.parquet")
-        finally:
-            if tmp.exists():
-                tmp.unlink()
     return table
 
 

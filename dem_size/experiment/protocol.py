@@ -146,6 +146,30 @@ class LoadingTest:
         raise NotImplementedError
 
 
+@dataclass(frozen=True)
+class Schedule:
+    """The loading rate of a test, set in P-wave transits (see the module
+    docstring): the end speed [m/s] (each end moves half the expected peak
+    strain's displacement in ``transits_to_peak`` transits), the start ramp [s]
+    and the output interval [steps]."""
+
+    p_wave_speed: float
+    speed: float
+    t_ramp: float
+    interval: int
+
+    @classmethod
+    def of(cls, loading, sim: Simulation, height: float) -> Schedule:
+        c_p = p_wave_speed(sim)
+        t_peak = loading.transits_to_peak * height / c_p
+        speed = 0.5 * loading.expected_peak_strain * height / t_peak  # each end moves half
+        # the ends reach their speed smoothly over the first transits, so that
+        # the start sends no stress wave ringing through the specimen
+        t_ramp = min(loading.ramp_transits * height / c_p, 0.25 * t_peak)
+        return cls(c_p, speed, t_ramp,
+                   max(1, int(round(t_peak / sim.dt / loading.samples_to_peak))))
+
+
 def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
              threads: int | None = None, diameter: float | None = None,
              progress: bool = False, observers: Sequence[Observer] = (),
@@ -153,26 +177,19 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     """Bond the packing and run ``test`` on it to failure; returns the curve,
     break records and summary. The stress is the mean of the two end reactions
     over pi D^2 / 4, with D the nominal diameter when given, else the packing's
-    own. ``observers`` see every sample after the test's own (curve, stop rules,
-    break records; progress when asked)."""
+    own. ``observers`` see every sample after the protocol's own (curve, stop
+    rules, break records; progress when asked); ``simulation`` makes the
+    Simulation (a subclass, for a benchmark that swaps part of it)."""
     t0 = time.perf_counter()
     loading = test.loading
     zb, zt = packing.bounds_z()
     specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
-    height = specimen.height
     bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)
-    c_p = p_wave_speed(sim)
-    t_peak = loading.transits_to_peak * height / c_p
-    speed = 0.5 * loading.expected_peak_strain * height / t_peak  # each end moves half
-    # the ends reach their speed smoothly over the first transits, so that the
-    # start sends no stress wave ringing through the specimen
-    t_ramp = min(loading.ramp_transits * height / c_p, 0.25 * t_peak)
-    interval = max(1, int(round(t_peak / sim.dt / loading.samples_to_peak)))
-    test.start(sim, specimen, c_p)
-    curve = Curve()
-    watch = [curve, PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
+    rate = Schedule.of(loading, sim, specimen.height)
+    test.start(sim, specimen, rate.p_wave_speed)
+    watch = [Curve(), PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
              StrainLimit(loading.strain_limit), BreakRecords(), *observers]
     if progress:
         watch.append(Progress(loading.expected_peak_strain, t0))
@@ -182,10 +199,10 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     t_first_break = math.inf
     stop = None
     while stop is None:
-        t = (sim.step_count - step0) * sim.dt + 0.5 * interval * sim.dt  # mid-interval
-        test.drive(sim, speed * speed_factor(t, t_ramp, test.elastic_rate_factor,
-                                             t_first_break))
-        sim.run(interval)
+        t = (sim.step_count - step0) * sim.dt + 0.5 * rate.interval * sim.dt  # mid-interval
+        test.drive(sim, rate.speed * speed_factor(t, rate.t_ramp, test.elastic_rate_factor,
+                                                  t_first_break))
+        sim.run(rate.interval)
         strain, top, bottom = test.measure(sim, specimen)
         broken = sim.broken_count()
         sample = Sample(sim.step_count, strain, 0.5 * (bottom + top) / specimen.area / 1e6,
@@ -197,20 +214,23 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     result = TestResult({}, {}, {})
     for obs in watch:
         obs.finish(sim, result)
-    arrays = result.curve
-    peak, peak_strain, _ = peak_and_modulus(arrays["strain"], arrays["stress_mpa"])
-    result.attrs = {
-        "peak_stress_mpa": peak, "peak_strain": peak_strain,
-        "post_peak_slope_gpa": post_peak_slope(arrays["strain"], arrays["stress_mpa"]) / 1e3,
-        "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
-        "dt_s": sim.dt, "diameter_mm": specimen.diameter * 1e3, "height_mm": height * 1e3,
-        "p_wave_speed_m_s": c_p, "platen_speed_m_s": speed, "output_interval_steps": interval,
-        "reaction_mismatch_before_peak": reaction_mismatch(
-            arrays["top_force_n"], arrays["bottom_force_n"], arrays["stress_mpa"],
-            specimen.area),
-        "stop_reason": stop,
-        **test.attrs(sim, arrays, specimen),
-        "wall_s": time.perf_counter() - t0,
-        **energy_attrs(sim.energy_budget()),
-    }
+    result.attrs = {**summary(sim, result.curve, specimen, rate), "stop_reason": stop,
+                    **test.attrs(sim, result.curve, specimen),
+                    "wall_s": time.perf_counter() - t0, **energy_attrs(sim.energy_budget())}
     return result
+
+
+def summary(sim: Simulation, curve: dict[str, np.ndarray], specimen: Specimen,
+            rate: Schedule) -> dict:
+    """The summary attributes every test has (a test adds its modulus and its own)."""
+    strain, stress = curve["strain"], curve["stress_mpa"]
+    peak, peak_strain, _ = peak_and_modulus(strain, stress)
+    return {
+        "peak_stress_mpa": peak, "peak_strain": peak_strain,
+        "post_peak_slope_gpa": post_peak_slope(strain, stress) / 1e3,
+        "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
+        "dt_s": sim.dt, "diameter_mm": specimen.diameter * 1e3,
+        "height_mm": specimen.height * 1e3, "p_wave_speed_m_s": rate.p_wave_speed,
+        "platen_speed_m_s": rate.speed, "output_interval_steps": rate.interval,
+        "reaction_mismatch_before_peak": reaction_mismatch(
+            curve["top_force_n"], curve["bottom_force_n"], stress, specimen.area)}

@@ -1,1 +1,2 @@
-"""Run files (HDF5, written atomically)."""
+"""The results folder and its files: layout, plan and atomic writes (`folder`),
+run files (`runfile`, HDF5) and the summary table (`summary`)."""

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
+import time
+import traceback
 from pathlib import Path
 
 import click
@@ -17,7 +20,125 @@ def fail(message: str) -> None:
     sys.exit(2)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def one_line(text: str, limit: int = 500) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def error_log_path() -> Path:
+    """Where an unexpected failure's traceback goes: errors.log in the cache
+    folder ($DEM_SIZE_CACHE, default ~/.cache/dem-size)."""
+    return Path(os.environ.get("DEM_SIZE_CACHE", Path.home() / ".cache" / "dem-size")) / (
+        "errors.log")
+
+
+def input_errors() -> tuple[type, ...]:
+    """The failures that are the input's fault: one line and exit 2."""
+    from .batch.collect import ResultsError
+    from .config import ConfigError
+    from .core import InstabilityError
+    from .report import ExportError
+    from .specimen.packing import PackingError
+    from .store.runfile import ResultError, RunFileError
+
+    return (ConfigError, PackingError, RunFileError, ResultError, ResultsError, ExportError,
+            InstabilityError)
+
+
+def report_failure(exc: Exception) -> None:
+    """Exit 2 with one line for a bad input (or a file that cannot be read or
+    written); exit 1 with one line naming the log that holds the traceback for
+    anything else."""
+    if isinstance(exc, input_errors()):
+        fail(one_line(exc))
+    if isinstance(exc, OSError) and exc.filename:
+        fail(one_line(f"{exc.filename}: {exc.strerror or exc}"))
+    log = error_log_path()
+    try:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with open(log, "a") as f:
+            f.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S %Z')} dem-size "
+                    f"{' '.join(sys.argv[1:])}\n{traceback.format_exc()}")
+        where = f"the traceback is in {log}"
+    except OSError:
+        traceback.print_exc()
+        where = "the traceback is above"
+    click.echo(f"error: unexpected {type(exc).__name__}: {one_line(exc, 300)}; {where} "
+               "(please report it)", err=True)
+    sys.exit(1)
+
+
+class Main(click.Group):
+    """The command group; no command ends in a traceback (`report_failure`)."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit,
+                click.exceptions.Abort):
+            raise
+        except Exception as exc:  # noqa: BLE001 - the one place that turns them into lines
+            report_failure(exc)
+
+
+class FiniteFloat(click.ParamType):
+    """A float option that refuses inf and nan (they would run forever)."""
+
+    name = "number"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float) and math.isfinite(value):
+            return value
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{one_line(repr(value), 80)} is not a number", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value} is not a finite number", param, ctx)
+        return number
+
+
+NUMBER = FiniteFloat()
+SEED = click.IntRange(0, 2 ** 63 - 1)
+no_limits_option = click.option(
+    "--no-limits", is_flag=True,
+    help="lift the limits on a run's particles (1e7) and steps (1e8) and a study's runs "
+         "(1e5) (README, Bad input)")
+
+
+def limits_of(no_limits: bool):
+    from .config.limits import DEFAULT_LIMITS, NO_LIMITS
+
+    return NO_LIMITS if no_limits else DEFAULT_LIMITS
+
+
+def check_out_file(path: str, option: str = "--out") -> None:
+    """Refuse an output file that could not be written, before any work."""
+    from .store.runfile import folder_problem
+
+    p = Path(path)
+    if p.is_dir():
+        fail(f"{option} {path}: is a folder; give a file name")
+    problem = folder_problem(p.parent)
+    if problem:
+        fail(f"{option} {path}: {problem}")
+
+
+def check_results_folder(results: Path, what: str) -> None:
+    """Refuse a results folder that could not be written (it or, when it does
+    not exist yet, the folder it would be made in)."""
+    from .store.runfile import folder_problem
+
+    existing = Path(results)
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    for folder in (existing, Path(results) / "runs"):
+        problem = folder_problem(folder) if folder.exists() else None
+        if problem:
+            fail(f"{what} {results}: {problem}")
+
+
+@click.group(cls=Main, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="dem-size",
                       message=f"%(prog)s %(version)s (model {MODEL_VERSION})")
 def main() -> None:
@@ -42,11 +163,10 @@ def material(material_path, overrides):
     Example:
       dem-size material --material my.yaml --set numerics.dt_safety=0.4
     """
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError, load_material, parse_sets
 
     try:
-        sets = dict(parse_set(item) for item in overrides)
-        mat = load_material(material_path, sets)
+        mat = load_material(material_path, parse_sets(overrides))
     except ConfigError as exc:
         fail(str(exc))
     click.echo(f"# {mat.source}" + (f" with --set {' '.join(overrides)}" if overrides else ""))
@@ -54,9 +174,9 @@ def material(material_path, overrides):
 
 
 @main.command()
-@click.option("--diameter-mm", type=float, required=True, help="cylinder diameter [mm]")
-@click.option("--aspect-ratio", type=float, required=True, help="height / diameter")
-@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
+@click.option("--diameter-mm", type=NUMBER, required=True, help="cylinder diameter [mm]")
+@click.option("--aspect-ratio", type=NUMBER, required=True, help="height / diameter")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
 @click.option("--material", "material_path", type=click.Path(dir_okay=False),
               help="material YAML whose grading is used (default: configs/concrete.yaml)")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
@@ -65,26 +185,33 @@ def material(material_path, overrides):
               help="packing CSV to write (x,y,z,radius,phase in metres)")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
-def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_dir):
+@no_limits_option
+def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_dir, no_limits):
     """Make (or take from the cache) a dense random packing of a cylinder.
 
     \b
     Example:
       dem-size pack --diameter-mm 50 --aspect-ratio 2 --seed 1 --out d50.csv
     """
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError, load_material, parse_sets
+    from .config.limits import check_run
     from .specimen.cache import cached_packing, describe
+    from .specimen.generate import expected_particles
     from .specimen.packing import write_packing_csv
 
     if not diameter_mm > 0:
         fail(f"--diameter-mm must be > 0, got {diameter_mm}")
     if not aspect_ratio > 0:
         fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
+    check_out_file(out)
     try:
-        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
+        mat = load_material(material_path, parse_sets(overrides))
+        d = diameter_mm * 1e-3
+        check_run(expected_particles(d, aspect_ratio * d, mat.grading()), 0,
+                  f"a D {diameter_mm:g} mm x H {aspect_ratio * diameter_mm:g} mm packing",
+                  ("--diameter-mm", "--transits"), limits_of(no_limits))
     except ConfigError as exc:
         fail(str(exc))
-    d = diameter_mm * 1e-3
     packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir)
     write_packing_csv(packing, out)
     click.echo(f"{out}: {describe(record['report'])}")
@@ -92,7 +219,8 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
 
 @main.command()
 @click.argument("study_file", type=click.Path(dir_okay=False))
-def plan(study_file):
+@no_limits_option
+def plan(study_file, no_limits):
     """List the runs a study expands into, with their estimated cost.
 
     \b
@@ -103,7 +231,7 @@ def plan(study_file):
     from .config.study import estimated_cost, load_study
 
     try:
-        study = load_study(study_file)
+        study = load_study(study_file, limits_of(no_limits))
     except ConfigError as exc:
         fail(str(exc))
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
@@ -135,8 +263,9 @@ def plan(study_file):
 @click.option("--quiet", is_flag=True, help="print nothing but errors (for cron); see run.log")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
+@no_limits_option
 def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait, quiet,
-        cache_dir):
+        cache_dir, no_limits):
     """Run a study: every run not yet done, in parallel, into its results folder.
 
     Completed runs are kept whatever happens (Ctrl-C, kill, a crash); the same
@@ -153,7 +282,7 @@ def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait
     """
     from .batch.lock import FolderLocked
     from .batch.runner import (EXIT_FAILED, EXIT_LOCKED, ClusterLost, Interrupted, RunOptions,
-                               run_study)
+                               results_folder, run_study)
     from .config import ConfigError
     from .config.study import load_study
 
@@ -169,9 +298,10 @@ def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait
         except ImportError:
             fail("--scheduler needs Dask: pip install 'dem-size[cluster]'")
     try:
-        study = load_study(study_file)
+        study = load_study(study_file, limits_of(no_limits))
     except ConfigError as exc:
         fail(str(exc))
+    check_results_folder(results_folder(study, out), "results folder")
     options = RunOptions(out=out, workers=workers, threads_per_run=threads_per_run,
                          scheduler=scheduler, retry_failed=retry_failed, wait=wait, quiet=quiet,
                          cache_dir=cache_dir)
@@ -213,11 +343,26 @@ def collect(results_dir):
     from .batch.lock import FolderLocked, StudyLock
     from .batch.runner import EXIT_LOCKED
 
-    if not Path(results_dir).is_dir():
+    from .batch.collect import runs_dir
+
+    results = Path(results_dir)
+    if not results.is_dir():
         fail(f"{results_dir}: no such results folder")
+    runs = runs_dir(results)
+    if not (results / "plan.json").is_file() and not (
+            runs.is_dir() and (any(runs.glob("*.h5")) or any(runs.glob("*.failed.json")))):
+        fail(f"{results_dir}: not a results folder (no plan.json, no run files in {runs})")
+    check_results_folder(results, "results folder")
+    lock = results / ".lock"
+    made_lock = not lock.exists()
     try:
-        with StudyLock(Path(results_dir)):
-            table = write_summary(results_dir)
+        with StudyLock(results):
+            try:
+                table = write_summary(results_dir)
+            except ResultsError:
+                if made_lock:  # a folder it refuses keeps no trace of it
+                    lock.unlink(missing_ok=True)
+                raise
     except ResultsError as exc:
         fail(str(exc))
     except FolderLocked as exc:
@@ -245,10 +390,11 @@ def report(source, run_id):
     from .report import build_report
     from .report.page import describe
     from .report.table import format_table
+    from .store.runfile import RunFileError
 
     try:
         rep = build_report(source, run_id)
-    except ResultsError as exc:
+    except (ResultsError, RunFileError) as exc:
         fail(str(exc))
     except OSError as exc:  # an unreadable run file
         fail(f"{source}: {exc}")
@@ -282,19 +428,20 @@ def export_vtk(run_file, out_dir):
 
 
 @main.command()
-@click.option("--target-peak-stress-mpa", type=float, required=True,
+@click.option("--target-peak-stress-mpa", type=NUMBER, required=True,
               help="compressive strength to reach [MPa]")
-@click.option("--target-modulus-gpa", type=float, required=True,
+@click.option("--target-modulus-gpa", type=NUMBER, required=True,
               help="chord modulus (ASTM C469) to reach [GPa]")
-@click.option("--target-peak-strain", type=float,
+@click.option("--target-peak-strain", type=NUMBER,
               help="strain at the peak to reach (default: left as it comes)")
-@click.option("--diameter-mm", type=float, default=100.0, show_default=True,
+@click.option("--diameter-mm", type=NUMBER, default=100.0, show_default=True,
               help="diameter of the calibration cylinder [mm]")
-@click.option("--aspect-ratio", type=float, default=2.0, show_default=True, help="height / diameter")
+@click.option("--aspect-ratio", type=NUMBER, default=2.0, show_default=True,
+              help="height / diameter")
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
-@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=240.0, show_default=True,
+@click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
 @click.option("--material", "material_path", type=click.Path(dir_okay=False),
@@ -305,9 +452,10 @@ def export_vtk(run_file, out_dir):
               help="calibrated material YAML to write (the start's comments are kept)")
 @click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
+@no_limits_option
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
               aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
-              out, threads, cache_dir):
+              out, threads, cache_dir, no_limits):
     """Fit a material's bond moduli, strengths and moment factor to a concrete.
 
     Runs one cylinder a few times: the stiffnesses are scaled for the modulus,
@@ -320,7 +468,7 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
       dem-size calibrate --target-peak-stress-mpa 40 --target-modulus-gpa 30 \\
           --target-peak-strain 0.0022 --out my-concrete.yaml
     """
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError, load_material, parse_sets
     from .core import InstabilityError
     from .experiment.calibrate import Targets, calibrate as fit, write_calibrated
     from .specimen.cache import cached_packing
@@ -336,8 +484,10 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
         fail(f"--target-peak-strain must be in (0, 0.1), got {target_peak_strain}")
     if max_runs < 1:
         fail(f"--max-runs must be >= 1, got {max_runs}")
+    check_out_file(out)
     try:
-        base = load_material(material_path, dict(parse_set(item) for item in overrides))
+        base = load_material(material_path, parse_sets(overrides))
+        check_specimen_request(base, diameter_mm, aspect_ratio, transits, no_limits)
     except ConfigError as exc:
         fail(str(exc))
     targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain)
@@ -371,6 +521,19 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
     sys.exit(0 if result.converged else 1)
 
 
+def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transits: float,
+                           no_limits: bool) -> None:
+    """A cylinder that the grading can fill (at least MIN_SIZE_PER_AGGREGATE
+    largest aggregates across and high, as in a study) and within the limits."""
+    from .config.limits import check_run
+    from .config.study import RunSpec, check_specimen_size, estimated_cost
+
+    check_specimen_size(diameter_mm, aspect_ratio, mat, ("--diameter-mm", "--aspect-ratio"))
+    n, steps = estimated_cost(RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits), mat)
+    check_run(n, steps, f"a D {diameter_mm:g} mm x H {diameter_mm * aspect_ratio:g} mm run",
+              ("--diameter-mm", "--transits"), limits_of(no_limits))
+
+
 def parse_end_friction(text: str) -> float:
     """A number >= 0, or 'fixed' (no slip) for infinite friction."""
     if str(text).strip().lower() == "fixed":
@@ -385,8 +548,8 @@ def parse_end_friction(text: str) -> float:
 
 
 @main.command()
-@click.option("--diameter-mm", type=float, help="cylinder diameter [mm] (made from the grading)")
-@click.option("--aspect-ratio", type=float, help="height / diameter")
+@click.option("--diameter-mm", type=NUMBER, help="cylinder diameter [mm] (made from the grading)")
+@click.option("--aspect-ratio", type=NUMBER, help="height / diameter")
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction coefficient, 0 = frictionless, or 'fixed' (no slip)")
 @click.option("--material", "material_path", type=click.Path(dir_okay=False),
@@ -395,10 +558,10 @@ def parse_end_friction(text: str) -> float:
               help="override a material key (repeatable)")
 @click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
               help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
-@click.option("--seed", type=int, default=0, show_default=True, help="packing seed")
-@click.option("--transits", type=float, default=240.0, show_default=True,
+@click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
-@click.option("--elastic-rate-factor", type=float, default=4.0, show_default=True,
+@click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
               help="the platens move this many times faster until the first bond breaks "
                    "(compression; 1 = off)")
 @click.option("--loading", "test", type=click.Choice(["compression", "tension"]),
@@ -409,8 +572,10 @@ def parse_end_friction(text: str) -> float:
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="run file (.h5)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @click.option("--quiet", is_flag=True, help="no progress display")
+@no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet):
+             seed, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet,
+             no_limits):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -418,12 +583,14 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
       dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
     """
     from .batch.execute import run_config
-    from .config import ConfigError, load_material, parse_set
+    from .config import ConfigError, load_material, parse_sets
+    from .config.limits import check_run
+    from .config.study import estimated_steps
     from .core import InstabilityError
     from .experiment.compression import Loading, run_compression
     from .experiment.tension import run_tension, tension_loading
     from .specimen.cache import cached_packing
-    from .specimen.packing import PackingError, read_packing_csv
+    from .specimen.packing import PackingError, check_specimen, read_packing_csv
     from .store.runfile import ResultError, summary_line, write_run
 
     mu = parse_end_friction(end_friction)
@@ -435,14 +602,24 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
         fail(f"--aspect-ratio must be > 0, got {aspect_ratio}")
     if not transits > 0:
         fail(f"--transits must be > 0, got {transits}")
+    if not elastic_rate_factor >= 1:
+        fail(f"--elastic-rate-factor must be >= 1, got {elastic_rate_factor}")
+    check_out_file(out)
     try:
-        mat = load_material(material_path, dict(parse_set(item) for item in overrides))
+        mat = load_material(material_path, parse_sets(overrides))
         prm = mat.model_parameters()
         packing_report = {}
         if packing_path:
-            packing = read_packing_csv(packing_path).sorted_spatially()
+            packing = read_packing_csv(packing_path)
+            check_specimen(packing, str(packing_path))
+            lo, hi = packing.bounds_z()
+            check_run(len(packing), estimated_steps(hi - lo, transits, mat),
+                      f"a run of this {len(packing)}-particle packing",
+                      (str(packing_path), "--transits"), limits_of(no_limits))
+            packing = packing.sorted_spatially()
             source = str(packing_path)
         else:
+            check_specimen_request(mat, diameter_mm, aspect_ratio, transits, no_limits)
             d = diameter_mm * 1e-3
             packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
                                              threads=threads)

@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..experiment.compression import post_peak_slope
-from ..store.runfile import read_attrs, read_curve
+from ..store.runfile import read_attrs, read_curve, run_file_problem
 
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
            "end_friction_value", "seed",
@@ -150,14 +150,17 @@ def _cached_row(path: Path) -> dict:
 
 
 def run_file_readable(path: Path) -> bool:
-    """Whether a run file opens and holds its summary (not cut short by a crash)."""
+    """Whether a run file is complete (`store.runfile.run_file_problem`)."""
     try:
-        return "peak_stress_mpa" in _cached_row(path)["_attrs"]
-    except (OSError, KeyError):
+        return _cached_row(path)["_problem"] is None
+    except OSError:
         return False
 
 
 def _row_from_file(path: Path) -> dict:
+    problem = run_file_problem(path)
+    if problem:
+        return {"_problem": problem, "_attrs": ()}
     attrs = read_attrs(path)
     row = {"run_id": attrs.get("run_id", path.stem),
            "diameter_mm": attrs.get("nominal_diameter_mm", attrs.get("diameter_mm")),
@@ -167,6 +170,7 @@ def _row_from_file(path: Path) -> dict:
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
     row.update(result_values(path, attrs))
     row["_attrs"] = tuple(attrs)
+    row["_problem"] = None
     return row
 
 
@@ -211,6 +215,9 @@ def collect(results: str | Path) -> pd.DataFrame:
             try:
                 found = _cached_row(done[run_id])
                 found.pop("_attrs")
+                problem = found.pop("_problem")
+                if problem:  # not done: `run` moves it aside and runs it again
+                    raise OSError(problem)
                 row.update({k: v for k, v in found.items()
                             if v is not None or k not in SPEC_COLUMNS})
                 row.update(status="done", error="", file=str(done[run_id].relative_to(results)))

@@ -181,6 +181,9 @@ class _Study:
                 aside = path.with_name(path.name + ".corrupt")
                 os.replace(path, aside)
                 log.warning("run file %s cannot be read; moved to %s and run again", path, aside)
+                # also with --quiet: a file moved aside is news for the person
+                print(f"run file {path} is incomplete; moved to {aside} and run again",
+                      file=sys.stderr, flush=True)
             if path.exists():
                 done += 1
             elif failed_path(self.results, run_id).exists() and not self.options.retry_failed:

@@ -19,8 +19,13 @@ from typing import Any, Callable
 import yaml
 
 from ..core.params import BondFamily, ModelParameters, Phase
+from . import strict_yaml
+from .strict_yaml import quote
 
 DEFAULT_MATERIAL = Path(__file__).resolve().parents[2] / "configs" / "concrete.yaml"
+# material and study files are a few kB; anything far larger is not one (and
+# would take seconds to parse)
+MAX_FILE_BYTES = 64 << 10
 
 
 class ConfigError(ValueError):
@@ -112,34 +117,57 @@ def unknown_key_message(source: str, dotted: str, valid: list[str]) -> str:
 
 
 def read_yaml(path: Path) -> Any:
-    """Parse a YAML file; a syntax error names the file and the line."""
+    """Parse a material or study file (`strict_yaml`); a syntax error names the
+    file and the line."""
     try:
-        text = path.read_text()
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ConfigError(f"{path}: {path.stat().st_size} bytes is not a material or "
+                              f"study file (they are a few kB; the limit is {MAX_FILE_BYTES})")
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text (UTF-8) file: byte {exc.start} is "
+                          f"{exc.object[exc.start:exc.start + 1]!r}") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot be read ({exc.strerror})") from None
     try:
-        return yaml.safe_load(text)
+        return strict_yaml.load(text)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f", line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(f"{path}{where}: YAML syntax error: {exc.problem or exc}") from None
+        kind = "YAML error" if isinstance(exc, yaml.constructor.ConstructorError) else (
+            "YAML syntax error")
+        raise ConfigError(f"{path}{where}: {kind}: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: YAML error: {exc}") from None
+        raise ConfigError(f"{path}: YAML error: {quote(str(exc), 200)}") from None
 
 
 def parse_set(item: str) -> tuple[str, Any]:
     """'bonds.mm.modulus_gpa=35' -> ('bonds.mm.modulus_gpa', 35); the value is
-    read as YAML, so numbers, lists and strings all work."""
+    read as YAML (`strict_yaml`: 1e9 is a number), so numbers, lists and strings
+    all work."""
     if "=" not in item:
-        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. bonds.gamma=0.4")
+        raise ConfigError(f"--set {quote(item)}: expected KEY=VALUE, e.g. bonds.gamma=0.4")
     key, _, text = item.partition("=")
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise ConfigError(f"--set {item!r}: the value is not valid YAML") from None
+        value = strict_yaml.load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or "not valid YAML"
+        raise ConfigError(f"--set {quote(item)}: the value is refused: {problem}") from None
     return key.strip(), value
+
+
+def parse_sets(items) -> dict[str, Any]:
+    """The ``--set KEY=VALUE`` options as a mapping; a key set twice is refused
+    (which one would count is not for the tool to guess)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, value = parse_set(item)
+        if key in out:
+            raise ConfigError(f"--set {quote(key)} is given twice; give each key once")
+        out[key] = value
+    return out
 
 
 def apply_overrides(data: dict, overrides: dict[str, Any], source: str) -> dict:
@@ -189,15 +217,15 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
     if schema.kind == "number":
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         if not ok or not math.isfinite(value):
-            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {quote(value)}")
     elif schema.kind == "pair":
         ok = (isinstance(value, list) and len(value) == 2
               and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                       and math.isfinite(v) for v in value))
         if not ok:
-            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+            raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {quote(value)}")
     if not schema.rule(value):
-        raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {value!r}")
+        raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {quote(value)}")
 
 
 def validate(data: Any, source: str) -> dict:

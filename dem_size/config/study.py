@@ -18,14 +18,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from .. import MODEL_VERSION
 from ..experiment.compression import Loading
-from ..specimen.generate import (GENERATOR_VERSION, SOLID_FRACTION, fuller_diameters,
-                                 uniform_diameters)
+from ..specimen.generate import GENERATOR_VERSION, SOLID_FRACTION, expected_particles
+from .limits import DEFAULT_LIMITS, Limits, check_run, check_study_size
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
                        read_yaml)
+from .strict_yaml import quote
 
 STUDY_KEYS = {
     "name": None,
@@ -39,6 +39,9 @@ STUDY_KEYS = {
 # the smallest specimen dimension, in largest-aggregate diameters
 MIN_SIZE_PER_AGGREGATE = 2
 REQUIRED = ("name", "specimen.diameter_mm", "specimen.aspect_ratio", "loading.end_friction")
+MAX_NAME_LENGTH = 100
+# seeds are stored as 64-bit integers
+MAX_SEED = 2 ** 63 - 1
 
 
 @dataclass(frozen=True)
@@ -94,15 +97,51 @@ def _number_list(value: Any, key: str, source: str, rule, words: str,
             continue
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
         if not ok or not rule(v):
-            raise ConfigError(f"{source}: '{key}' must hold {words}, got {v!r}")
+            raise ConfigError(f"{source}: '{key}' must hold {words}, got {quote(v)}")
         out.append(float(v))
     if len(set(map(str, out))) != len(out):
-        raise ConfigError(f"{source}: '{key}' lists a value twice: {items}")
+        raise ConfigError(f"{source}: '{key}' lists a value twice: {quote(items)}")
     return out
 
 
-def load_study(path: str | Path) -> Study:
-    """Read, check and expand a study file."""
+def study_name(value: Any, source: str) -> str:
+    """The study's name, stripped: a plain folder name under results/ (no '.',
+    '..', separators, NUL or leading dot, at most MAX_NAME_LENGTH characters)."""
+    name = value.strip() if isinstance(value, str) else None
+    problem = None
+    if not name:
+        problem = "is empty" if isinstance(value, str) else "is not text"
+    elif name in (".", "..") or name.startswith("."):
+        problem = "starts with '.'"
+    elif any(c in name for c in "/\\\0") or not name.isprintable():
+        problem = "holds a path separator, NUL or a control character"
+    elif len(name) > MAX_NAME_LENGTH:
+        problem = f"is longer than {MAX_NAME_LENGTH} characters"
+    if problem:
+        raise ConfigError(f"{source}: 'name' must be a plain folder name (the results go to "
+                          f"results/<name>); it {problem}: got {quote(value)}")
+    return name
+
+
+def check_specimen_size(diameter_mm: float, aspect_ratio: float, material: Material,
+                        where: tuple[str, str]) -> None:
+    """A specimen's diameter and height must be at least MIN_SIZE_PER_AGGREGATE
+    times the largest aggregate: a smaller one holds too few particles.
+    ``where`` names the diameter's and the aspect ratio's source in a message."""
+    d_max = material.grading().aggregate_diameters[1] * 1e3
+    for key, size in ((where[0], diameter_mm), (where[1], diameter_mm * aspect_ratio)):
+        if size < MIN_SIZE_PER_AGGREGATE * d_max:
+            what = ("diameter" if key == where[0]
+                    else f"height (aspect ratio {aspect_ratio:g})")
+            raise ConfigError(
+                f"{key}: a specimen {what} of {size:g} mm is less than "
+                f"{MIN_SIZE_PER_AGGREGATE} times the largest aggregate ({d_max:g} mm); "
+                "it would hold too few particles to be a specimen")
+
+
+def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
+    """Read, check and expand a study file; a study beyond ``limits`` (too many
+    runs, a run too large) is refused before its runs are built."""
     path = Path(path)
     data = read_yaml(path)
     source = str(path)
@@ -117,9 +156,7 @@ def load_study(path: str | Path) -> Study:
             node = node.get(part) if isinstance(node, dict) else None
         if node is None:
             raise ConfigError(f"{source}: missing key '{dotted}'")
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip() or "/" in name or name.startswith("."):
-        raise ConfigError(f"{source}: 'name' must be a plain folder name, got {name!r}")
+    name = study_name(data["name"], source)
     diameters = _number_list(data["specimen"]["diameter_mm"], "specimen.diameter_mm", source,
                              lambda v: v > 0, "diameters > 0 (mm)")
     ratios = _number_list(data["specimen"]["aspect_ratio"], "specimen.aspect_ratio", source,
@@ -134,30 +171,32 @@ def load_study(path: str | Path) -> Study:
     replicates = data.get("replicates", 1)
     if not isinstance(replicates, int) or isinstance(replicates, bool) or replicates < 1:
         raise ConfigError(f"{source}: 'replicates' must be a whole number >= 1, "
-                          f"got {replicates!r}")
+                          f"got {quote(replicates)}")
     first_seed = data.get("first_seed", 0)
-    if not isinstance(first_seed, int) or isinstance(first_seed, bool) or first_seed < 0:
-        raise ConfigError(f"{source}: 'first_seed' must be a whole number >= 0, "
-                          f"got {first_seed!r}")
+    if (not isinstance(first_seed, int) or isinstance(first_seed, bool) or first_seed < 0
+            or first_seed + replicates - 1 > MAX_SEED):
+        raise ConfigError(f"{source}: 'first_seed' must be a whole number >= 0 (and the "
+                          f"last seed at most 2^63 - 1), got {quote(first_seed)}")
+    check_study_size(len(diameters) * len(ratios) * len(frictions) * replicates, source,
+                     limits)
     overrides = data.get("overrides") or {}
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: 'overrides' must map material keys to values")
     material_path = data.get("material")
     if material_path is not None:
         if not isinstance(material_path, str):
-            raise ConfigError(f"{source}: 'material' must be a path, got {material_path!r}")
+            raise ConfigError(f"{source}: 'material' must be a path, got {quote(material_path)}")
         material_path = (path.parent / material_path).resolve()
     material = load_material(material_path, overrides, override_source=f"{source} overrides")
-    d_max = material.grading().aggregate_diameters[1] * 1e3
     for d in diameters:
         for a in ratios:
-            for key, size in (("specimen.diameter_mm", d), ("specimen.aspect_ratio", d * a)):
-                if size < MIN_SIZE_PER_AGGREGATE * d_max:
-                    what = "diameter" if key.endswith("mm") else f"height (aspect ratio {a:g})"
-                    raise ConfigError(
-                        f"{source}: '{key}': a specimen {what} of {size:g} mm is less than "
-                        f"{MIN_SIZE_PER_AGGREGATE} times the largest aggregate ({d_max:g} mm); "
-                        "it would hold too few particles to be a specimen")
+            check_specimen_size(d, a, material, (f"{source}: 'specimen.diameter_mm'",
+                                                 f"{source}: 'specimen.aspect_ratio'"))
+    largest = RunSpec(max(diameters), max(ratios), frictions[0], first_seed, transits[0])
+    n, steps = estimated_cost(largest, material)
+    check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
+              (f"{source}: 'specimen.diameter_mm'", f"{source}: 'loading.transits_to_peak'"),
+              limits)
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0])
                  for d, a, f, r in itertools.product(diameters, ratios, frictions,
                                                      range(replicates)))
@@ -172,23 +211,25 @@ def load_study(path: str | Path) -> Study:
 STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
 
 
-def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
-    """(particles, steps) a run will take, roughly: the particles from the solid
-    fraction and the mean particle volume of the grading, the steps from the
-    loading rate (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean
-    mortar diameter d, and dt ~ dt_safety sqrt(m / k)): steps ~ transits H / d /
-    dt_safety times STEPS_PER_TRANSIT_PER_DIAMETER."""
-    g = material.grading()
-    rng = np.random.default_rng(0)
-    d_agg = fuller_diameters(rng, *g.aggregate_diameters, g.fuller_exponent, 1e-4)
-    d_mor = uniform_diameters(rng, *g.mortar_diameters, 1e-4)
-    v_agg = float(np.mean(d_agg ** 3)) * math.pi / 6
-    v_mor = float(np.mean(d_mor ** 3)) * math.pi / 6
-    d = run.diameter_mm * 1e-3
-    solid = SOLID_FRACTION * math.pi * d ** 2 / 4 * run.aspect_ratio * d
-    n = solid * (g.aggregate_volume_fraction / v_agg + (1 - g.aggregate_volume_fraction) / v_mor)
-    d_bar = float(np.mean(d_mor))
+def estimated_steps(height: float, transits: float, material: Material) -> float:
+    """The steps a run of height ``height`` [m] takes, roughly: the loading rate
+    (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean mortar diameter d,
+    and dt ~ dt_safety sqrt(m / k)) gives steps ~ transits H / d / dt_safety
+    times STEPS_PER_TRANSIT_PER_DIAMETER."""
+    d_bar = sum(material.grading().mortar_diameters) / 2.0
     dt_safety = material.data["numerics"]["dt_safety"]
-    steps = (STEPS_PER_TRANSIT_PER_DIAMETER * run.transits_to_peak
-             * (run.aspect_ratio * d / d_bar) / dt_safety)
-    return int(round(n)), int(round(steps))
+    return STEPS_PER_TRANSIT_PER_DIAMETER * transits * (height / d_bar) / dt_safety
+
+
+def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
+    """(particles, steps) a run will take, roughly: the particles in closed form
+    from the solid fraction and the grading (`expected_particles`), the steps
+    from `estimated_steps`."""
+    d = run.diameter_mm * 1e-3
+    n = expected_particles(d, run.aspect_ratio * d, material.grading(), SOLID_FRACTION)
+    steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
+    return _whole(n), _whole(steps)
+
+
+def _whole(value: float) -> int:
+    return int(round(value)) if math.isfinite(value) else 2 ** 63 - 1

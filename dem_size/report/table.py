@@ -15,7 +15,7 @@ import pandas as pd
 import yaml
 
 from ..batch.collect import COLUMNS, collect, friction_label, result_values
-from ..store.runfile import read_attrs
+from ..store.runfile import check_run_file, read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
 MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa")
@@ -48,6 +48,7 @@ def single_run_row(path: str | Path) -> pd.DataFrame:
     """The one row of a run file given on its own (a study run or `dem-size
     simulate`): geometry and loading from its attributes, else from its config."""
     path = Path(path)
+    check_run_file(path)  # RunFileError for any other .h5
     a = read_attrs(path)
     config = yaml.safe_load(a.get("config", "") or "") or {}
     specimen, loading = config.get("specimen", {}) or {}, config.get("loading", {}) or {}

@@ -16,12 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config.material import Grading
-from ..core import BondSet, ModelParameters, Phase, Platens, Simulation
+from ..core import BondSet, InstabilityError, ModelParameters, Phase, Platens, Simulation
 from ..core.kernels import PLATEN_WALL_RADIUS, PLATEN_Z_TOP
 from ..core.params import AGGREGATE, MORTAR
 from .packing import Packing
 
 GENERATOR_VERSION = "1"
+SOLID_FRACTION = 0.64
 
 
 def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, exponent: float,
@@ -36,7 +37,12 @@ def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, expon
     total = 0.0
     while total < volume:
         u = rng.random(1024)
-        d = (lo + u * (hi - lo)) ** (1.0 / a) if d_min < d_max else np.full(1024, d_min)
+        if not d_min < d_max:
+            d = np.full(1024, d_min)
+        elif a == 0.0:  # n = 3: the number density is 1 / d, log-uniform
+            d = d_min * (d_max / d_min) ** u
+        else:
+            d = (lo + u * (hi - lo)) ** (1.0 / a)
         v = math.pi / 6.0 * d ** 3
         cum = total + np.cumsum(v)
         k = int(np.searchsorted(cum, volume))  # first index at or past the target
@@ -67,6 +73,40 @@ def uniform_diameters(rng: np.random.Generator, d_min: float, d_max: float,
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def _power_integral(p: float, lo: float, hi: float) -> float:
+    """The integral of d^p from lo to hi."""
+    if abs(p + 1.0) < 1e-12:
+        return math.log(hi / lo)
+    return (hi ** (p + 1.0) - lo ** (p + 1.0)) / (p + 1.0)
+
+
+def fuller_mean_cube(d_min: float, d_max: float, exponent: float) -> float:
+    """E[d^3] by number of `fuller_diameters`: with the number density
+    proportional to d^(n-4) on [d_min, d_max], E[d^3] = int d^(n-1) / int d^(n-4)."""
+    if not d_min < d_max:
+        return d_min ** 3
+    return (_power_integral(exponent - 1.0, d_min, d_max)
+            / _power_integral(exponent - 4.0, d_min, d_max))
+
+
+def uniform_mean_cube(d_min: float, d_max: float) -> float:
+    """E[d^3] of `uniform_diameters`: (d_min + d_max)(d_min^2 + d_max^2) / 4."""
+    return (d_min + d_max) * (d_min ** 2 + d_max ** 2) / 4.0
+
+
+def expected_particles(diameter: float, height: float, grading: Grading,
+                       solid_fraction: float = SOLID_FRACTION) -> float:
+    """The number of particles `pack_cylinder` makes for a cylinder [m], in
+    closed form: the aggregates' share of the solid volume over their mean
+    volume, plus the mortar's (before the few the relaxation may take out)."""
+    solid = solid_fraction * math.pi * diameter ** 2 / 4.0 * height
+    v_agg = math.pi / 6.0 * fuller_mean_cube(*grading.aggregate_diameters,
+                                             grading.fuller_exponent)
+    v_mor = math.pi / 6.0 * uniform_mean_cube(*grading.mortar_diameters)
+    share = grading.aggregate_volume_fraction
+    return solid * (share / v_agg + (1.0 - share) / v_mor)
+
+
 @dataclass(frozen=True)
 class PackingReport:
     """How good a packing is: solid fraction, overlaps relative to the smaller
@@ -85,16 +125,32 @@ class PackingReport:
 # The packing DEM uses its own fixed, frictionless phases, so that a packing
 # depends on nothing but the geometry, the grading and the seed.
 PACKING_PHASES = (Phase(2400.0, 10e9, 0.0), Phase(2400.0, 10e9, 0.0))
-SOLID_FRACTION = 0.64
+PACKING_DT_SAFETY = 0.5
 
 
 def pack_cylinder(diameter: float, height: float, grading: Grading, seed: int,
-                  solid_fraction: float = SOLID_FRACTION,
-                  growth_stages: int = 24, steps_per_stage: int = 300,
-                  relax_steps: int = 6000, max_removals: int = 20, threads: int | None = None
+                  solid_fraction: float = SOLID_FRACTION, **options
                   ) -> tuple[Packing, PackingReport]:
     """A dense random packing of a cylinder of the given diameter and height [m]
-    (axis z, ends at z = 0 and z = H), deterministic for a seed."""
+    (axis z, ends at z = 0 and z = H), deterministic for a seed (`_pack`, whose
+    ``options`` these are). The packing DEM has its own phases and time step: an
+    instability in it says so, never that the material's dt_safety is to blame."""
+    try:
+        return _pack(diameter, height, grading, seed, solid_fraction, **options)
+    except InstabilityError as exc:
+        reason = str(exc).split(" The time step is too large")[0]
+        raise InstabilityError(
+            f"the packing generator failed on a D {diameter * 1e3:g} mm x H {height * 1e3:g} "
+            f"mm cylinder (seed {seed}): {reason} The packing DEM has its own time step "
+            f"(dt_safety {PACKING_DT_SAFETY:g}, whatever the material's numerics.dt_safety): "
+            f"check the grading ({grading})") from None
+
+
+def _pack(diameter: float, height: float, grading: Grading, seed: int,
+          solid_fraction: float = SOLID_FRACTION,
+          growth_stages: int = 24, steps_per_stage: int = 300,
+          relax_steps: int = 6000, max_removals: int = 20, threads: int | None = None
+          ) -> tuple[Packing, PackingReport]:
     rng = np.random.default_rng(seed)
     cylinder = math.pi * diameter ** 2 / 4.0 * height
     solid = solid_fraction * cylinder
@@ -116,7 +172,7 @@ def pack_cylinder(diameter: float, height: float, grading: Grading, seed: int,
     if not (diameter > 0 and height > 0):
         raise ValueError(f"diameter and height must be > 0, got {diameter}, {height}")
     prm = ModelParameters(phases=PACKING_PHASES, contact_shear_ratio=0.0, local_damping=0.7,
-                          dt_safety=0.5)
+                          dt_safety=PACKING_DT_SAFETY)
     sim = Simulation(x, r0, phase, BondSet.empty(), prm,
                      platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
                      threads=threads)

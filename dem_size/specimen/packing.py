@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..core import kernels
 from ..core.params import PHASE_NAMES
 
 COLUMNS = ("x", "y", "z", "radius", "phase")
@@ -95,3 +96,56 @@ def write_packing_csv(packing: Packing, path: str | Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
     df.to_csv(tmp, index=False, float_format="%.9g")
     tmp.replace(path)
+
+
+# What a packing must be to be a specimen (`check_specimen`): enough particles
+# for a stress to mean something, sizes of concrete (in metres), and overlaps no
+# deeper than a packing at rest has (the generator relaxes to 0.5 % of the
+# smaller radius; 10 times that is refused).
+MIN_PARTICLES = 50
+RADIUS_BOUNDS_M = (1e-6, 0.1)
+MAX_COORDINATE_M = 10.0
+MAX_OVERLAP_RATIO = 0.05
+
+
+def check_specimen(packing: Packing, source: str) -> None:
+    """Refuse (PackingError, naming ``source``) a packing that cannot be a
+    specimen: fewer than MIN_PARTICLES particles, a radius or coordinate outside
+    plausible bounds (the usual cause: a file in millimetres), or two particles
+    overlapping by more than MAX_OVERLAP_RATIO of the smaller radius (the same
+    particle twice, for one)."""
+    n = len(packing)
+    if n < MIN_PARTICLES:
+        raise PackingError(f"{source}: {n} particles cannot be a specimen; a packing needs "
+                           f"at least {MIN_PARTICLES}")
+    units = "; coordinates and radii are in metres (is the file in millimetres?)"
+    lo, hi = RADIUS_BOUNDS_M
+    r = packing.radius
+    bad = np.flatnonzero((r < lo) | (r > hi))
+    if bad.size:
+        raise PackingError(f"{source}: radius {r[bad[0]]:g} m at data row {bad[0] + 1} is "
+                           f"outside [{lo:g}, {hi:g}] m{units}")
+    far = np.flatnonzero(np.abs(packing.x).max(axis=1) > MAX_COORDINATE_M)
+    if far.size:
+        raise PackingError(f"{source}: particle at data row {far[0] + 1} lies "
+                           f"{np.abs(packing.x[far[0]]).max():g} m from the origin, more "
+                           f"than {MAX_COORDINATE_M:g} m{units}")
+    i, j, ratio = overlaps(packing)
+    if ratio.size and ratio.max() > MAX_OVERLAP_RATIO:
+        k = int(np.argmax(ratio))
+        raise PackingError(
+            f"{source}: particles at data rows {i[k] + 1} and {j[k] + 1} overlap by "
+            f"{100 * ratio[k]:.3g} % of the smaller radius, more than the "
+            f"{100 * MAX_OVERLAP_RATIO:g} % a packing at rest can have (a particle listed "
+            "twice?)")
+
+
+def overlaps(packing: Packing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The touching pairs (i, j) of a packing and their overlap / smaller radius."""
+    x = np.ascontiguousarray(packing.x, dtype=np.float64)
+    r = np.ascontiguousarray(packing.radius, dtype=np.float64)
+    start, j = kernels.neighbour_pairs(x, r, 1.0, 0.0, np.zeros(len(r) + 1, dtype=np.int64),
+                                       np.zeros(0, dtype=np.int64))
+    i = np.repeat(np.arange(len(r), dtype=np.int64), np.diff(start))
+    delta = r[i] + r[j] - np.linalg.norm(x[j] - x[i], axis=1)
+    return i, j, np.maximum(delta, 0.0) / np.minimum(r[i], r[j])

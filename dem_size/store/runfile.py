@@ -8,17 +8,87 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from .. import MODEL_VERSION, __version__
-from ..experiment.compression import BROKEN_COLUMNS, CompressionResult
+from ..experiment.compression import BROKEN_COLUMNS, CompressionResult, Curve
 
 
 class ResultError(RuntimeError):
     """A result that must not be written (non-finite numbers)."""
+
+
+class RunFileError(ValueError):
+    """A file that is not a complete run file (see `run_file_problem`)."""
+
+
+# The format every run file has had (files from before the energy budget, the
+# post-peak slope or the particles were recorded lack only those):
+CURVE_DATASETS = ("step", "strain", "stress_mpa", "top_force_n", "bottom_force_n",
+                  "broken_bonds", "kinetic_energy_j")
+BREAK_DATASETS = ("step", "position_m", "family", "mode")
+REQUIRED_ATTRS = ("peak_stress_mpa", "peak_strain", "n_particles", "n_bonds", "steps",
+                  "wall_s", "diameter_mm", "height_mm", "config", "seed", "version",
+                  "model_version")
+# measured, or listed in the `unmeasured` attribute when the run could not measure it
+MEASURED_ATTRS = ("modulus_gpa",)
+assert set(CURVE_DATASETS) <= set(vars(Curve()))
+
+
+def run_file_problem(path: str | Path) -> str | None:
+    """What keeps ``path`` from being a complete run file -- not HDF5, a dataset
+    or attribute of the format missing, a non-finite number, curves of unequal
+    lengths -- or None for a complete one. The one test of "done" that `run`,
+    `collect` and `report` all use."""
+    try:
+        with h5py.File(path, "r") as f:
+            for name in CURVE_DATASETS:
+                if not isinstance(f.get(name), h5py.Dataset):
+                    return f"no dataset '{name}'"
+            breaks = f.get("breaks")
+            if not isinstance(breaks, h5py.Group):
+                return "no group 'breaks'"
+            for name in BREAK_DATASETS:
+                if not isinstance(breaks.get(name), h5py.Dataset):
+                    return f"no dataset 'breaks/{name}'"
+            unmeasured = str(_value(f.attrs.get("unmeasured", ""))).split(",")
+            for name in REQUIRED_ATTRS + MEASURED_ATTRS:
+                if name not in f.attrs and not (name in MEASURED_ATTRS and name in unmeasured):
+                    return f"no attribute '{name}'"
+            for name, value in f.attrs.items():
+                value = _value(value)
+                if isinstance(value, (float, int, np.number)) and not math.isfinite(value):
+                    return f"attribute '{name}' is {value}"
+            rows = {f[name].shape[0] if f[name].shape else -1 for name in CURVE_DATASETS}
+            if len(rows) != 1 or rows.pop() < 1:
+                return "the curve datasets are empty or of unequal lengths"
+            for name in CURVE_DATASETS:
+                data = f[name][()]
+                if not np.issubdtype(data.dtype, np.number) or not np.all(np.isfinite(data)):
+                    return f"dataset '{name}' is not all finite numbers"
+    except (OSError, ValueError, TypeError) as exc:
+        return f"not a readable HDF5 file ({exc})"
+    return None
+
+
+def is_complete(path: str | Path) -> bool:
+    """Whether ``path`` is a complete run file (`run_file_problem`)."""
+    return run_file_problem(path) is None
+
+
+def check_run_file(path: str | Path) -> None:
+    """Raise RunFileError, naming the file and the problem, unless complete."""
+    problem = run_file_problem(path)
+    if problem:
+        raise RunFileError(f"{path}: not a complete dem-size run file: {problem}")
+
+
+def _value(v):
+    return v.item() if hasattr(v, "item") and getattr(v, "size", 1) == 1 else v
 
 
 def write_run(path: str | Path, result: CompressionResult, config_yaml: str, seed: int) -> Path:
@@ -107,3 +177,22 @@ def summary_line(attrs: dict) -> str:
             f"modulus {mod_s}, {attrs['n_particles']} particles, {attrs['n_bonds']} bonds, "
             f"{attrs['steps']} steps in {attrs['wall_s']:.1f} s (top/bottom mismatch "
             f"{100 * attrs.get('reaction_mismatch_before_peak', math.nan):.1f} %)")
+
+
+def folder_problem(folder: str | Path) -> str | None:
+    """Why no file can be written into ``folder`` (missing, not a folder, not
+    writable -- tried with a real file, as permissions alone do not tell for
+    root or a read-only mount), or None. Called before a run starts, so that its
+    result is not lost at the end."""
+    folder = Path(folder)
+    if not folder.exists():
+        return f"the folder {folder} does not exist (create it first)"
+    if not folder.is_dir():
+        return f"{folder} is not a folder"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".dem-size-probe-", dir=folder)
+    except OSError as exc:
+        return f"the folder {folder} is not writable ({exc.strerror})"
+    os.close(fd)
+    os.unlink(probe)
+    return None

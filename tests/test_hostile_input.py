@@ -189,9 +189,11 @@ def test_an_alias_bomb_in_a_material_file_is_refused_at_once(tmp_path):
 
 
 def test_an_alias_bomb_in_a_study_name_is_refused_at_once(tmp_path):
-    path = write_study(tmp_path, text=BOMB + yaml.safe_dump(
+    # the name is a list whose last item expands to 9^9 strings
+    name = "name:\n" + "".join(f"  - {line.split(': ', 1)[1]}\n" for line in BOMB.splitlines())
+    path = write_study(tmp_path, text=name + yaml.safe_dump(
         {"material": str(MATERIAL), "specimen": {"diameter_mm": 50, "aspect_ratio": 2},
-         "loading": {"end_friction": 0.2}}) + "name: *i\n")
+         "loading": {"end_friction": 0.2}}))
     res, cpu = invoke("plan", path)
     out = refused(res, cpu, str(path), "alias")
     assert len(out) < 400

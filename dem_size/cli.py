@@ -25,6 +25,13 @@ def one_line(text: str, limit: int = 500) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def quoted(value) -> str:
+    """A value a person gave, as messages quote it (`config.strict_yaml.quote`)."""
+    from .config.strict_yaml import quote
+
+    return quote(value)
+
+
 def error_log_path() -> Path:
     """Where an unexpected failure's traceback goes: errors.log in the cache
     folder ($DEM_SIZE_CACHE, default ~/.cache/dem-size)."""
@@ -92,7 +99,7 @@ class FiniteFloat(click.ParamType):
         try:
             number = float(value)
         except (TypeError, ValueError):
-            self.fail(f"{one_line(repr(value), 80)} is not a number", param, ctx)
+            self.fail(f"{quoted(value)} is not a number", param, ctx)
         if not math.isfinite(number):
             self.fail(f"{value} is not a finite number", param, ctx)
         return number
@@ -291,7 +298,7 @@ def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait
     if threads_per_run < 1:
         fail(f"--threads-per-run must be >= 1, got {threads_per_run}")
     if scheduler and scheduler != "local-dask" and "://" not in scheduler:
-        fail(f"--scheduler must be tcp://HOST:PORT or 'local-dask', got {scheduler!r}")
+        fail(f"--scheduler must be tcp://HOST:PORT or 'local-dask', got {quoted(scheduler)}")
     if scheduler:
         try:
             import distributed  # noqa: F401
@@ -541,9 +548,9 @@ def parse_end_friction(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
+        fail(f"--end-friction must be a number >= 0 or 'fixed', got {quoted(text)}")
     if not value >= 0 or not math.isfinite(value):
-        fail(f"--end-friction must be a number >= 0 or 'fixed', got {text!r}")
+        fail(f"--end-friction must be a number >= 0 or 'fixed', got {quoted(text)}")
     return value
 
 

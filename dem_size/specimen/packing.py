@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..config.strict_yaml import quote
 from ..core import kernels
 from ..core.params import PHASE_NAMES
 
@@ -68,7 +69,7 @@ def read_packing_csv(path: str | Path) -> Packing:
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise PackingError(f"{path}: column '{col}' has a missing, non-numeric or "
-                               f"non-finite value at data row {row + 1} ({df[col].iloc[row]!r})")
+                               f"non-finite value at data row {row + 1} ({quote(df[col].iloc[row])})")
         values[col] = num
     radius = values["radius"]
     if (radius <= 0).any():
@@ -81,7 +82,7 @@ def read_packing_csv(path: str | Path) -> Packing:
         phase[(names == name).to_numpy()] = code
     if (phase < 0).any():
         row = int(np.flatnonzero(phase < 0)[0])
-        raise PackingError(f"{path}: column 'phase' has unknown phase {df['phase'].iloc[row]!r} "
+        raise PackingError(f"{path}: column 'phase' has unknown phase {quote(df['phase'].iloc[row])} "
                            f"at data row {row + 1}; use one of {', '.join(PHASE_NAMES)}")
     x = np.ascontiguousarray(np.column_stack([values["x"], values["y"], values["z"]]))
     return Packing(x, radius, phase)

@@ -32,8 +32,8 @@ from dem_size.config.limits import DEFAULT_LIMITS
 from dem_size.config.strict_yaml import quote
 from dem_size.config.study import load_study
 from dem_size.experiment.compression import BROKEN_COLUMNS, CompressionResult, Curve
-from dem_size.specimen.generate import (expected_particles, fuller_mean_cube,
-                                        uniform_mean_cube)
+from dem_size.specimen.generate import (expected_particles, fuller_diameters,
+                                        fuller_mean_cube, uniform_mean_cube)
 from dem_size.specimen.packing import PackingError, check_specimen, read_packing_csv
 from dem_size.store.runfile import is_complete, run_file_problem, write_run
 
@@ -226,6 +226,14 @@ def test_the_particle_count_is_closed_form_and_matches_numbers_by_hand():
     solid = 0.64 * math.pi / 4 * 0.05 ** 2 * 0.1
     by_hand = solid * (0.35 / (math.pi / 6 * 4e-3 ** 3) + 0.65 / (math.pi / 6 * 2e-3 ** 3))
     assert expected_particles(0.05, 0.1, mat.grading()) == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_a_fuller_exponent_of_3_is_sampled_not_divided_by_zero():
+    # n = 3 is schema-valid; the inverse-transform sampler divided by n - 3
+    rng = np.random.default_rng(0)
+    d = fuller_diameters(rng, 4e-3, 10e-3, 3.0, 2e-3)
+    assert np.mean(d ** 3) == pytest.approx(fuller_mean_cube(4e-3, 10e-3, 3.0), rel=0.03)
+    assert d.min() >= 4e-3 and d.max() <= 10e-3
 
 
 def test_plan_on_a_very_fine_grading_is_refused_with_the_estimate(tmp_path):

@@ -53,9 +53,10 @@ contacts:
 numerics:
   local_damping: 0.4                      # alpha_d of the local non-viscous damping, in [0, 1)
   # dt = dt_safety * dt_crit (dt_crit is computed). Measured stable up to 2.0 on
-  # the specimens a study can hold (D and H at least twice the largest aggregate:
-  # D 20 and 30 mm, H/D 1 to 2.5, seeds 0 to 4, README "Bad input"); 2.5 is not
-  # (BENCHMARKS.md). A 15 mm cylinder of this grading is no specimen: seed 2 is
-  # unstable at 2, 1 and 0.5 alike, so `simulate` refuses it as studies do.
+  # the smallest specimens a study can hold (D and H at least twice the largest
+  # aggregate: D 20 mm, H/D 1-2.5, seeds 0-4; D 30 mm, H/D 1 and 2), 2.5 is not
+  # (BENCHMARKS.md); benchmarks/dt_safety_small_specimens.txt. A 15 mm cylinder
+  # of this grading is no specimen (seed 2 is unstable at 2, 1 and 0.5 alike):
+  # `simulate` refuses it, as studies do.
   dt_safety: 1.0
   verlet_skin_ratio: 0.3                  # Verlet skin / smallest radius

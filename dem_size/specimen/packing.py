@@ -69,7 +69,8 @@ def read_packing_csv(path: str | Path) -> Packing:
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise PackingError(f"{path}: column '{col}' has a missing, non-numeric or "
-                               f"non-finite value at data row {row + 1} ({quote(df[col].iloc[row])})")
+                               f"non-finite value at data row {row + 1} "
+                               f"({quote(df[col].iloc[row])})")
         values[col] = num
     radius = values["radius"]
     if (radius <= 0).any():
@@ -82,8 +83,9 @@ def read_packing_csv(path: str | Path) -> Packing:
         phase[(names == name).to_numpy()] = code
     if (phase < 0).any():
         row = int(np.flatnonzero(phase < 0)[0])
-        raise PackingError(f"{path}: column 'phase' has unknown phase {quote(df['phase'].iloc[row])} "
-                           f"at data row {row + 1}; use one of {', '.join(PHASE_NAMES)}")
+        raise PackingError(f"{path}: column 'phase' has unknown phase "
+                           f"{quote(df['phase'].iloc[row])} at data row {row + 1}; use one of "
+                           f"{', '.join(PHASE_NAMES)}")
     x = np.ascontiguousarray(np.column_stack([values["x"], values["y"], values["z"]]))
     return Packing(x, radius, phase)
 

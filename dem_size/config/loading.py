@@ -26,7 +26,9 @@ def parse_end_friction(value, default: float | None = None) -> float:
     if not (number >= 0 and (math.isfinite(number) or text == FIXED)):
         if default is not None:
             return default
-        raise ValueError(f"must be a number >= 0 or '{FIXED}', got {value!r}")
+        from .strict_yaml import quote
+
+        raise ValueError(f"must be a number >= 0 or '{FIXED}', got {quote(value)}")
     return number
 
 

@@ -31,7 +31,8 @@ from dem_size.config import ConfigError, load_material, parse_set, parse_sets
 from dem_size.config.limits import DEFAULT_LIMITS
 from dem_size.config.strict_yaml import quote
 from dem_size.config.study import load_study
-from dem_size.experiment.compression import BROKEN_COLUMNS, CompressionResult, Curve
+from dem_size.experiment.observers import BROKEN_COLUMNS, Curve
+from dem_size.experiment.protocol import TestResult
 from dem_size.specimen.generate import (expected_particles, fuller_diameters,
                                         fuller_mean_cube, uniform_mean_cube)
 from dem_size.specimen.packing import PackingError, check_specimen, read_packing_csv
@@ -142,7 +143,7 @@ def synthetic_run(path: Path) -> Path:
     attrs = {"peak_stress_mpa": 40.0, "peak_strain": 2e-3, "modulus_gpa": 20.0,
              "post_peak_slope_gpa": -15.0, "n_particles": 100, "n_bonds": 300, "steps": 400,
              "wall_s": 1.0, "diameter_mm": 20.0, "height_mm": 20.0}
-    write_run(path, CompressionResult(curve, breaks, attrs), "specimen: {diameter_mm: 20}\n", 0)
+    write_run(path, TestResult(curve, breaks, attrs), "specimen: {diameter_mm: 20}\n", 0)
     return path
 
 

@@ -50,6 +50,7 @@ def test_brittle_bond_breaks_when_sigma_reaches_sigma_t():
     pull(sim, 0.999 * u_t)
     assert sim.bond_state[0] == kernels.BOND_INTACT
     kn = bond_stiffness(prm, R, L0)[0]
+    assert -sim.force[1, 0] == pytest.approx(kn * 0.999 * u_t, rel=1e-9)  # F_n = k_n u_n
     sigma = -sim.force[1, 0] / (math.pi * R ** 2)
     assert sigma == pytest.approx(0.999 * fam.tensile_strength, rel=1e-9)
     pull(sim, 1.001 * u_t)
@@ -63,7 +64,6 @@ def test_brittle_bond_breaks_when_sigma_reaches_sigma_t():
     assert len(log.step) == 1 and log.mode[0] == kernels.BOND_BROKEN_TENSION
     assert log.family[0] == 0
     assert log.position[0] == pytest.approx([R + 0.5 * 1.001 * u_t, 0, 0], abs=1e-12)
-    assert kn > 0
 
 
 def test_moment_raises_the_tensile_stress():

@@ -102,6 +102,77 @@ def test_compaction_keeps_the_energy_and_the_forces():
     assert np.abs(kept.force).sum() > 0.0
 
 
+def test_compacted_block_has_the_hand_derived_energy_and_forces():
+    """Beside the test above (which compares the code with itself): a touching
+    lattice with aggregates, compressed affinely by eps along z, with every third
+    bond broken by hand and then dropped from the bond loop. Its elastic energy
+    and forces are summed here: the intact bonds (k_n = E_b pi Rb^2 / L0,
+    k_s = alpha k_n, u_n = |d| - L0, u_s = du - (du.n) n, du = d - d0) and every
+    overlapping pair not held by an intact bond, broken bonds and unbonded
+    aggregate pairs alike, as a contact k_n = pi Rb^2 / (r_i / E_i + r_j / E_j)
+    pushing by k_n delta (no tangential spring yet: nothing has slid)."""
+    from dem_size.core import Simulation, create_bonds
+    from helpers import lattice
+    prm = params()
+    x, radius, phase = lattice((4, 4, 6), jitter=0.0, seed=2, aggregate_fraction=0.3,
+                               spacing=2.0)
+    bonds = create_bonds(x, radius, phase, prm.gamma)
+    sim = Simulation(x, radius, phase, bonds, prm, threads=2, chunk_particles=30)
+    eps = 2e-4
+    y = x.copy()
+    y[:, 2] -= eps * (x[:, 2] - x[:, 2].mean())
+    broken = np.zeros(len(bonds), dtype=bool)
+    broken[::3] = True
+    sim.bond_state[broken] = kernels.BOND_BROKEN_TENSION
+    sim.bond_geom[broken, :3] = 0.0  # (what the kernel does when a bond breaks)
+    sim.compact_fraction = 0.0
+    sim.x[:] = y
+    sim.rebuild()
+    assert sim.n_compactions == 1 and sim._live.shape[0] == len(bonds) - broken.sum()
+    sim.v[:] = 0.0
+    sim.w[:] = 0.0
+    sim.evaluate_forces()
+    # by hand: intact bonds
+    e_phase = np.array([p.contact_modulus for p in prm.phases])
+    i, j = bonds.i[~broken], bonds.j[~broken]
+    d0, d = x[j] - x[i], y[j] - y[i]
+    l0, dist = np.linalg.norm(d0, axis=1), np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    rb = np.minimum(radius[i], radius[j])
+    fams = [prm.families[f] for f in bonds.family[~broken]]
+    kn = np.array([f.modulus for f in fams]) * math.pi * rb ** 2 / l0
+    ks = np.array([f.shear_ratio for f in fams]) * kn
+    du = d - d0
+    us = du - np.sum(du * n, axis=1)[:, None] * n
+    energy = 0.5 * np.sum(kn * (dist - l0) ** 2 + ks * np.sum(us * us, axis=1))
+    force = np.zeros_like(x)
+    f_j = -(kn * (dist - l0))[:, None] * n - ks[:, None] * us
+    np.add.at(force, j, f_j)
+    np.add.at(force, i, -f_j)
+    # by hand: contacts, every overlapping pair without an intact bond
+    held = set(zip(i.tolist(), j.tolist()))
+    n_contacts = 0
+    for a in range(len(y)):
+        for b in range(a + 1, len(y)):
+            gap = np.linalg.norm(y[b] - y[a])
+            delta = radius[a] + radius[b] - gap
+            if delta <= 0 or (a, b) in held:
+                continue
+            k = math.pi * min(radius[a], radius[b]) ** 2 / (
+                radius[a] / e_phase[phase[a]] + radius[b] / e_phase[phase[b]])
+            energy += 0.5 * k * delta ** 2
+            push = k * delta * (y[b] - y[a]) / gap
+            force[b] += push
+            force[a] -= push
+            n_contacts += 1
+    n_from_bonds = int(np.count_nonzero(broken & (np.linalg.norm(
+        y[bonds.j] - y[bonds.i], axis=1) < radius[bonds.i] + radius[bonds.j])))
+    assert n_from_bonds > 5 and n_contacts > n_from_bonds  # unbonded aggregate pairs too
+    assert sim.elastic_energy() == pytest.approx(energy, rel=1e-9)
+    scale = np.abs(force).max()
+    np.testing.assert_allclose(sim.force, force, rtol=0, atol=1e-9 * scale)
+
+
 def test_a_run_with_compaction_records_every_break_once():
     sim = breaking_block(0.01)
     sim.run(4000)

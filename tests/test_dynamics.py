@@ -85,17 +85,44 @@ def test_compression_wave_travels_at_l0_sqrt_kn_over_m():
 
 
 # 10. critical time step ------------------------------------------------------------
-def test_critical_time_step_by_hand_for_a_pair():
+def test_time_step_of_a_bonded_pair_is_derived_from_its_axial_mode():
+    """Critical time step dt_crit = min_i sqrt(m_i / K_i), K_i the sum of the
+    normal stiffnesses on i, derived rather than restated: two equal free
+    spheres joined by one bond (no rotational springs, alpha 0.3 so that no
+    rotation is stiffer) have K_i = k_n = E_b pi r^2 / (2 r) each, and their
+    axial mode has omega^2 = 2 k_n / m. At the default dt_safety 1,
+    omega dt = sqrt(2), where the leapfrog step matrix has trace
+    2 - (omega dt)^2 = 0 and determinant 1, so M^2 = -I: the opening and its
+    rate change sign every 2 steps exactly. A time step 1 % off, or a wrong
+    k_n or mass, breaks that by percents."""
     from helpers import bonded_pair
-    prm = params()
+    from dem_size.core import ModelParameters
+    prm = params(dt_safety=ModelParameters().dt_safety, rotational_stiffness_factor=0.0,
+                 families=(family(shear_ratio=0.3), family()))
+    assert prm.dt_safety == 1.0
+    r = 1e-3
     sim = bonded_pair(prm=prm)
-    kn, ks, kb, kt = bond_stiffness(prm, 1e-3, 2e-3)
-    m = sim.mass[0]
-    inertia = 0.4 * m * 1e-6
-    dt_t = math.sqrt(m / kn)
-    dt_r = math.sqrt(inertia / (max(kb, kt) + ks * 1e-6))
-    assert sim.dt_crit == pytest.approx(min(dt_t, dt_r), rel=1e-12)
-    assert sim.dt == pytest.approx(prm.dt_safety * sim.dt_crit, rel=1e-15)
+    m = 4.0 / 3.0 * math.pi * r ** 3 * helpers.RHO
+    kn = prm.families[0].modulus * math.pi * r ** 2 / (2 * r)
+    assert sim.dt == pytest.approx(math.sqrt(m / kn), rel=1e-12)
+    v = np.zeros((2, 3))
+    v[:, 0] = [-0.01, 0.01]  # the axial mode only (u = 0 at the start)
+    sim.set_velocity(v)
+    # at omega dt = sqrt(2) the energy leapfrog conserves is m v^2 / 2 + k u^2
+    # (1 - (omega dt)^2 / 4) / 2, so the energy at the synchronous times swings by
+    # a factor 2 and would trip the stability check, which is not under test here
+    sim.energy_tolerance = math.inf
+    sim.run(1)  # off the node of the opening
+    openings, rates = [], []
+    for _ in range(4):
+        sim.run(2)
+        openings.append(sim.x[1, 0] - sim.x[0, 0] - 2 * r)
+        rates.append(sim.v[1, 0] - sim.v[0, 0])
+    scale = abs(openings[0])
+    assert scale > 0
+    for k in range(1, 4):
+        assert openings[k] == pytest.approx(-openings[k - 1], abs=1e-9 * scale)
+        assert rates[k] == pytest.approx(-rates[k - 1], rel=1e-8)
 
 
 def compressed_block(dt_safety, threads=1, steps=3000, strain_rate=50.0):
@@ -110,6 +137,16 @@ def test_half_the_critical_step_is_stable():
     sim = compressed_block(0.5)
     assert np.isfinite(sim.x).all()
     assert sim.platen_reactions[0] > 0
+
+
+def test_the_default_time_step_is_stable_and_closes_the_energy_budget():
+    """dt_safety 1 (the default) on a compressed block with aggregates, contacts
+    and platens: the run is stable and its energy budget closes."""
+    from dem_size.core import ModelParameters
+    sim = compressed_block(ModelParameters().dt_safety)
+    assert sim.params.dt_safety == 1.0 and sim.dt == sim.dt_crit
+    assert np.isfinite(sim.x).all() and sim.platen_reactions[0] > 0
+    assert sim.energy_budget()["balance_error"] < 0.02
 
 
 def test_three_times_the_critical_step_is_reported_unstable():
@@ -142,6 +179,55 @@ def test_one_and_two_threads_give_identical_results():
                  "pair_us", "platen"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
     np.testing.assert_array_equal(one.break_log().step, two.break_log().step)
+
+
+def test_chunked_forces_on_one_and_two_threads_match_a_hand_sum():
+    """Beside the determinism tests (which compare the code with itself): the
+    force and torque sums over several overlapping chunks, on 1 and 2 threads,
+    equal a sum over the bonds done here for an affine stretch of a block with
+    aggregates (both bond families, oblique face-diagonal bonds):
+    d = d0 + eps d0_z z, u_n = |d| - L0, u_s = du - (du.n) n with du = d - d0,
+    F_j = -(k_n u_n n + k_s u_s), k_n = E_b pi Rb^2 / L0, torques d_c x F."""
+    from helpers import lattice
+    from dem_size.core import BondSet
+    prm = params()
+    x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
+    bonds = create_bonds(x, radius, phase, prm.gamma)
+    eps = 5e-5
+    stretched = x.copy()
+    stretched[:, 2] += eps * (x[:, 2] - x[:, 2].mean())
+    # by hand
+    i, j = bonds.i, bonds.j
+    d0 = x[j] - x[i]
+    d = stretched[j] - stretched[i]
+    l0 = np.linalg.norm(d0, axis=1)
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    rb = np.minimum(radius[i], radius[j])
+    fam = [prm.families[f] for f in bonds.family]
+    kn = np.array([f.modulus for f in fam]) * math.pi * rb ** 2 / l0
+    ks = np.array([f.shear_ratio for f in fam]) * kn
+    du = d - d0
+    us = du - np.sum(du * n, axis=1)[:, None] * n
+    f_j = -(kn * (dist - l0))[:, None] * n - ks[:, None] * us
+    rho_i = radius[i] / (radius[i] + radius[j])
+    force = np.zeros_like(x)
+    torque = np.zeros_like(x)
+    np.add.at(force, j, f_j)
+    np.add.at(force, i, -f_j)
+    np.add.at(torque, i, np.cross(rho_i[:, None] * d, -f_j))
+    np.add.at(torque, j, np.cross(-(1 - rho_i)[:, None] * d, f_j))
+    scale = np.abs(f_j).max()
+    assert len(set(bonds.family.tolist())) == 2 and scale > 0
+    for threads in (1, 2):
+        sim = Simulation(x, radius, phase, BondSet.from_pairs(x, radius, phase, i, j), prm,
+                         threads=threads, chunk_particles=50)
+        assert sim.chunk_first.shape[0] > 4 and np.any(sim.chunk_end > sim.chunk_first[1:])
+        sim.x[:] = stretched
+        sim.evaluate_forces()
+        assert np.all(sim.bond_state == 0) and sim.pair_j.shape[0] >= 0
+        np.testing.assert_allclose(sim.force, force, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(sim.torque, torque, rtol=0, atol=1e-9 * scale * 1e-3)
 
 
 def test_same_inputs_same_numbers():

@@ -82,13 +82,35 @@ def test_simulate_writes_a_complete_run_file(small_run, tmp_path):
     for key in ("strain", "stress_mpa", "top_force_n", "bottom_force_n", "broken_bonds",
                 "kinetic_energy_j"):
         assert run[key].shape[0] == run["strain"].shape[0] > 10
-    # the summary is what the curve says
-    k = int(np.argmax(run["stress_mpa"]))
-    assert a["peak_stress_mpa"] == run["stress_mpa"][k] > 1.0
-    assert a["peak_strain"] == run["strain"][k]
+    # the summary is what the curve says, computed here from its definitions
+    # (MODEL.md sections 5 and 7), not by the functions that made it
+    strain, stress = run["strain"], run["stress_mpa"]
+    area = math.pi * (a["diameter_mm"] * 1e-3) ** 2 / 4
+    np.testing.assert_allclose(stress, 0.5 * (run["top_force_n"] + run["bottom_force_n"])
+                               / area / 1e6, rtol=1e-12)
+    k = int(np.argmax(stress))
+    assert a["peak_stress_mpa"] == stress[k] > 1.0
+    assert a["peak_strain"] == strain[k]
     # a peak and a softening branch down to the stop fraction
-    assert run["stress_mpa"][-1] < 0.5 * a["peak_stress_mpa"]
-    assert a["post_peak_slope_gpa"] == post_peak_slope(run["strain"], run["stress_mpa"]) / 1e3 < 0
+    assert stress[-1] < 0.5 * a["peak_stress_mpa"]
+    # post-peak slope: the secant from the peak to the first sample at or below
+    # half of it, the crossing interpolated linearly between the two samples
+    j = k + next(m for m in range(stress.shape[0] - k) if stress[k + m] <= 0.5 * stress[k])
+    half = 0.5 * stress[k]
+    e_half = strain[j - 1] + (strain[j] - strain[j - 1]) * (stress[j - 1] - half) / (
+        stress[j - 1] - stress[j])
+    slope_gpa = (half - stress[k]) / (e_half - strain[k]) / 1e3
+    assert a["post_peak_slope_gpa"] == pytest.approx(slope_gpa, rel=1e-9) and slope_gpa < 0
+    # chord modulus (ASTM C469): from strain 50e-6 to 40 % of the peak, on the rise
+    e1 = 50e-6
+    m1 = int(np.flatnonzero(strain[:k + 1] >= e1)[0])
+    s1 = stress[m1 - 1] + (stress[m1] - stress[m1 - 1]) * (e1 - strain[m1 - 1]) / (
+        strain[m1] - strain[m1 - 1])
+    s2 = 0.4 * stress[k]
+    m2 = int(np.flatnonzero(stress[:k + 1] >= s2)[0])
+    e2 = strain[m2 - 1] + (strain[m2] - strain[m2 - 1]) * (s2 - stress[m2 - 1]) / (
+        stress[m2] - stress[m2 - 1])
+    assert a["modulus_gpa"] == pytest.approx((s2 - s1) / (e2 - e1) / 1e3, rel=1e-9)
     assert run["broken_bonds"][-1].sum() == run["breaks"]["step"].shape[0] > 0
     assert yaml.safe_load(a["config"])["loading"]["end_friction"] == 0.2
     assert not list(tmp_path.glob(".*tmp*"))

@@ -33,7 +33,7 @@ def weak_params(**kw):
 def test_stress_script_runs_every_extreme_case_to_an_end():
     # a separate process with a deadline: no case may hang
     proc = subprocess.run([sys.executable, str(SCRIPT), "--lattice", "--json", "--timeout", "60",
-                           "--sweep", "0.5,2,3"], capture_output=True, text=True, timeout=180)
+                           "--sweep", "1,2,3"], capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     rows = out["cases"] + out["sweep"]
@@ -53,9 +53,15 @@ def test_stress_script_runs_every_extreme_case_to_an_end():
     assert by_name["unbreakable_bonds"]["broken_bonds"] == 0
     # the stiff aggregates' first platen contact must not pass for the peak
     assert by_name["stiff_aggregate_x1000"]["broken_bonds"] > 0
+    # The time step's margin, bounded from both sides. The default dt_safety 1
+    # must run. Leapfrog is unstable once omega_max dt > 2, and dt_crit is within
+    # a small factor of 1 / omega_max (it is exactly that for a sphere on one
+    # spring, tests/test_laws_contacts_motion.py), so dt_safety 3 must fail; a
+    # dt_crit grown too conservative (3 stable) or too bold (1 unstable) fails here.
     sweep = {r["dt_safety"]: r["outcome"] for r in out["sweep"]}
-    assert sweep[0.5] == "finished" and sweep[3.0] == "unstable"
-    assert out["largest_stable_dt_safety"] == 2.0 and out["dt_crit_s"] > 0
+    assert sweep[1.0] == "finished" and sweep[3.0] == "unstable"
+    assert 1.0 <= out["largest_stable_dt_safety"] < 3.0
+    assert out["dt_crit_s"] > 0
 
 
 def test_three_times_the_critical_step_stops_a_compression_test():

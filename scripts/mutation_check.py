@@ -240,7 +240,6 @@ def main() -> int:
     ap.add_argument("--list", action="store_true", help="list the mutations and exit")
     ap.add_argument("--out", default="", help="also write the report to this file")
     args = ap.parse_args()
-    names = [n for n in MUTATIONS if n.name]
     assert len({m.name for m in MUTATIONS}) == len(MUTATIONS), "mutation names must be unique"
     if args.list:
         for m in MUTATIONS:

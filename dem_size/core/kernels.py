@@ -32,7 +32,8 @@ BOND_BROKEN_SHEAR = 2
 BOND_JUST_BROKEN_TENSION = -1
 BOND_JUST_BROKEN_SHEAR = -2
 
-# Columns of the per-family bond parameter table ``family`` (n_families, 9).
+# Columns of the per-family bond parameter table ``family_params`` (n_families, 9);
+# ``bond_family`` (B,) int8 is each bond's row in it.
 FAM_MODULUS = 0  # E_b [Pa]
 FAM_SHEAR_RATIO = 1  # alpha = k_s / k_n [-]
 FAM_TENSILE_STRENGTH = 2  # sigma_t [Pa]
@@ -122,7 +123,7 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor, tin, tout):
+def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor, tin, tout):
     """The bond law (total formulation) for the bonds start..start+n-1.
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
@@ -144,16 +145,16 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
     Bonds of state != 0 are evaluated too; the caller ignores their result.
     """
     # two families: their parameters are picked per bond with a select
-    a0 = family[0, FAM_SHEAR_RATIO]
-    a1 = family[1, FAM_SHEAR_RATIO]
-    m0 = family[0, FAM_MOMENT_FACTOR] * rotational_factor
-    m1 = family[1, FAM_MOMENT_FACTOR] * rotational_factor
-    s0 = 1.0 + family[0, FAM_SOFTENING_RATIO]
-    s1 = 1.0 + family[1, FAM_SOFTENING_RATIO]
-    c0 = family[0, FAM_COHESION_STRAIN]
-    c1 = family[1, FAM_COHESION_STRAIN]
-    p0 = family[0, FAM_TAN_FRICTION]
-    p1 = family[1, FAM_TAN_FRICTION]
+    a0 = family_params[0, FAM_SHEAR_RATIO]
+    a1 = family_params[1, FAM_SHEAR_RATIO]
+    m0 = family_params[0, FAM_MOMENT_FACTOR] * rotational_factor
+    m1 = family_params[1, FAM_MOMENT_FACTOR] * rotational_factor
+    s0 = 1.0 + family_params[0, FAM_SOFTENING_RATIO]
+    s1 = 1.0 + family_params[1, FAM_SOFTENING_RATIO]
+    c0 = family_params[0, FAM_COHESION_STRAIN]
+    c1 = family_params[1, FAM_COHESION_STRAIN]
+    p0 = family_params[0, FAM_TAN_FRICTION]
+    p1 = family_params[1, FAM_TAN_FRICTION]
     for k in range(n):
         b = start + k
         first = bond_family[b] == 0
@@ -210,8 +211,7 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
         kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
         u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
         uf = (s0 if first else s1) * u0
-        softened = u0 * (uf - kappa) / (kappa * (uf - u0))
-        g = 1.0 if kappa <= u0 else softened
+        g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
         tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
         tau_c = max((c0 if first else c1) * l0 - g * un * (p0 if first else p1), 0.0)
@@ -243,97 +243,114 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
         tout[(OUT_TJ + 2) * BLOCK + k] = (ajx * fjy - ajy * fjx) - mz
 
 
-@njit(cache=True, error_model="numpy")
-def _bond_damage(kappa, u0, uf):
-    """Damage D of the linear softening law at the largest opening kappa."""
-    if kappa <= u0:
-        return 0.0
-    return 1.0 - u0 * (uf - kappa) / (kappa * (uf - u0))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _integrity(kappa, u0, uf):
+    """g = 1 - D of the linear softening law at the largest opening kappa:
+    1 up to the onset opening u0, then u0 (uf - kappa) / (kappa (uf - u0)),
+    which is 0 at the full opening uf (the secant stiffness of the triangle).
+    Written as a select, without a branch, so that the bond law vectorises."""
+    softened = u0 * (uf - kappa) / (kappa * (uf - u0))
+    return 1.0 if kappa <= u0 else softened
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _damage(kappa, u0, uf):
+    """Damage D = 1 - g of the linear softening law at the largest opening kappa
+    (`_integrity`): 0 up to u0, 1 at uf."""
+    return 1.0 - _integrity(kappa, u0, uf)
 
 
 @njit(cache=True, error_model="numpy")
-def bond_elastic_energy(x, theta, radius, bond_i, bond_j, bond_geom, bond_family,
-                        bond_kappa, bond_state, family, rotational_factor):
+def bond_damage(bond_kappa, bond_geom, bond_family, bond_state, family_params):
+    """(B,) damage of every bond in [0, 1] (for the output, not the law): a broken
+    bond counts 1, an intact one its softening damage `_damage` (0 for a bond
+    that has not passed its onset opening, or whose family is brittle)."""
+    out = np.zeros(bond_kappa.shape[0])
+    for b in range(bond_kappa.shape[0]):
+        if bond_state[b] != BOND_INTACT:
+            out[b] = 1.0
+            continue
+        kappa = bond_kappa[b]
+        u0 = bond_geom[b, GEOM_U0]
+        uf = (1.0 + family_params[bond_family[b], FAM_SOFTENING_RATIO]) * u0
+        if kappa > u0 and uf > u0:
+            out[b] = min(max(_damage(kappa, u0, uf), 0.0), 1.0)
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bond_deformation(dx, dy, dz, d0x, d0y, d0z, rho_i, l0, tix, tiy, tiz, tjx, tjy, tjz):
+    """The scalar deformation measures of a bond (for its energy; the vectorised
+    bond law `_bond_law_block` keeps its own component form): u_n = |d| - L0,
+    |u_s|^2 and |th_b|^2 (clamped at 0 against rounding) and the twist th_t,
+    with du = (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d) and
+    th = theta_j - theta_i."""
+    rho_j = 1.0 - rho_i
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    un = dist - l0
+    dux = (dx - d0x) - rho_j * (tjy * dz - tjz * dy) - rho_i * (tiy * dz - tiz * dy)
+    duy = (dy - d0y) - rho_j * (tjz * dx - tjx * dz) - rho_i * (tiz * dx - tix * dz)
+    duz = (dz - d0z) - rho_j * (tjx * dy - tjy * dx) - rho_i * (tix * dy - tiy * dx)
+    rx = tjx - tix
+    ry = tjy - tiy
+    rz = tjz - tiz
+    dun = (dux * dx + duy * dy + duz * dz) / dist
+    us2 = dux * dux + duy * duy + duz * duz - dun * dun
+    rn = (rx * dx + ry * dy + rz * dz) / dist
+    tb2 = rx * rx + ry * ry + rz * rz - rn * rn
+    return un, max(us2, 0.0), rn, max(tb2, 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def bond_elastic_energy(x, theta, bond_i, bond_j, bond_geom, bond_family, bond_kappa,
+                        bond_state, family_params, rotational_factor):
     """Elastic energy stored in the intact bonds [J] (serial, for diagnostics):
-    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2, with the
-    kinematics of `_bond_law_block`."""
+    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2
+    (`_bond_deformation`)."""
     energy = 0.0
-    d = np.empty(3)
-    du = np.empty(3)
-    r = np.empty(3)
     for b in range(bond_i.shape[0]):
         if bond_state[b] != BOND_INTACT:
             continue
         i = bond_i[b]
         j = bond_j[b]
-        rho_i = bond_geom[b, GEOM_RHO]
-        rho_j = 1.0 - rho_i
-        for c in range(3):
-            d[c] = x[j, c] - x[i, c]
-        dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        un = dist - bond_geom[b, GEOM_L0]
-        for c in range(3):
-            r[c] = theta[j, c] - theta[i, c]
-        # du = (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
-        for c in range(3):
-            c1 = (c + 1) % 3
-            c2 = (c + 2) % 3
-            cross_j = theta[j, c1] * d[c2] - theta[j, c2] * d[c1]
-            cross_i = theta[i, c1] * d[c2] - theta[i, c2] * d[c1]
-            du[c] = (d[c] - bond_geom[b, GEOM_D0 + c]) - rho_j * cross_j - rho_i * cross_i
-        dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
-        us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
-        rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
-        tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
+        un, us2, rn, tb2 = _bond_deformation(
+            x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2],
+            bond_geom[b, GEOM_D0], bond_geom[b, GEOM_D0 + 1], bond_geom[b, GEOM_D0 + 2],
+            bond_geom[b, GEOM_RHO], bond_geom[b, GEOM_L0],
+            theta[i, 0], theta[i, 1], theta[i, 2], theta[j, 0], theta[j, 1], theta[j, 2])
         f = bond_family[b]
-        alpha = family[f, FAM_SHEAR_RATIO]
+        alpha = family_params[f, FAM_SHEAR_RATIO]
         rb = bond_geom[b, GEOM_RB]
         kn = bond_geom[b, GEOM_KN]
         kb = rotational_factor * kn * rb * rb * 0.25
         kt = rotational_factor * alpha * kn * rb * rb * 0.5
         u0 = bond_geom[b, GEOM_U0]
-        uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
-        g = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
-        energy += 0.5 * g * (kn * un * un + alpha * kn * max(us2, 0.0)
-                             + kb * max(tb2, 0.0) + kt * rn * rn)
+        uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
+        g = 1.0 - _damage(bond_kappa[b], u0, uf)
+        energy += 0.5 * g * (kn * un * un + alpha * kn * us2 + kb * tb2 + kt * rn * rn)
     return energy
 
 
 @njit(cache=True, error_model="numpy")
 def _block_bond_energy(k, tin, alpha, rotational_factor):
     """Undamaged elastic energy (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 +
-    k_t th_t^2) / 2 of bond k of a gathered block, with the kinematics of
-    `_bond_law_block`. Serial and scalar: it runs only for the few bonds that
-    soften or break in a step (energy bookkeeping)."""
-    d = np.empty(3)
-    du = np.empty(3)
-    r = np.empty(3)
-    rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
-    rho_j = 1.0 - rho_i
-    for c in range(3):
-        d[c] = tin[(IN_DX + c) * BLOCK + k]
-    dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    for c in range(3):
-        c1 = (c + 1) % 3
-        c2 = (c + 2) % 3
-        thi1 = tin[(IN_THI + c1) * BLOCK + k]
-        thi2 = tin[(IN_THI + c2) * BLOCK + k]
-        thj1 = tin[(IN_THJ + c1) * BLOCK + k]
-        thj2 = tin[(IN_THJ + c2) * BLOCK + k]
-        r[c] = tin[(IN_THJ + c) * BLOCK + k] - tin[(IN_THI + c) * BLOCK + k]
-        # (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
-        du[c] = ((d[c] - tin[(IN_GEOM + GEOM_D0 + c) * BLOCK + k])
-                 - rho_j * (thj1 * d[c2] - thj2 * d[c1]) - rho_i * (thi1 * d[c2] - thi2 * d[c1]))
-    un = dist - tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
-    dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
-    us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
-    rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
-    tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
+    k_t th_t^2) / 2 of bond k of a gathered block (`_bond_deformation`). Serial
+    and scalar: it runs only for the few bonds that soften or break in a step
+    (energy bookkeeping)."""
+    un, us2, rn, tb2 = _bond_deformation(
+        tin[(IN_DX + 0) * BLOCK + k], tin[(IN_DX + 1) * BLOCK + k], tin[(IN_DX + 2) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_D0) * BLOCK + k], tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k], tin[(IN_GEOM + GEOM_RHO) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_L0) * BLOCK + k],
+        tin[(IN_THI + 0) * BLOCK + k], tin[(IN_THI + 1) * BLOCK + k],
+        tin[(IN_THI + 2) * BLOCK + k], tin[(IN_THJ + 0) * BLOCK + k],
+        tin[(IN_THJ + 1) * BLOCK + k], tin[(IN_THJ + 2) * BLOCK + k])
     kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
     rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
     rb2 = rotational_factor * rb * rb
-    return 0.5 * kn * (un * un + alpha * max(us2, 0.0) + 0.25 * rb2 * max(tb2, 0.0)
-                       + 0.5 * alpha * rb2 * rn * rn)
+    return 0.5 * kn * (un * un + alpha * us2 + 0.25 * rb2 * tb2 + 0.5 * alpha * rb2 * rn * rn)
 
 
 @njit(cache=True)
@@ -356,6 +373,20 @@ def _slip_dissipation(kt, scale, sx, sy, sz, px, py, pz):
     sliding, and the released spring energy when the normal force drops."""
     g = 0.5 * kt * (1.0 - scale)
     return g * (sx * (px + scale * sx) + sy * (py + scale * sy) + sz * (pz + scale * sz))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_stiffness(ri, rj, ei, ej):
+    """Normal stiffness of a particle-particle contact, the two spheres' springs
+    in series: k_n = pi Rb^2 / (r_i / E_i + r_j / E_j), Rb = min(r_i, r_j)."""
+    rb = min(ri, rj)
+    return math.pi * rb * rb / (ri / ei + rj / ej)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _platen_stiffness(r, e):
+    """Normal stiffness of a sphere against a rigid plane or wall: pi r E."""
+    return math.pi * r * e
 
 
 @njit(cache=True, error_model="numpy")
@@ -396,8 +427,7 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
     ajx = -rho_j * dx
     ajy = -rho_j * dy
     ajz = -rho_j * dz
-    rb = min(ri, rj)
-    kn = math.pi * rb * rb / (ri / phase_modulus[phase[i]] + rj / phase_modulus[phase[j]])
+    kn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]])
     kt = shear_ratio * kn
     mu = min(phase_friction[phase[i]], phase_friction[phase[j]])
     # relative velocity of the contact points
@@ -459,9 +489,8 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
         delta = radius[i] + radius[j] - math.sqrt(_dot(d, d))
         if delta <= 0.0:
             continue
-        rb = min(radius[i], radius[j])
-        kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
-                                  + radius[j] / phase_modulus[phase[j]])
+        kn = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
+                                phase_modulus[phase[j]])
         energy += 0.5 * kn * (delta * delta + shear_ratio * _dot(pair_us[p], pair_us[p]))
     return energy
 
@@ -501,7 +530,7 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, error_model="numpy")
-def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family,
+def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family_params,
                            rotational_factor):
     """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
     from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
@@ -510,12 +539,12 @@ def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family,
     k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
     f = bond_family[b]
     u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
-    uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
-    g_old = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
-    g_new = 0.0 if kappa >= uf else 1.0 - _bond_damage(kappa, u0, uf)
+    uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
+    g_old = 1.0 - _damage(bond_kappa[b], u0, uf)
+    g_new = 0.0 if kappa >= uf else 1.0 - _damage(kappa, u0, uf)
     if g_old <= g_new:
         return 0.0
-    return (g_old - g_new) * _block_bond_energy(k, tin, family[f, FAM_SHEAR_RATIO],
+    return (g_old - g_new) * _block_bond_energy(k, tin, family_params[f, FAM_SHEAR_RATIO],
                                                 rotational_factor)
 
 
@@ -528,9 +557,8 @@ def _contact_normal_energy(i, j, x, radius, phase_modulus, phase):
     delta = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy + dz * dz)
     if delta <= 0.0:
         return 0.0
-    rb = min(radius[i], radius[j])
-    kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
-                              + radius[j] / phase_modulus[phase[j]])
+    kn = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
+                            phase_modulus[phase[j]])
     return 0.5 * kn * delta * delta
 
 
@@ -548,7 +576,7 @@ def _add6(buf, p, fx, fy, fz, tx, ty, tz):
 def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                   contact_shear_ratio, rotational_factor, dt,
                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                  bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
+                  bond_us, family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
                   chunk_first, chunk_offset, chunk_buffer, dissipation):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
     torque side by side, one cache line per particle). Within the chunk,
@@ -574,7 +602,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
         _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-        _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
+        _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor,
                         tin, tout)
         for k in range(n):
             b = start + k
@@ -587,7 +615,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
                     softening += _softening_dissipation(k, b, kappa, tin, bond_family,
-                                                        bond_kappa, family, rotational_factor)
+                                                        bond_kappa, family_params, rotational_factor)
                 bond_kappa[b] = kappa
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
@@ -603,7 +631,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
                     breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
-                                                        bond_kappa, family, rotational_factor)
+                                                        bond_kappa, family_params, rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
@@ -655,7 +683,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
 def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                        contact_shear_ratio, rotational_factor, dt, force, torque,
                        bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                       bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
+                       bond_us, family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
                        chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
                        dissipation):
     """Bond and contact forces and torques into ``force``/``torque``
@@ -675,7 +703,7 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
         n_broken += _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                                   contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
                                   bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                                  bond_us, family, bond_start, pair_i, pair_j, pair_us,
+                                  bond_us, family_params, bond_start, pair_i, pair_j, pair_us,
                                   pair_start, chunk_first, chunk_offset, chunk_buffer,
                                   dissipation)
     for c in prange(n_chunks):
@@ -735,7 +763,7 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
             platen_us[i, 0] = 0.0
             platen_us[i, 1] = 0.0
             continue
-        kn = math.pi * r * phase_modulus[phase[i]]
+        kn = _platen_stiffness(r, phase_modulus[phase[i]])
         fn = kn * delta
         force[i, 2] += side * fn
         reaction += fn
@@ -779,7 +807,7 @@ def wall_forces(x, radius, phase_modulus, phase, candidates, wall_radius, force)
         delta = rho + radius[i] - wall_radius
         if delta <= 0.0 or rho == 0.0:
             continue
-        fn = math.pi * radius[i] * phase_modulus[phase[i]] * delta
+        fn = _platen_stiffness(radius[i], phase_modulus[phase[i]]) * delta
         force[i, 0] -= fn * x[i, 0] / rho
         force[i, 1] -= fn * x[i, 1] / rho
 
@@ -792,7 +820,7 @@ def wall_elastic_energy(x, radius, phase_modulus, phase, candidates, wall_radius
         i = candidates[c]
         delta = math.sqrt(x[i, 0] * x[i, 0] + x[i, 1] * x[i, 1]) + radius[i] - wall_radius
         if delta > 0.0:
-            energy += 0.5 * math.pi * radius[i] * phase_modulus[phase[i]] * delta * delta
+            energy += 0.5 * _platen_stiffness(radius[i], phase_modulus[phase[i]]) * delta * delta
     return energy
 
 
@@ -807,7 +835,7 @@ def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidat
         delta = _platen_overlap(x[i, 2], r, side, z_platen)
         if delta <= 0.0:
             continue
-        kn = math.pi * r * phase_modulus[phase[i]]
+        kn = _platen_stiffness(r, phase_modulus[phase[i]])
         energy += 0.5 * kn * (delta * delta
                               + shear_ratio * (platen_us[i, 0] ** 2 + platen_us[i, 1] ** 2))
     return energy
@@ -936,7 +964,7 @@ def _any_just_broken(bond_state):
 def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
                bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-               family, bond_start, pair_i, pair_j, pair_us, pair_start,
+               family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
                chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
                bottom_candidates, top_candidates, wall_candidates, platen, platen_us):
     """Forces and torques of every interaction at the current positions, and the
@@ -946,7 +974,7 @@ def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
     n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                                   contact_shear_ratio, rotational_factor, dt, force, torque,
                                   bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
-                                  bond_state, bond_us, family, bond_start, pair_i, pair_j,
+                                  bond_state, bond_us, family_params, bond_start, pair_i, pair_j,
                                   pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
                                   chunk_offset, chunk_buffer, dissipation)
     bottom, slip_bottom = platen_forces(
@@ -969,7 +997,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
               x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
               damping_work, phase, phase_modulus, phase_friction,
               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-              family, bond_start, pair_i, pair_j, pair_us, pair_start,
+              family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
               bottom_candidates, top_candidates, wall_candidates, platen, platen_us,
               log_step, log_bond, log_position, n_logged):
@@ -1003,7 +1031,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
         n_broken = all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
                               contact_shear_ratio, rotational_factor, end_friction, dt, force,
                               torque, bond_i, bond_j, bond_geom, pstate, bond_family,
-                              bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
+                              bond_kappa, bond_state, bond_us, family_params, bond_start, pair_i,
                               pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
                               chunk_offset, chunk_buffer, dissipation, bottom_candidates,
                               top_candidates, wall_candidates, platen, platen_us)

@@ -52,6 +52,14 @@ class BreakLog:
     mode: np.ndarray
 
 
+def sphere_mass_inertia(radius: np.ndarray, density: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Mass m = 4/3 pi r^3 rho [kg] and moment of inertia I = 2/5 m r^2 [kg m^2]
+    of solid spheres."""
+    mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+    return mass, 0.4 * mass * radius ** 2
+
+
 def _check_bonds(bonds: BondSet, n: int) -> None:
     """The kernels rely on bonds sorted by (i, j) with i < j < n."""
     i, j = bonds.i, bonds.j
@@ -73,7 +81,10 @@ class Simulation:
         [m/s], accumulated rotation [rad], mid-step angular velocity [rad/s], and
         the damped force [N] / torque [N m] of the last step.
     x0: (N, 3) positions when the bonds were created; theta counts from then.
-    radius, inv_mass, inv_inertia: (N,) float64; phase: (N,) int8.
+    radius, mass, inertia, inv_mass, inv_inertia: (N,) float64 (a held particle,
+        `hold`, has inv_mass = inv_inertia = 0); phase: (N,) int8.
+    family_params: (2, kernels.N_FAMILY_COLUMNS) the bond families' parameters
+        (kernels.FAM_*), indexed by each bond's family id ``bonds.family``.
     bonds: the `BondSet` (i, j sorted; l0 and rb are views of bond_geom).
     bond_geom: (B, 8) each bond's constants (kernels.GEOM_*: d_ij(0), L0, rho_i,
         k_n, Rb, onset opening); once a bond breaks, its d_ij(0) columns hold the
@@ -107,10 +118,7 @@ class Simulation:
         self.x = np.ascontiguousarray(x, dtype=np.float64).copy()
         self.radius = np.array(radius, dtype=np.float64)  # own copy: packing grows it
         self.phase = np.ascontiguousarray(phase, dtype=np.int8)
-        mass = 4.0 / 3.0 * math.pi * self.radius ** 3 * params.phase_density()[self.phase]
-        self.mass = mass
-        self.inv_mass = 1.0 / mass
-        self.inv_inertia = 1.0 / (0.4 * mass * self.radius ** 2)
+        self._set_masses()
         self.v = np.zeros((n, 3))
         self.w = np.zeros((n, 3))
         self.theta = np.zeros((n, 3))
@@ -122,7 +130,7 @@ class Simulation:
         self.damping_work = np.zeros(n)
 
         nb = len(bonds)
-        self.family = params.family_table()
+        self.family_params = params.family_table()
         self.bond_geom = self._bond_geometry(bonds)
         # keep one copy of L0 and Rb: the bond set's arrays become views of the constants
         self.bonds = BondSet(bonds.i, bonds.j, self.bond_geom[:, kernels.GEOM_L0],
@@ -183,6 +191,13 @@ class Simulation:
         self.reset_energy_reference()
         self._extent = float(np.max(np.ptp(self.x, axis=0))) + 2.0 * float(self.radius.max())
 
+    def _set_masses(self) -> None:
+        """mass, inertia and their inverses from the radii (`sphere_mass_inertia`)."""
+        self.mass, self.inertia = sphere_mass_inertia(
+            self.radius, self.params.phase_density()[self.phase])
+        self.inv_mass = 1.0 / self.mass
+        self.inv_inertia = 1.0 / self.inertia
+
     def evaluate_forces(self) -> int:
         """Forces and torques of every interaction at the current state into
         ``force``/``torque`` (undamped), as the step would compute them; updates
@@ -217,10 +232,10 @@ class Simulation:
         ri, rj = self.radius[bonds.i], self.radius[bonds.j]
         g[:, kernels.GEOM_RHO] = ri / (ri + rj)
         rb = np.minimum(ri, rj)
-        g[:, kernels.GEOM_KN] = (self.family[:, kernels.FAM_MODULUS][bonds.family]
+        g[:, kernels.GEOM_KN] = (self.family_params[:, kernels.FAM_MODULUS][bonds.family]
                                  * math.pi * rb ** 2 / l0)
         g[:, kernels.GEOM_RB] = rb
-        g[:, kernels.GEOM_U0] = self.family[:, kernels.FAM_TENSILE_STRAIN][bonds.family] * l0
+        g[:, kernels.GEOM_U0] = self.family_params[:, kernels.FAM_TENSILE_STRAIN][bonds.family] * l0
         return g
 
     def scale_radii(self, factor: float) -> None:
@@ -232,10 +247,7 @@ class Simulation:
         if len(self.bonds):
             raise ValueError("radii can only change before bonds are made")
         self.radius *= factor
-        density = self.params.phase_density()[self.phase]
-        self.mass = 4.0 / 3.0 * math.pi * self.radius ** 3 * density
-        self.inv_mass = 1.0 / self.mass
-        self.inv_inertia = 1.0 / (0.4 * self.mass * self.radius ** 2)
+        self._set_masses()
         self.skin = self.params.verlet_skin_ratio * float(self.radius.min())
         self.rebuild()
         self.dt_crit = self.critical_time_step()
@@ -327,10 +339,8 @@ class Simulation:
         if not out.any():
             return
         p = np.flatnonzero(out)
-        m = self.mass[p]
-        inertia = 0.4 * m * self.radius[p] ** 2
-        self.ejected_energy += float(0.5 * (m * (self.v[p] ** 2).sum(axis=1)
-                                            + inertia * (self.w[p] ** 2).sum(axis=1)).sum())
+        self.ejected_energy += float(0.5 * (self.mass[p] * (self.v[p] ** 2).sum(axis=1)
+                                            + self.inertia[p] * (self.w[p] ** 2).sum(axis=1)).sum())
         self.v[p] = 0.0
         self.w[p] = 0.0
         self.parked[p] = True
@@ -421,7 +431,7 @@ class Simulation:
             ri, rj = self.radius[b.i], self.radius[b.j]
             kn_contact = math.pi * b.rb ** 2 / (ri / e[self.phase[b.i]] + rj / e[self.phase[b.j]])
             kn = np.maximum(self.bond_geom[:, kernels.GEOM_KN], kn_contact)
-            alpha = np.maximum(self.family[:, kernels.FAM_SHEAR_RATIO][b.family],
+            alpha = np.maximum(self.family_params[:, kernels.FAM_SHEAR_RATIO][b.family],
                                prm.contact_shear_ratio)
             ks = alpha * kn
             kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
@@ -467,7 +477,7 @@ class Simulation:
     def _interaction_args(self):
         # bond_us: a broken bond keeps its contact history in its d_ij(0) columns
         return (self._live_i, self._live_j, self._live_geom, self.pstate, self._live_family,
-                self._live_kappa, self._live_state, self._live_geom, self.family,
+                self._live_kappa, self._live_state, self._live_geom, self.family_params,
                 self._live_start,
                 self.pair_i, self.pair_j, self.pair_us, self.pair_start,
                 self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
@@ -564,9 +574,9 @@ class Simulation:
     def elastic_energy(self) -> float:
         """Energy stored in the bonds, contacts and platen contacts [J]."""
         bi, bj, geom, state = self._live_i, self._live_j, self._live_geom, self._live_state
-        e = kernels.bond_elastic_energy(self.x, self.theta, self.radius,
+        e = kernels.bond_elastic_energy(self.x, self.theta,
                                         bi, bj, geom, self._live_family, self._live_kappa,
-                                        state, self.family,
+                                        state, self.family_params,
                                         self.params.rotational_stiffness_factor)
         e += kernels.contact_elastic_energy(self.x, self.radius, self.phase_modulus,
                                             self.phase, self.params.contact_shear_ratio,
@@ -639,6 +649,18 @@ class Simulation:
         self.inv_inertia[mask] = 0.0
         self.v[mask] = velocity
         self.w[mask] = 0.0
+
+    @property
+    def family(self) -> np.ndarray:
+        """Old name of `family_params`, the parameter table (the per-bond id is
+        ``bonds.family``)."""
+        return self.family_params
+
+    def bond_damage(self) -> np.ndarray:
+        """(B,) damage of every bond in [0, 1]: 1 if broken, else D of the
+        softening law at its largest opening (docs/model.md, Bonds)."""
+        return kernels.bond_damage(self.bond_kappa, self.bond_geom, self.bonds.family,
+                                   self.bond_state, self.family_params)
 
     @property
     def platen_reactions(self) -> tuple[float, float]:

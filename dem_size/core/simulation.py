@@ -2,7 +2,9 @@
 
 A `Simulation` owns the structure-of-arrays state of N spheres, their bonds, the
 neighbour list and the two platens, and advances it with `run(n_steps)`. It does
-no I/O; the experiment layer reads its state between calls.
+no I/O; the experiment layer reads its state between calls. The energy budget
+(`energy`) and the critical time step and stability check (`timestep`) are
+plain functions of that state in their own modules.
 """
 
 from __future__ import annotations
@@ -13,14 +15,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import kernels
+from . import energy, kernels, timestep
 from .bonds import BondSet, bond_csr
 from .params import FAMILY_NAMES, ModelParameters
+from .timestep import InstabilityError
 
-
-class InstabilityError(RuntimeError):
-    """The integration blew up (non-finite state, energy growing without bound,
-    particles flying off). The message says what to change."""
+__all__ = ["BreakLog", "InstabilityError", "Platens", "Simulation", "sphere_mass_inertia"]
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,8 @@ class Simulation:
 
         self.phase_modulus = params.phase_modulus()
         self.phase_friction = params.phase_friction()
-        self.skin = params.verlet_skin_ratio * float(self.radius.min())
+        self.skin = 0.0
+        self._set_skin()
 
         p = platens or Platens(z_bottom=-math.inf, z_top=math.inf)
         self.platens = p
@@ -170,9 +171,21 @@ class Simulation:
         self.step_count = 0
         self.n_rebuilds = 0
         self._drifted = False
+        # the neighbour list, the platen and wall candidates and the chunks of the
+        # force sums (all set by `rebuild`)
         self.pair_start = np.zeros(n + 1, dtype=np.int64)
+        self.pair_i = np.zeros(0, dtype=np.int64)
         self.pair_j = np.zeros(0, dtype=np.int64)
         self.pair_us = np.zeros((0, 3))
+        self.bottom_candidates = np.zeros(0, dtype=np.int64)
+        self.top_candidates = np.zeros(0, dtype=np.int64)
+        self.wall_candidates = np.zeros(0, dtype=np.int64)
+        self.chunk_first = np.zeros(1, dtype=np.int64)
+        self.chunk_end = np.zeros(0, dtype=np.int64)
+        self.chunk_cover = np.zeros(0, dtype=np.int64)
+        self.chunk_offset = np.zeros(1, dtype=np.int64)
+        self.chunk_buffer = np.zeros((0, 8))
+        self.dissipation = np.zeros((0, kernels.N_DISSIPATION))
         # a particle that leaves the specimen's box by more than half its size is
         # parked where it is (`_park_escaped`)
         lo, hi = (self.x - self.radius[:, None]).min(axis=0), (self.x + self.radius[:, None]).max(axis=0)
@@ -180,16 +193,19 @@ class Simulation:
         self._escape_lo, self._escape_hi = lo - margin, hi + margin
         self.parked = np.zeros(n, dtype=bool)
         self.ejected_energy = 0.0
+        self.initial_energy = 0.0
+        self.dt_crit = math.inf
+        self.dt = 0.0
         self.rebuild()
 
-        self.dt_crit = self.critical_time_step()
-        self.dt = params.dt_safety * self.dt_crit
+        self._set_time_step()
         self.evaluate_forces()
         # start the leapfrog from rest: v_{1/2} = v_0 + dt F_0 / (2 m)
         self.v += 0.5 * self.dt * self.force * self.inv_mass[:, None]
         self.w += 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
         self.reset_energy_reference()
-        self._extent = float(np.max(np.ptp(self.x, axis=0))) + 2.0 * float(self.radius.max())
+        #: the specimen's size [m]: a particle that moves further is a blow-up
+        self.extent = float(np.max(np.ptp(self.x, axis=0))) + 2.0 * float(self.radius.max())
 
     def _set_masses(self) -> None:
         """mass, inertia and their inverses from the radii (`sphere_mass_inertia`)."""
@@ -197,6 +213,14 @@ class Simulation:
             self.radius, self.params.phase_density()[self.phase])
         self.inv_mass = 1.0 / self.mass
         self.inv_inertia = 1.0 / self.inertia
+
+    def _set_skin(self) -> None:
+        self.skin = self.params.verlet_skin_ratio * float(self.radius.min())
+
+    def _set_time_step(self) -> None:
+        """dt = dt_safety dt_crit at the current stiffnesses (`timestep`)."""
+        self.dt_crit = timestep.critical_time_step(self)
+        self.dt = self.params.dt_safety * self.dt_crit
 
     def evaluate_forces(self) -> int:
         """Forces and torques of every interaction at the current state into
@@ -248,10 +272,9 @@ class Simulation:
             raise ValueError("radii can only change before bonds are made")
         self.radius *= factor
         self._set_masses()
-        self.skin = self.params.verlet_skin_ratio * float(self.radius.min())
+        self._set_skin()
         self.rebuild()
-        self.dt_crit = self.critical_time_step()
-        self.dt = self.params.dt_safety * self.dt_crit
+        self._set_time_step()
         self.evaluate_forces()
         self.reset_energy_reference()
 
@@ -264,7 +287,7 @@ class Simulation:
         self.damping_work[:] = 0.0
         self.dissipation[:] = 0.0
         self.ejected_energy = 0.0
-        self.initial_energy = self.total_energy()
+        self.initial_energy = energy.total_energy(self)
 
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
         """Give the particles velocities v [m/s] and w [rad/s] at the current step
@@ -275,6 +298,8 @@ class Simulation:
             self.w[:] = w + 0.5 * self.dt * self.torque * self.inv_inertia[:, None]
         self.reset_energy_reference()
 
+    # ------------------------------------------------------------------
+    # The neighbour list and the chunks of the force sums
     # ------------------------------------------------------------------
     def _with_threads(self, fn):
         if self.threads is None:
@@ -290,11 +315,7 @@ class Simulation:
         """Rebuild the neighbour list and the platen candidates at the current
         positions, carrying the tangential history of surviving contacts."""
         n = self.n
-        if not np.isfinite(self.x).all():
-            raise InstabilityError(
-                f"Unstable run: non-finite positions at step {self.step_count}. "
-                f"The time step is too large for these stiffnesses: lower dt_safety "
-                f"(now {self.params.dt_safety:g}; 0.5 or less is stable).")
+        timestep.check_finite_positions(self)
         self._park_escaped()
         old_start, old_j, old_us = self.pair_start, self.pair_j, self.pair_us
         moved = self._compact_bonds()
@@ -328,6 +349,9 @@ class Simulation:
             rho + self.radius > self.platen[kernels.PLATEN_WALL_RADIUS] - self.skin)
         self.n_rebuilds += 1
 
+    # ------------------------------------------------------------------
+    # Parking of escaped particles (at a rebuild)
+    # ------------------------------------------------------------------
     def _park_escaped(self) -> None:
         """Stop the particles that have flown out of the specimen's box by more
         than half its size (fragments thrown off after failure; a free particle
@@ -345,6 +369,9 @@ class Simulation:
         self.w[p] = 0.0
         self.parked[p] = True
 
+    # ------------------------------------------------------------------
+    # Bond compaction: the live bonds (at a rebuild)
+    # ------------------------------------------------------------------
     #: `rebuild` takes the broken bonds out of the bond loop once they are more
     #: than this fraction of the bonds in it (math.inf: never; BENCHMARKS.md,
     #: "Skips", measures the gain)
@@ -385,6 +412,7 @@ class Simulation:
             self.bond_kappa[self._live] = self._live_kappa
             self.bond_state[self._live] = self._live_state
 
+    # ------------------------------------------------------------------
     def _build_chunks(self) -> None:
         """Cut the particles into chunks for the force sums: chunk c owns particles
         first[c]..first[c+1]-1 and the interactions whose i is one of them; its
@@ -405,65 +433,15 @@ class Simulation:
         offset = np.concatenate([[0], np.cumsum(end - first[:-1])]).astype(np.int64)
         self.chunk_first, self.chunk_end, self.chunk_cover = first, end, cover
         self.chunk_offset = offset
-        if getattr(self, "chunk_buffer", np.zeros((0, 8))).shape[0] != offset[-1]:
+        if self.chunk_buffer.shape[0] != offset[-1]:
             # force and torque of a particle side by side, padded to 64 bytes
             self.chunk_buffer = np.zeros((offset[-1], 8))
-        old = getattr(self, "dissipation", None)
-        if old is None or old.shape[0] != end.shape[0]:
-            # (the chunks are fixed by N alone, so this happens once)
+        old = self.dissipation
+        if old.shape[0] != end.shape[0]:
+            # (the chunks are fixed by N alone, so this happens once, at the first build)
             self.dissipation = np.zeros((end.shape[0], kernels.N_DISSIPATION))
-            if old is not None:
+            if old.shape[0]:
                 self.dissipation[0] = old.sum(axis=0)
-
-    def critical_time_step(self) -> float:
-        """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
-        section 6), with K_i the sum of the normal stiffnesses of the bonds, the
-        candidate contacts and the platen acting on i, and K_i^rot the sum of
-        the bending/twisting stiffnesses and of the shear stiffnesses times the
-        squared arm."""
-        b = self.bonds
-        prm = self.params
-        k_trans = np.zeros(self.n)
-        k_rot = np.zeros(self.n)
-        if len(b):
-            # a bonded pair is a contact once broken: take the stiffer of the two
-            e = self.phase_modulus
-            ri, rj = self.radius[b.i], self.radius[b.j]
-            kn_contact = math.pi * b.rb ** 2 / (ri / e[self.phase[b.i]] + rj / e[self.phase[b.j]])
-            kn = np.maximum(self.bond_geom[:, kernels.GEOM_KN], kn_contact)
-            alpha = np.maximum(self.family_params[:, kernels.FAM_SHEAR_RATIO][b.family],
-                               prm.contact_shear_ratio)
-            ks = alpha * kn
-            kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
-            arm_i = b.l0 * ri / (ri + rj)
-            arm_j = b.l0 * rj / (ri + rj)
-            np.add.at(k_trans, b.i, kn)
-            np.add.at(k_trans, b.j, kn)
-            np.add.at(k_rot, b.i, kbt + ks * arm_i ** 2)
-            np.add.at(k_rot, b.j, kbt + ks * arm_j ** 2)
-        if self.pair_j.shape[0]:
-            i, j = self.pair_i, self.pair_j
-            ri, rj = self.radius[i], self.radius[j]
-            e = self.phase_modulus
-            kn = math.pi * np.minimum(ri, rj) ** 2 / (ri / e[self.phase[i]] + rj / e[self.phase[j]])
-            ks = prm.contact_shear_ratio * kn
-            np.add.at(k_trans, i, kn)
-            np.add.at(k_trans, j, kn)
-            np.add.at(k_rot, i, ks * ri ** 2)
-            np.add.at(k_rot, j, ks * rj ** 2)
-        for cand in (self.bottom_candidates, self.top_candidates):
-            kn = math.pi * self.radius[cand] * self.phase_modulus[self.phase[cand]]
-            k_trans[cand] += kn
-            k_rot[cand] += prm.contact_shear_ratio * kn * self.radius[cand] ** 2
-        cand = self.wall_candidates
-        k_trans[cand] += math.pi * self.radius[cand] * self.phase_modulus[self.phase[cand]]
-        with np.errstate(divide="ignore"):
-            dt_t = np.sqrt(self.mass / k_trans)
-            dt_r = np.sqrt(1.0 / (self.inv_inertia * k_rot))
-        dt = float(min(dt_t.min(initial=math.inf), dt_r.min(initial=math.inf)))
-        if not math.isfinite(dt):
-            raise ValueError("no stiffness acts on any particle: nothing to integrate")
-        return dt
 
     def _force_args(self):
         prm = self.params
@@ -483,6 +461,8 @@ class Simulation:
                 self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
                 self.chunk_buffer, self.dissipation)
 
+    # ------------------------------------------------------------------
+    # The step loop, the time step and the stability check (`timestep`)
     # ------------------------------------------------------------------
     #: steps between two stability checks inside `run` (a check costs about one step)
     check_interval = 200
@@ -536,109 +516,45 @@ class Simulation:
                                  self.log_position[:k].copy()))
         self.n_logged = 0
 
+    def critical_time_step(self) -> float:
+        """dt_crit at the current state (`timestep.critical_time_step`)."""
+        return timestep.critical_time_step(self)
+
     def check_stability(self) -> None:
         """Raise InstabilityError if the state is non-finite, the energy budget
         holds more than the platens and the initial state supplied (by
-        `energy_tolerance`), or particles have flown off."""
-        hint = (f"The time step is too large for these stiffnesses: lower dt_safety "
-                f"(now {self.params.dt_safety:g}; 0.5 or less is stable) or check the bond "
-                f"and contact moduli against the particle densities.")
-        where = f"at step {self.step_count} (dt = {self.dt:.3e} s)"
-        if not (np.isfinite(self.x).all() and np.isfinite(self.v).all()
-                and np.isfinite(self.w).all()):
-            raise InstabilityError(f"Unstable run: non-finite positions or velocities {where}. "
-                                   + hint)
-        # the stored energy plus what damping, friction and the bonds dissipated
-        # is what the initial state and the platens supplied, to the integration
-        # error: much more means that the integration creates energy
-        b = self.energy_budget()
-        supplied = max(b["supplied_j"], 0.0)
-        excess = b["accounted_j"] - supplied
-        if excess > self.energy_tolerance * supplied + 1e-300:
-            raise InstabilityError(
-                f"Unstable run: the stored and dissipated energy {b['accounted_j']:.3e} J "
-                f"exceed the {supplied:.3e} J that the platens and the initial state supplied "
-                f"{where}: the integration creates energy. " + hint)
-        drift = np.abs(self.x - self.x0)[~self.parked].max(initial=0.0)
-        if drift > self._extent:
-            raise InstabilityError(
-                f"Unstable run: a particle moved {drift:.3e} m, more than the specimen size "
-                f"{self._extent:.3e} m, {where}. " + hint)
+        `energy_tolerance`), or particles have flown off
+        (`timestep.check_stability`)."""
+        timestep.check_stability(self, self.energy_tolerance)
 
+    # ------------------------------------------------------------------
+    # The energy budget (`energy`)
     # ------------------------------------------------------------------
     def kinetic_energy(self) -> float:
         """Translational + rotational kinetic energy at the current step [J]."""
-        return kernels.kinetic_energy(self.v, self.w, self.force, self.torque, self.inv_mass,
-                                      self.inv_inertia, self.dt)
+        return energy.kinetic_energy(self)
 
     def elastic_energy(self) -> float:
         """Energy stored in the bonds, contacts and platen contacts [J]."""
-        bi, bj, geom, state = self._live_i, self._live_j, self._live_geom, self._live_state
-        e = kernels.bond_elastic_energy(self.x, self.theta,
-                                        bi, bj, geom, self._live_family, self._live_kappa,
-                                        state, self.family_params,
-                                        self.params.rotational_stiffness_factor)
-        e += kernels.contact_elastic_energy(self.x, self.radius, self.phase_modulus,
-                                            self.phase, self.params.contact_shear_ratio,
-                                            self.pair_i, self.pair_j, self.pair_us)
-        broken = np.flatnonzero(state)
-        if broken.shape[0]:  # broken live bonds are contacts, their history in the geometry
-            e += kernels.contact_elastic_energy(
-                self.x, self.radius, self.phase_modulus, self.phase,
-                self.params.contact_shear_ratio, bi[broken], bj[broken],
-                np.ascontiguousarray(geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]))
-        for cand, side, slot in ((self.bottom_candidates, 1, kernels.PLATEN_Z_BOTTOM),
-                                 (self.top_candidates, -1, kernels.PLATEN_Z_TOP)):
-            e += kernels.platen_elastic_energy(self.x, self.radius, self.phase_modulus,
-                                               self.phase, self.params.contact_shear_ratio,
-                                               cand, side, self.platen[slot], self.platen_us)
-        e += kernels.wall_elastic_energy(self.x, self.radius, self.phase_modulus, self.phase,
-                                         self.wall_candidates,
-                                         self.platen[kernels.PLATEN_WALL_RADIUS])
-        return e
+        return energy.elastic_energy(self)
 
     def total_energy(self) -> float:
-        return self.kinetic_energy() + self.elastic_energy()
+        return energy.total_energy(self)
 
     def energy_budget(self) -> dict[str, float]:
-        """Where the energy went since the reference state [J] (docs/model.md,
-        Energy): the work of the platens and the energy of the initial state
-        (``supplied``) against what is stored (elastic, kinetic) and what was
-        dissipated by the local damping, by slip (particle contacts, broken
-        bonds and platen contacts) and by the bonds (softening and breakage),
-        and the kinetic energy of the particles parked after flying off
-        (``ejected_j``, `_park_escaped`). ``balance_error`` = |supplied - accounted| / supplied (0 when nothing
-        was supplied)."""
-        d = self.dissipation.sum(axis=0)
-        out = {
-            "platen_work_j": self.platen_work,
-            "initial_j": float(self.initial_energy),
-            "elastic_j": self.elastic_energy(),
-            "kinetic_j": self.kinetic_energy(),
-            "damping_j": float(self.damping_work[self.inv_mass > 0.0].sum()),
-            "friction_j": float(d[kernels.DISS_FRICTION]
-                                + self.platen[kernels.PLATEN_FRICTION_WORK]),
-            "platen_friction_j": float(self.platen[kernels.PLATEN_FRICTION_WORK]),
-            "bond_softening_j": float(d[kernels.DISS_SOFTENING]),
-            "bond_breakage_j": float(d[kernels.DISS_BREAKAGE]),
-            "ejected_j": self.ejected_energy,
-        }
-        out["bond_dissipation_j"] = out["bond_softening_j"] + out["bond_breakage_j"]
-        supplied = out["platen_work_j"] + out["initial_j"]
-        accounted = (out["elastic_j"] + out["kinetic_j"] + out["damping_j"]
-                     + out["friction_j"] + out["bond_dissipation_j"] + out["ejected_j"])
-        out["supplied_j"] = supplied
-        out["accounted_j"] = accounted
-        out["balance_error"] = abs(supplied - accounted) / supplied if supplied > 0 else 0.0
-        return out
+        """Where the energy went since the reference state [J]
+        (`energy.energy_budget`, docs/model.md, Energy)."""
+        return energy.energy_budget(self)
 
     @property
     def platen_work(self) -> float:
         """Work done by the platens on the particles so far [J], the grips'
         (held particles, `hold`) included."""
-        grips = float(self.damping_work[self.inv_mass == 0.0].sum())
-        return float(self.platen[kernels.PLATEN_WORK]) - grips
+        return energy.platen_work(self)
 
+    # ------------------------------------------------------------------
+    # Grips (tension test)
+    # ------------------------------------------------------------------
     def hold(self, mask: np.ndarray, velocity) -> None:
         """Hold the particles of ``mask`` (a grip, as in a tension test): from now
         on they move at ``velocity`` [m/s] and do not rotate, whatever the forces
@@ -650,6 +566,9 @@ class Simulation:
         self.v[mask] = velocity
         self.w[mask] = 0.0
 
+    # ------------------------------------------------------------------
+    # Read-outs (so that callers need not index the kernels' columns)
+    # ------------------------------------------------------------------
     @property
     def family(self) -> np.ndarray:
         """Old name of `family_params`, the parameter table (the per-bond id is
@@ -663,6 +582,37 @@ class Simulation:
                                    self.bond_state, self.family_params)
 
     @property
+    def bond_normal_stiffness(self) -> np.ndarray:
+        """(B,) k_n = E_b pi Rb^2 / L0 of every bond [N/m] (a view)."""
+        return self.bond_geom[:, kernels.GEOM_KN]
+
+    @property
+    def bond_onset_opening(self) -> np.ndarray:
+        """(B,) u0 = (sigma_t / E_b) L0, the opening at which a bond starts to
+        soften [m] (a view)."""
+        return self.bond_geom[:, kernels.GEOM_U0]
+
+    @property
+    def bond_intact(self) -> np.ndarray:
+        """(B,) bool: the bonds not broken."""
+        return self.bond_state == kernels.BOND_INTACT
+
+    @property
+    def platen_z_bottom(self) -> float:
+        """Height of the bottom platen now [m]."""
+        return float(self.platen[kernels.PLATEN_Z_BOTTOM])
+
+    @property
+    def platen_z_top(self) -> float:
+        """Height of the top platen now [m]."""
+        return float(self.platen[kernels.PLATEN_Z_TOP])
+
+    @property
+    def wall_radius(self) -> float:
+        """Radius of the rigid cylindrical wall about z [m] (inf: none)."""
+        return float(self.platen[kernels.PLATEN_WALL_RADIUS])
+
+    @property
     def platen_reactions(self) -> tuple[float, float]:
         """(bottom, top) compressive reactions of the last step [N]."""
         return (float(self.platen[kernels.PLATEN_FORCE_BOTTOM]),
@@ -670,6 +620,7 @@ class Simulation:
 
     @property
     def platen_gap(self) -> float:
+        """Distance between the platens now [m]."""
         return float(self.platen[kernels.PLATEN_Z_TOP] - self.platen[kernels.PLATEN_Z_BOTTOM])
 
     def broken_count(self) -> dict[str, int]:

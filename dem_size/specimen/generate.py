@@ -17,7 +17,6 @@ import numpy as np
 
 from ..config.material import Grading
 from ..core import BondSet, ModelParameters, Phase, Platens, Simulation
-from ..core.kernels import PLATEN_WALL_RADIUS, PLATEN_Z_TOP
 from ..core.params import AGGREGATE, MORTAR
 from .packing import Packing
 
@@ -178,8 +177,8 @@ def per_particle_overlap(sim: Simulation) -> np.ndarray:
     """Each particle's largest overlap / its radius, with particles and boundaries."""
     r = sim.radius
     rho = np.hypot(sim.x[:, 0], sim.x[:, 1])
-    out = np.maximum.reduce([rho + r - sim.platen[PLATEN_WALL_RADIUS], r - sim.x[:, 2],
-                             sim.x[:, 2] + r - sim.platen[PLATEN_Z_TOP]]) / r
+    out = np.maximum.reduce([rho + r - sim.wall_radius, r - sim.x[:, 2],
+                             sim.x[:, 2] + r - sim.platen_z_top]) / r
     i, j = sim.pair_i, sim.pair_j
     if i.shape[0]:
         delta = r[i] + r[j] - np.linalg.norm(sim.x[j] - sim.x[i], axis=1)

@@ -20,6 +20,7 @@ Conventions (shared by every kernel):
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -68,6 +69,69 @@ DISS_FRICTION = 0  # slip of the particle contacts (and of broken bonds) [J]
 DISS_SOFTENING = 1  # stiffness lost by bond damage at the current deformation [J]
 DISS_BREAKAGE = 2  # energy in a bond when it broke, less that of the contact it became [J]
 N_DISSIPATION = 3
+
+
+# --------------------------------------------------------------------------
+# The state the step kernels take, as a few named structures (namedtuples of
+# arrays, which Numba unboxes field by field; N particles, B bonds in the bond
+# loop, P contact candidates, C chunks, K the break log's capacity)
+# --------------------------------------------------------------------------
+Particles = namedtuple("Particles", [
+    "x",             # (N, 3) position [m]
+    "v",             # (N, 3) mid-step velocity v_{n+1/2} [m/s]
+    "theta",         # (N, 3) rotation since the bonds were made [rad]
+    "w",             # (N, 3) mid-step angular velocity [rad/s]
+    "force",         # (N, 3) damped force of the last step [N] (undamped on a held particle)
+    "torque",        # (N, 3) damped torque of the last step [N m]
+    "x_ref",         # (N, 3) positions when the neighbour list was built [m]
+    "radius",        # (N,) [m]
+    "inv_mass",      # (N,) 1 / m [1/kg], 0 for a held particle
+    "inv_inertia",   # (N,) 1 / I [1/(kg m^2)], 0 for a held particle
+    "phase",         # (N,) int8, MORTAR or AGGREGATE: row of the phase tables
+    "damping_work",  # (N,) energy the local damping took out of each particle [J]
+    "pstate",        # (N, N_PS) scratch: x and theta packed for the bond gather
+])
+Bonds = namedtuple("Bonds", [
+    "i", "j",   # (B,) int64, i < j, sorted by i
+    "geom",     # (B, N_GEOM) constants (GEOM_*); a broken bond's d_ij(0) holds its contact history
+    "family",   # (B,) int8 family id: row of ``Law.family_params``
+    "kappa",    # (B,) largest equivalent opening reached [m]
+    "state",    # (B,) int8 BOND_*
+    "start",    # (N + 1,) int64: the bonds of particle p are start[p]:start[p + 1]
+])
+Pairs = namedtuple("Pairs", [
+    "i", "j",   # (P,) int64 candidate contacts of unbonded particles, i < j, sorted by i
+    "us",       # (P, 3) tangential spring of each [m]
+    "start",    # (N + 1,) int64: the pairs of particle p are start[p]:start[p + 1]
+])
+Chunks = namedtuple("Chunks", [
+    "first",        # (C + 1,) int64: chunk c owns particles first[c]..first[c + 1] - 1
+    "end",          # (C,) int64: its buffer covers particles up to end[c] (exclusive)
+    "cover",        # (C,) int64: first chunk whose buffer reaches into chunk c
+    "offset",       # (C + 1,) int64: chunk c's buffer rows start at offset[c]
+    "buffer",       # (offset[C], 8) force and torque per covered particle
+    "dissipation",  # (C, N_DISSIPATION) energy dissipated by chunk c's interactions [J]
+])
+PlatenState = namedtuple("PlatenState", [
+    "slots",   # (N_PLATEN_SLOTS,) PLATEN_*: positions, reactions, work
+    "us",      # (N, 2) tangential spring of each particle's platen contact [m]
+    "bottom",  # int64 candidates for the bottom platen
+    "top",     # int64 candidates for the top platen
+    "wall",    # int64 candidates for the cylindrical wall
+])
+BreakRecords = namedtuple("BreakRecords", [
+    "step",      # (K,) int64 step of each break
+    "bond",      # (K,) int64 index of the bond in the bond loop
+    "position",  # (K, 3) its contact point [m]
+])
+Law = namedtuple("Law", [
+    "phase_modulus",        # (2,) contact modulus E of each phase [Pa]
+    "phase_friction",       # (2,) friction coefficient of each phase [-]
+    "family_params",        # (2, N_FAMILY_COLUMNS) bond family parameters (FAM_*)
+    "contact_shear_ratio",  # k_t / k_n of the contacts [-]
+    "rotational_factor",    # scale of k_b and k_t of the bonds [-]
+    "end_friction",         # Coulomb coefficient of the platen contacts (inf: no slip)
+])
 
 
 # --------------------------------------------------------------------------
@@ -123,7 +187,8 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor, tin, tout):
+def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor, tin,
+                    tout):
     """The bond law (total formulation) for the bonds start..start+n-1.
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
@@ -573,17 +638,24 @@ def _add6(buf, p, fx, fy, fz, tx, ty, tz):
 
 
 @njit(cache=True, error_model="numpy")
-def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
-                  contact_shear_ratio, rotational_factor, dt,
-                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                  bond_us, family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
-                  chunk_first, chunk_offset, chunk_buffer, dissipation):
+def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
     torque side by side, one cache line per particle). Within the chunk,
     the contributions of a particle's own interactions (it is i) are summed in
     registers and added once; those where it is j are added one by one.
     Adds the energy its interactions dissipated in this step to row c of
-    ``dissipation`` (DISS_*). Returns the number of bonds that broke."""
+    ``chunks.dissipation`` (DISS_*). Returns the number of bonds that broke."""
+    x, v, w, radius, phase, pstate = (particles.x, particles.v, particles.w, particles.radius,
+                                      particles.phase, particles.pstate)
+    bond_i, bond_j, bond_geom, bond_family = bonds.i, bonds.j, bonds.geom, bonds.family
+    bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
+    bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
+    pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
+    chunk_first, chunk_offset, chunk_buffer = chunks.first, chunks.offset, chunks.buffer
+    dissipation = chunks.dissipation
+    phase_modulus, phase_friction, family_params = (law.phase_modulus, law.phase_friction,
+                                                    law.family_params)
+    contact_shear_ratio, rotational_factor = law.contact_shear_ratio, law.rotational_factor
     p0 = chunk_first[c]
     p1 = chunk_first[c + 1]
     base = chunk_offset[c] - p0  # buffer row of particle p: base + p
@@ -680,18 +752,16 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                       contact_shear_ratio, rotational_factor, dt, force, torque,
-                       bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                       bond_us, family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
-                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
-                       dissipation):
-    """Bond and contact forces and torques into ``force``/``torque``
-    (overwritten). Chunk c covers particles chunk_first[c] <= p < chunk_end[c]
-    in buffer rows from chunk_offset[c]; chunk_cover[c] is the first chunk whose
-    buffer reaches into chunk c. Chunk c adds the energy its interactions
-    dissipate to ``dissipation[c]`` (n_chunks, N_DISSIPATION). Returns the
-    number of bonds that broke."""
+def interaction_forces(particles, bonds, pairs, chunks, law, dt):
+    """Bond and contact forces and torques into ``particles.force``/``torque``
+    (overwritten). Chunk c covers particles first[c] <= p < end[c] in buffer
+    rows from offset[c]; cover[c] is the first chunk whose buffer reaches into
+    chunk c (`Chunks`). Chunk c adds the energy its interactions dissipate to
+    ``chunks.dissipation[c]``. Returns the number of bonds that broke."""
+    x, theta, pstate = particles.x, particles.theta, particles.pstate
+    force, torque = particles.force, particles.torque
+    chunk_first, chunk_end, chunk_cover = chunks.first, chunks.end, chunks.cover
+    chunk_offset, chunk_buffer = chunks.offset, chunks.buffer
     n = x.shape[0]
     for p in prange(n):
         for k in range(3):
@@ -700,12 +770,7 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
     n_chunks = chunk_end.shape[0]
     n_broken = 0
     for c in prange(n_chunks):
-        n_broken += _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
-                                  contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
-                                  bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                                  bond_us, family_params, bond_start, pair_i, pair_j, pair_us,
-                                  pair_start, chunk_first, chunk_offset, chunk_buffer,
-                                  dissipation)
+        n_broken += _chunk_forces(c, particles, bonds, pairs, chunks, law, dt)
     for c in prange(n_chunks):
         for p in range(chunk_first[c], chunk_first[c + 1]):
             fx = fy = fz = tx = ty = tz = 0.0
@@ -855,8 +920,7 @@ def _damped(f, v_mid, damping):
 
 
 @njit(cache=True, parallel=True)
-def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_work, x_ref,
-               damping, dt, half_skin, do_kick, do_drift):
+def kick_drift(particles, damping, dt, half_skin, do_kick, do_drift):
     """Leapfrog update of every particle: the kick v += dt F_d / m,
     w += dt T_d / I (with the damped force F_d written back into ``force`` and
     ``torque``: it is what the velocity really felt), then the drift x += dt v,
@@ -870,6 +934,10 @@ def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_wor
     the specimen; `Simulation` counts it as such). Returns how many particles are,
     after the drift, more than half the Verlet skin away from where the
     neighbour list was built."""
+    x, theta, v, w = particles.x, particles.theta, particles.v, particles.w
+    force, torque, x_ref = particles.force, particles.torque, particles.x_ref
+    inv_mass, inv_inertia = particles.inv_mass, particles.inv_inertia
+    damping_work = particles.damping_work
     half = 0.5 * dt
     limit = half_skin * half_skin
     n_moved = 0
@@ -927,12 +995,14 @@ def kinetic_energy(v, w, force, torque, inv_mass, inv_inertia, dt):
 
 
 @njit(cache=True)
-def collect_breaks(x, radius, bond_i, bond_j, bond_state, step, log_step, log_bond,
-                   log_position, n_logged):
+def collect_breaks(particles, bonds, step, log, n_logged):
     """Move the bonds that broke in this step into the break log (serial, in bond
     order), with the position of their contact point. Returns the new log
     length; stops early when the log is full, leaving the rest marked as just
     broken for the next call."""
+    x, radius = particles.x, particles.radius
+    bond_i, bond_j, bond_state = bonds.i, bonds.j, bonds.state
+    log_step, log_bond, log_position = log.step, log.bond, log.position
     cap = log_step.shape[0]
     for b in range(bond_i.shape[0]):
         s = bond_state[b]
@@ -961,46 +1031,35 @@ def _any_just_broken(bond_state):
 
 
 @njit(cache=True)
-def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-               contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
-               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-               family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
-               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
-               bottom_candidates, top_candidates, wall_candidates, platen, platen_us):
+def all_forces(particles, bonds, pairs, chunks, platens, law, dt):
     """Forces and torques of every interaction at the current positions, and the
-    platen reactions into ``platen``; the energy dissipated by the interactions
-    in ``dissipation`` and platen[PLATEN_FRICTION_WORK]. Returns the number of
-    bonds broken."""
-    n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                                  contact_shear_ratio, rotational_factor, dt, force, torque,
-                                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
-                                  bond_state, bond_us, family_params, bond_start, pair_i, pair_j,
-                                  pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                                  chunk_offset, chunk_buffer, dissipation)
+    platen reactions into ``platens.slots``; the energy dissipated by the
+    interactions in ``chunks.dissipation`` and slots[PLATEN_FRICTION_WORK].
+    Returns the number of bonds broken."""
+    x, v, w = particles.x, particles.v, particles.w
+    radius, phase = particles.radius, particles.phase
+    force, torque = particles.force, particles.torque
+    phase_modulus, shear_ratio, end_friction = (law.phase_modulus, law.contact_shear_ratio,
+                                                law.end_friction)
+    platen = platens.slots
+    n_broken = interaction_forces(particles, bonds, pairs, chunks, law, dt)
     bottom, slip_bottom = platen_forces(
-        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
-        bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
+        x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
+        platens.bottom, 1, platen[PLATEN_Z_BOTTOM], platens.us, force, torque)
     top, slip_top = platen_forces(
-        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
-        top_candidates, -1, platen[PLATEN_Z_TOP], platen_us, force, torque)
+        x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
+        platens.top, -1, platen[PLATEN_Z_TOP], platens.us, force, torque)
     platen[PLATEN_FORCE_BOTTOM] = bottom
     platen[PLATEN_FORCE_TOP] = top
     platen[PLATEN_FRICTION_WORK] += slip_bottom + slip_top
-    wall_forces(x, radius, phase_modulus, phase, wall_candidates, platen[PLATEN_WALL_RADIUS],
+    wall_forces(x, radius, phase_modulus, phase, platens.wall, platen[PLATEN_WALL_RADIUS],
                 force)
     return n_broken
 
 
 @njit(cache=True)
 def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
-              end_friction, contact_shear_ratio, rotational_factor,
-              x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
-              damping_work, phase, phase_modulus, phase_friction,
-              bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-              family_params, bond_start, pair_i, pair_j, pair_us, pair_start,
-              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
-              bottom_candidates, top_candidates, wall_candidates, platen, platen_us,
-              log_step, log_bond, log_position, n_logged):
+              particles, bonds, pairs, chunks, platens, law, log, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
 
     Between steps the state is (x_n, v_{n+1/2}, F_n): positions, mid-step
@@ -1014,11 +1073,11 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
     chunk returns CHUNK_NEEDS_REBUILD with that step's drift done; the caller
     rebuilds the list and calls again with ``drifted=True`` to finish the step.
     After a step whose breaks overflowed the log it returns CHUNK_LOG_FULL."""
+    platen = platens.slots
     dz = platen_velocity * dt
     n_moved = 0
     if not drifted:
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
-                             damping_work, x_ref, damping, dt, half_skin, False, True)
+        n_moved = kick_drift(particles, damping, dt, half_skin, False, True)
         platen[PLATEN_Z_BOTTOM] += dz
         platen[PLATEN_Z_TOP] -= dz
     for s in range(n_steps):
@@ -1028,13 +1087,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
             return s, CHUNK_NEEDS_REBUILD, n_logged
         step = step0 + s + 1
         reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
-        n_broken = all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                              contact_shear_ratio, rotational_factor, end_friction, dt, force,
-                              torque, bond_i, bond_j, bond_geom, pstate, bond_family,
-                              bond_kappa, bond_state, bond_us, family_params, bond_start, pair_i,
-                              pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                              chunk_offset, chunk_buffer, dissipation, bottom_candidates,
-                              top_candidates, wall_candidates, platen, platen_us)
+        n_broken = all_forces(particles, bonds, pairs, chunks, platens, law, dt)
         # the platens advance into the specimen against their reactions; the
         # trapezoidal rule (reactions before and after the drift) makes the work
         # of a linear platen contact equal its change of energy, step by step
@@ -1042,12 +1095,10 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
                                       + platen[PLATEN_FORCE_TOP]) * dz
         log_full = False
         if n_broken > 0:
-            n_logged = collect_breaks(x, radius, bond_i, bond_j, bond_state, step,
-                                      log_step, log_bond, log_position, n_logged)
-            log_full = n_logged >= log_step.shape[0] and _any_just_broken(bond_state)
+            n_logged = collect_breaks(particles, bonds, step, log, n_logged)
+            log_full = n_logged >= log.step.shape[0] and _any_just_broken(bonds.state)
         last = s == n_steps - 1 or log_full
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
-                             damping_work, x_ref, damping, dt, half_skin, True, not last)
+        n_moved = kick_drift(particles, damping, dt, half_skin, True, not last)
         if log_full:
             return s + 1, CHUNK_LOG_FULL, n_logged
         if not last:

@@ -227,7 +227,9 @@ class Simulation:
         ``force``/``torque`` (undamped), as the step would compute them; updates
         the history (damage, breaks, tangential springs) like a step does.
         Returns the number of bonds that broke."""
-        n_broken = self._with_threads(lambda: kernels.all_forces(*self._force_args()))
+        n_broken = self._with_threads(lambda: kernels.all_forces(
+            self._particles(), self._live_bonds(), self._pairs(), self._chunks(),
+            self._platen_state(), self._law(), self.dt))
         if n_broken:
             self._log_all_breaks()
         self._sync_bonds()
@@ -237,9 +239,9 @@ class Simulation:
         """Move every bond marked as just broken into the break log, draining the
         log as often as it fills."""
         while True:
-            self.n_logged = kernels.collect_breaks(
-                self.x, self.radius, self._live_i, self._live_j, self._live_state,
-                self.step_count, self.log_step, self.log_bond, self.log_position, self.n_logged)
+            self.n_logged = kernels.collect_breaks(self._particles(), self._live_bonds(),
+                                                   self.step_count, self._break_records(),
+                                                   self.n_logged)
             full = self.n_logged >= self.log_step.shape[0]
             self._drain_log()
             if not full:
@@ -443,23 +445,38 @@ class Simulation:
             if old.shape[0]:
                 self.dissipation[0] = old.sum(axis=0)
 
-    def _force_args(self):
-        prm = self.params
-        return (self.x, self.v, self.w, self.theta, self.radius,
-                self.phase, self.phase_modulus, self.phase_friction, prm.contact_shear_ratio,
-                prm.rotational_stiffness_factor, self.end_friction, self.dt,
-                self.force, self.torque, *self._interaction_args(),
-                self.bottom_candidates, self.top_candidates, self.wall_candidates,
-                self.platen, self.platen_us)
+    # ------------------------------------------------------------------
+    # The kernels' view of the state (kernels.Particles, ...): built at each
+    # call from the attributes, which `rebuild` and compaction replace
+    # ------------------------------------------------------------------
+    def _particles(self) -> kernels.Particles:
+        return kernels.Particles(self.x, self.v, self.theta, self.w, self.force, self.torque,
+                                 self.x_ref, self.radius, self.inv_mass, self.inv_inertia,
+                                 self.phase, self.damping_work, self.pstate)
 
-    def _interaction_args(self):
-        # bond_us: a broken bond keeps its contact history in its d_ij(0) columns
-        return (self._live_i, self._live_j, self._live_geom, self.pstate, self._live_family,
-                self._live_kappa, self._live_state, self._live_geom, self.family_params,
-                self._live_start,
-                self.pair_i, self.pair_j, self.pair_us, self.pair_start,
-                self.chunk_first, self.chunk_end, self.chunk_cover, self.chunk_offset,
-                self.chunk_buffer, self.dissipation)
+    def _live_bonds(self) -> kernels.Bonds:
+        return kernels.Bonds(self._live_i, self._live_j, self._live_geom, self._live_family,
+                             self._live_kappa, self._live_state, self._live_start)
+
+    def _pairs(self) -> kernels.Pairs:
+        return kernels.Pairs(self.pair_i, self.pair_j, self.pair_us, self.pair_start)
+
+    def _chunks(self) -> kernels.Chunks:
+        return kernels.Chunks(self.chunk_first, self.chunk_end, self.chunk_cover,
+                              self.chunk_offset, self.chunk_buffer, self.dissipation)
+
+    def _platen_state(self) -> kernels.PlatenState:
+        return kernels.PlatenState(self.platen, self.platen_us, self.bottom_candidates,
+                                   self.top_candidates, self.wall_candidates)
+
+    def _law(self) -> kernels.Law:
+        prm = self.params
+        return kernels.Law(self.phase_modulus, self.phase_friction, self.family_params,
+                           prm.contact_shear_ratio, prm.rotational_stiffness_factor,
+                           self.end_friction)
+
+    def _break_records(self) -> kernels.BreakRecords:
+        return kernels.BreakRecords(self.log_step, self.log_bond, self.log_position)
 
     # ------------------------------------------------------------------
     # The step loop, the time step and the stability check (`timestep`)
@@ -487,15 +504,10 @@ class Simulation:
         remaining = int(n_steps)
         while remaining > 0:
             done, code, self.n_logged = kernels.run_chunk(
-                remaining, self.step_count, self._drifted, self.dt,
-                prm.local_damping, 0.5 * self.skin, self.platen_speed, self.end_friction,
-                prm.contact_shear_ratio, prm.rotational_stiffness_factor,
-                self.x, self.v, self.theta, self.w, self.force, self.torque,
-                self.x_ref, self.radius, self.inv_mass, self.inv_inertia, self.damping_work,
-                self.phase, self.phase_modulus, self.phase_friction,
-                *self._interaction_args(), self.bottom_candidates, self.top_candidates,
-                self.wall_candidates, self.platen, self.platen_us,
-                self.log_step, self.log_bond, self.log_position, self.n_logged)
+                remaining, self.step_count, self._drifted, self.dt, prm.local_damping,
+                0.5 * self.skin, self.platen_speed, self._particles(), self._live_bonds(),
+                self._pairs(), self._chunks(), self._platen_state(), self._law(),
+                self._break_records(), self.n_logged)
             self._drifted = False
             self.step_count += done
             remaining -= done

@@ -93,7 +93,8 @@ Particles = namedtuple("Particles", [
 ])
 Bonds = namedtuple("Bonds", [
     "i", "j",   # (B,) int64, i < j, sorted by i
-    "geom",     # (B, N_GEOM) constants (GEOM_*); a broken bond's d_ij(0) holds its contact history
+    "geom",     # (B, N_GEOM) constants (GEOM_*); once broken, d_ij(0) holds the contact's
+                # tangential history
     "family",   # (B,) int8 family id: row of ``Law.family_params``
     "kappa",    # (B,) largest equivalent opening reached [m]
     "state",    # (B,) int8 BOND_*
@@ -172,6 +173,17 @@ OUT_KAPPA = 10  # updated largest equivalent opening
 N_OUT = 11
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _normal_and_arms(dx, dy, dz, dist, rho_i):
+    """Unit normal n = d / |d| and the contact-point arms d_ci = rho_i d and
+    d_cj = -rho_j d, rho_j = 1 - rho_i (Eqs. 2, 5), of a bond or contact with
+    d = x_j - x_i; returns (n, d_ci, d_cj) as 9 numbers."""
+    rho_j = 1.0 - rho_i
+    inv = 1.0 / dist
+    return (dx * inv, dy * inv, dz * inv, rho_i * dx, rho_i * dy, rho_i * dz,
+            -rho_j * dx, -rho_j * dy, -rho_j * dz)
+
+
 @njit(cache=True, error_model="numpy")
 def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
     for k in range(n):
@@ -226,19 +238,9 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational
         dx = tin[(IN_DX + 0) * BLOCK + k]
         dy = tin[(IN_DX + 1) * BLOCK + k]
         dz = tin[(IN_DX + 2) * BLOCK + k]
-        rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
-        rho_j = 1.0 - rho_i
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / dist
-        nx = dx * inv
-        ny = dy * inv
-        nz = dz * inv
-        aix = rho_i * dx
-        aiy = rho_i * dy
-        aiz = rho_i * dz
-        ajx = -rho_j * dx
-        ajy = -rho_j * dy
-        ajz = -rho_j * dz
+        nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(
+            dx, dy, dz, dist, tin[(IN_GEOM + GEOM_RHO) * BLOCK + k])
         tix = tin[(IN_THI + 0) * BLOCK + k]
         tiy = tin[(IN_THI + 1) * BLOCK + k]
         tiz = tin[(IN_THI + 2) * BLOCK + k]
@@ -480,18 +482,7 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
     delta = reach - dist
-    inv = 1.0 / dist
-    nx = dx * inv
-    ny = dy * inv
-    nz = dz * inv
-    rho_i = ri / reach
-    rho_j = 1.0 - rho_i
-    aix = rho_i * dx
-    aiy = rho_i * dy
-    aiz = rho_i * dz
-    ajx = -rho_j * dx
-    ajy = -rho_j * dy
-    ajz = -rho_j * dz
+    nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(dx, dy, dz, dist, ri / reach)
     kn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]])
     kt = shear_ratio * kn
     mu = min(phase_friction[phase[i]], phase_friction[phase[j]])
@@ -637,6 +628,28 @@ def _add6(buf, p, fx, fy, fz, tx, ty, tz):
     buf[p, 5] += tz
 
 
+@njit(cache=True, inline="always")
+def _add_interaction(buf, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+                     fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz):
+    """Add one interaction (F_j, T_i, T_j) to a chunk's buffer: -F_j and T_i to
+    the running sums (fx..tz) of the particle i whose interactions are being
+    visited (``owner``; its sums go into the buffer when i changes), F_j and
+    T_j to row j at once. Returns the owner and its sums."""
+    if i != owner:
+        if owner >= 0:
+            _add6(buf, base + owner, fx, fy, fz, tx, ty, tz)
+        owner = i
+        fx = fy = fz = tx = ty = tz = 0.0
+    fx -= fjx
+    fy -= fjy
+    fz -= fjz
+    tx += tix
+    ty += tiy
+    tz += tiz
+    _add6(buf, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
+    return owner, fx, fy, fz, tx, ty, tz
+
+
 @njit(cache=True, error_model="numpy")
 def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
@@ -687,7 +700,8 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
                     softening += _softening_dissipation(k, b, kappa, tin, bond_family,
-                                                        bond_kappa, family_params, rotational_factor)
+                                                        bond_kappa, family_params,
+                                                        rotational_factor)
                 bond_kappa[b] = kappa
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
@@ -703,25 +717,17 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
                     breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
-                                                        bond_kappa, family_params, rotational_factor)
+                                                        bond_kappa, family_params,
+                                                        rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
                     contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us)
                 n_broken += fresh
                 friction += sl
-            if i != owner:
-                if owner >= 0:
-                    _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
-                owner = i
-                fx = fy = fz = tx = ty = tz = 0.0
-            fx -= fjx
-            fy -= fjy
-            fz -= fjz
-            tx += tix
-            ty += tiy
-            tz += tiz
-            _add6(chunk_buffer, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
+            owner, fx, fy, fz, tx, ty, tz = _add_interaction(
+                chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+                fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz)
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
     owner = -1
@@ -730,18 +736,9 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
         j = pair_j[q]
         r = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
                          contact_shear_ratio, dt, pair_us, q)
-        if i != owner:
-            if owner >= 0:
-                _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
-            owner = i
-            fx = fy = fz = tx = ty = tz = 0.0
-        fx -= r[0]
-        fy -= r[1]
-        fz -= r[2]
-        tx += r[3]
-        ty += r[4]
-        tz += r[5]
-        _add6(chunk_buffer, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
+        owner, fx, fy, fz, tx, ty, tz = _add_interaction(
+            chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
         friction += r[9]
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
@@ -919,6 +916,15 @@ def _damped(f, v_mid, damping):
     return f - math.copysign(damping * abs(f), v_mid)
 
 
+@njit(cache=True, inline="always")
+def _kick(f0, v0, inv_m, damping, half, dt):
+    """One component of the kick: the damped force F_d (`_damped`; undamped on a
+    held particle, inv_m = 0) and the new mid-step velocity v0 + dt F_d / m.
+    The same for a torque and an angular velocity with 1 / I."""
+    f = _damped(f0, v0 + half * f0 * inv_m, damping) if inv_m > 0.0 else f0
+    return f, v0 + dt * f * inv_m
+
+
 @njit(cache=True, parallel=True)
 def kick_drift(particles, damping, dt, half_skin, do_kick, do_drift):
     """Leapfrog update of every particle: the kick v += dt F_d / m,
@@ -950,15 +956,13 @@ def kick_drift(particles, damping, dt, half_skin, do_kick, do_drift):
             for k in range(3):
                 f0 = force[p, k]
                 v0 = v[p, k]
-                f = _damped(f0, v0 + half * f0 * im, damping) if im > 0.0 else f0
+                f, v1 = _kick(f0, v0, im, damping, half, dt)
                 force[p, k] = f
-                v1 = v0 + dt * f * im
                 v[p, k] = v1
                 t0 = torque[p, k]
                 w0 = w[p, k]
-                t = _damped(t0, w0 + half * t0 * ii, damping) if ii > 0.0 else t0
+                t, w1 = _kick(t0, w0, ii, damping, half, dt)
                 torque[p, k] = t
-                w1 = w0 + dt * t * ii
                 w[p, k] = w1
                 lost += (f0 - f) * (v0 + v1) + (t0 - t) * (w0 + w1) + grip * (
                     f0 * v0 + t0 * w0)

@@ -261,7 +261,8 @@ class Simulation:
         g[:, kernels.GEOM_KN] = (self.family_params[:, kernels.FAM_MODULUS][bonds.family]
                                  * math.pi * rb ** 2 / l0)
         g[:, kernels.GEOM_RB] = rb
-        g[:, kernels.GEOM_U0] = self.family_params[:, kernels.FAM_TENSILE_STRAIN][bonds.family] * l0
+        tensile_strain = self.family_params[:, kernels.FAM_TENSILE_STRAIN]
+        g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0
         return g
 
     def scale_radii(self, factor: float) -> None:
@@ -365,8 +366,9 @@ class Simulation:
         if not out.any():
             return
         p = np.flatnonzero(out)
-        self.ejected_energy += float(0.5 * (self.mass[p] * (self.v[p] ** 2).sum(axis=1)
-                                            + self.inertia[p] * (self.w[p] ** 2).sum(axis=1)).sum())
+        kinetic = 0.5 * (self.mass[p] * (self.v[p] ** 2).sum(axis=1)
+                         + self.inertia[p] * (self.w[p] ** 2).sum(axis=1))
+        self.ejected_energy += float(kinetic.sum())
         self.v[p] = 0.0
         self.w[p] = 0.0
         self.parked[p] = True

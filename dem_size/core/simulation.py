@@ -99,6 +99,9 @@ class Simulation:
         interactions each chunk owns (slip, bond softening, bond breakage) [J];
         with platen[PLATEN_WORK] and platen[PLATEN_FRICTION_WORK] they make up
         the energy budget (`energy_budget`).
+    The kernels take these arrays grouped as kernels.Particles, Bonds (the live
+    bonds, see `_compact_bonds`), Pairs, Chunks, PlatenState, Law and
+    BreakRecords, built from the attributes at each call (`_particles`, ...).
     """
 
     def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,

@@ -46,7 +46,7 @@ import time
 import numpy as np
 
 from dem_size.config import load_material
-from dem_size.core import Simulation, kernels
+from dem_size.core import Simulation
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.cache import cached_packing
 
@@ -65,8 +65,8 @@ class AllCandidates(Simulation):
         if getattr(self, "_check_all", False):
             # each particle against the platen of its half: the two platens share
             # one tangential-history slot per particle
-            lower = self.x[:, 2] < 0.5 * (self.platen[kernels.PLATEN_Z_BOTTOM]
-                                          + self.platen[kernels.PLATEN_Z_TOP])
+            lower = self.x[:, 2] < 0.5 * (self.platen_z_bottom
+                                          + self.platen_z_top)
             self.bottom_candidates = np.flatnonzero(lower)
             self.top_candidates = np.flatnonzero(~lower)
 

@@ -20,6 +20,7 @@ Conventions (shared by every kernel):
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -32,7 +33,8 @@ BOND_BROKEN_SHEAR = 2
 BOND_JUST_BROKEN_TENSION = -1
 BOND_JUST_BROKEN_SHEAR = -2
 
-# Columns of the per-family bond parameter table ``family`` (n_families, 9).
+# Columns of the per-family bond parameter table ``family_params`` (n_families, 9);
+# ``bond_family`` (B,) int8 is each bond's row in it.
 FAM_MODULUS = 0  # E_b [Pa]
 FAM_SHEAR_RATIO = 1  # alpha = k_s / k_n [-]
 FAM_TENSILE_STRENGTH = 2  # sigma_t [Pa]
@@ -67,6 +69,70 @@ DISS_FRICTION = 0  # slip of the particle contacts (and of broken bonds) [J]
 DISS_SOFTENING = 1  # stiffness lost by bond damage at the current deformation [J]
 DISS_BREAKAGE = 2  # energy in a bond when it broke, less that of the contact it became [J]
 N_DISSIPATION = 3
+
+
+# --------------------------------------------------------------------------
+# The state the step kernels take, as a few named structures (namedtuples of
+# arrays, which Numba unboxes field by field; N particles, B bonds in the bond
+# loop, P contact candidates, C chunks, K the break log's capacity)
+# --------------------------------------------------------------------------
+Particles = namedtuple("Particles", [
+    "x",             # (N, 3) position [m]
+    "v",             # (N, 3) mid-step velocity v_{n+1/2} [m/s]
+    "theta",         # (N, 3) rotation since the bonds were made [rad]
+    "w",             # (N, 3) mid-step angular velocity [rad/s]
+    "force",         # (N, 3) damped force of the last step [N] (undamped on a held particle)
+    "torque",        # (N, 3) damped torque of the last step [N m]
+    "x_ref",         # (N, 3) positions when the neighbour list was built [m]
+    "radius",        # (N,) [m]
+    "inv_mass",      # (N,) 1 / m [1/kg], 0 for a held particle
+    "inv_inertia",   # (N,) 1 / I [1/(kg m^2)], 0 for a held particle
+    "phase",         # (N,) int8, MORTAR or AGGREGATE: row of the phase tables
+    "damping_work",  # (N,) energy the local damping took out of each particle [J]
+    "pstate",        # (N, N_PS) scratch: x and theta packed for the bond gather
+])
+Bonds = namedtuple("Bonds", [
+    "i", "j",   # (B,) int64, i < j, sorted by i
+    "geom",     # (B, N_GEOM) constants (GEOM_*); once broken, d_ij(0) holds the contact's
+                # tangential history
+    "family",   # (B,) int8 family id: row of ``Law.family_params``
+    "kappa",    # (B,) largest equivalent opening reached [m]
+    "state",    # (B,) int8 BOND_*
+    "start",    # (N + 1,) int64: the bonds of particle p are start[p]:start[p + 1]
+])
+Pairs = namedtuple("Pairs", [
+    "i", "j",   # (P,) int64 candidate contacts of unbonded particles, i < j, sorted by i
+    "us",       # (P, 3) tangential spring of each [m]
+    "start",    # (N + 1,) int64: the pairs of particle p are start[p]:start[p + 1]
+])
+Chunks = namedtuple("Chunks", [
+    "first",        # (C + 1,) int64: chunk c owns particles first[c]..first[c + 1] - 1
+    "end",          # (C,) int64: its buffer covers particles up to end[c] (exclusive)
+    "cover",        # (C,) int64: first chunk whose buffer reaches into chunk c
+    "offset",       # (C + 1,) int64: chunk c's buffer rows start at offset[c]
+    "buffer",       # (offset[C], 8) force and torque per covered particle
+    "dissipation",  # (C, N_DISSIPATION) energy dissipated by chunk c's interactions [J]
+])
+PlatenState = namedtuple("PlatenState", [
+    "slots",   # (N_PLATEN_SLOTS,) PLATEN_*: positions, reactions, work
+    "us",      # (N, 2) tangential spring of each particle's platen contact [m]
+    "bottom",  # int64 candidates for the bottom platen
+    "top",     # int64 candidates for the top platen
+    "wall",    # int64 candidates for the cylindrical wall
+])
+BreakRecords = namedtuple("BreakRecords", [
+    "step",      # (K,) int64 step of each break
+    "bond",      # (K,) int64 index of the bond in the bond loop
+    "position",  # (K, 3) its contact point [m]
+])
+Law = namedtuple("Law", [
+    "phase_modulus",        # (2,) contact modulus E of each phase [Pa]
+    "phase_friction",       # (2,) friction coefficient of each phase [-]
+    "family_params",        # (2, N_FAMILY_COLUMNS) bond family parameters (FAM_*)
+    "contact_shear_ratio",  # k_t / k_n of the contacts [-]
+    "rotational_factor",    # scale of k_b and k_t of the bonds [-]
+    "end_friction",         # Coulomb coefficient of the platen contacts (inf: no slip)
+])
 
 
 # --------------------------------------------------------------------------
@@ -107,6 +173,17 @@ OUT_KAPPA = 10  # updated largest equivalent opening
 N_OUT = 11
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _normal_and_arms(dx, dy, dz, dist, rho_i):
+    """Unit normal n = d / |d| and the contact-point arms d_ci = rho_i d and
+    d_cj = -rho_j d, rho_j = 1 - rho_i (Eqs. 2, 5), of a bond or contact with
+    d = x_j - x_i; returns (n, d_ci, d_cj) as 9 numbers."""
+    rho_j = 1.0 - rho_i
+    inv = 1.0 / dist
+    return (dx * inv, dy * inv, dz * inv, rho_i * dx, rho_i * dy, rho_i * dz,
+            -rho_j * dx, -rho_j * dy, -rho_j * dz)
+
+
 @njit(cache=True, error_model="numpy")
 def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
     for k in range(n):
@@ -122,7 +199,8 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor, tin, tout):
+def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor, tin,
+                    tout):
     """The bond law (total formulation) for the bonds start..start+n-1.
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
@@ -144,35 +222,25 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
     Bonds of state != 0 are evaluated too; the caller ignores their result.
     """
     # two families: their parameters are picked per bond with a select
-    a0 = family[0, FAM_SHEAR_RATIO]
-    a1 = family[1, FAM_SHEAR_RATIO]
-    m0 = family[0, FAM_MOMENT_FACTOR] * rotational_factor
-    m1 = family[1, FAM_MOMENT_FACTOR] * rotational_factor
-    s0 = 1.0 + family[0, FAM_SOFTENING_RATIO]
-    s1 = 1.0 + family[1, FAM_SOFTENING_RATIO]
-    c0 = family[0, FAM_COHESION_STRAIN]
-    c1 = family[1, FAM_COHESION_STRAIN]
-    p0 = family[0, FAM_TAN_FRICTION]
-    p1 = family[1, FAM_TAN_FRICTION]
+    a0 = family_params[0, FAM_SHEAR_RATIO]
+    a1 = family_params[1, FAM_SHEAR_RATIO]
+    m0 = family_params[0, FAM_MOMENT_FACTOR] * rotational_factor
+    m1 = family_params[1, FAM_MOMENT_FACTOR] * rotational_factor
+    s0 = 1.0 + family_params[0, FAM_SOFTENING_RATIO]
+    s1 = 1.0 + family_params[1, FAM_SOFTENING_RATIO]
+    c0 = family_params[0, FAM_COHESION_STRAIN]
+    c1 = family_params[1, FAM_COHESION_STRAIN]
+    p0 = family_params[0, FAM_TAN_FRICTION]
+    p1 = family_params[1, FAM_TAN_FRICTION]
     for k in range(n):
         b = start + k
         first = bond_family[b] == 0
         dx = tin[(IN_DX + 0) * BLOCK + k]
         dy = tin[(IN_DX + 1) * BLOCK + k]
         dz = tin[(IN_DX + 2) * BLOCK + k]
-        rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
-        rho_j = 1.0 - rho_i
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / dist
-        nx = dx * inv
-        ny = dy * inv
-        nz = dz * inv
-        aix = rho_i * dx
-        aiy = rho_i * dy
-        aiz = rho_i * dz
-        ajx = -rho_j * dx
-        ajy = -rho_j * dy
-        ajz = -rho_j * dz
+        nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(
+            dx, dy, dz, dist, tin[(IN_GEOM + GEOM_RHO) * BLOCK + k])
         tix = tin[(IN_THI + 0) * BLOCK + k]
         tiy = tin[(IN_THI + 1) * BLOCK + k]
         tiz = tin[(IN_THI + 2) * BLOCK + k]
@@ -210,8 +278,7 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
         kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
         u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
         uf = (s0 if first else s1) * u0
-        softened = u0 * (uf - kappa) / (kappa * (uf - u0))
-        g = 1.0 if kappa <= u0 else softened
+        g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
         tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
         tau_c = max((c0 if first else c1) * l0 - g * un * (p0 if first else p1), 0.0)
@@ -243,97 +310,114 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor
         tout[(OUT_TJ + 2) * BLOCK + k] = (ajx * fjy - ajy * fjx) - mz
 
 
-@njit(cache=True, error_model="numpy")
-def _bond_damage(kappa, u0, uf):
-    """Damage D of the linear softening law at the largest opening kappa."""
-    if kappa <= u0:
-        return 0.0
-    return 1.0 - u0 * (uf - kappa) / (kappa * (uf - u0))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _integrity(kappa, u0, uf):
+    """g = 1 - D of the linear softening law at the largest opening kappa:
+    1 up to the onset opening u0, then u0 (uf - kappa) / (kappa (uf - u0)),
+    which is 0 at the full opening uf (the secant stiffness of the triangle).
+    Written as a select, without a branch, so that the bond law vectorises."""
+    softened = u0 * (uf - kappa) / (kappa * (uf - u0))
+    return 1.0 if kappa <= u0 else softened
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _damage(kappa, u0, uf):
+    """Damage D = 1 - g of the linear softening law at the largest opening kappa
+    (`_integrity`): 0 up to u0, 1 at uf."""
+    return 1.0 - _integrity(kappa, u0, uf)
 
 
 @njit(cache=True, error_model="numpy")
-def bond_elastic_energy(x, theta, radius, bond_i, bond_j, bond_geom, bond_family,
-                        bond_kappa, bond_state, family, rotational_factor):
+def bond_damage(bond_kappa, bond_geom, bond_family, bond_state, family_params):
+    """(B,) damage of every bond in [0, 1] (for the output, not the law): a broken
+    bond counts 1, an intact one its softening damage `_damage` (0 for a bond
+    that has not passed its onset opening, or whose family is brittle)."""
+    out = np.zeros(bond_kappa.shape[0])
+    for b in range(bond_kappa.shape[0]):
+        if bond_state[b] != BOND_INTACT:
+            out[b] = 1.0
+            continue
+        kappa = bond_kappa[b]
+        u0 = bond_geom[b, GEOM_U0]
+        uf = (1.0 + family_params[bond_family[b], FAM_SOFTENING_RATIO]) * u0
+        if kappa > u0 and uf > u0:
+            out[b] = min(max(_damage(kappa, u0, uf), 0.0), 1.0)
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bond_deformation(dx, dy, dz, d0x, d0y, d0z, rho_i, l0, tix, tiy, tiz, tjx, tjy, tjz):
+    """The scalar deformation measures of a bond (for its energy; the vectorised
+    bond law `_bond_law_block` keeps its own component form): u_n = |d| - L0,
+    |u_s|^2 and |th_b|^2 (clamped at 0 against rounding) and the twist th_t,
+    with du = (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d) and
+    th = theta_j - theta_i."""
+    rho_j = 1.0 - rho_i
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    un = dist - l0
+    dux = (dx - d0x) - rho_j * (tjy * dz - tjz * dy) - rho_i * (tiy * dz - tiz * dy)
+    duy = (dy - d0y) - rho_j * (tjz * dx - tjx * dz) - rho_i * (tiz * dx - tix * dz)
+    duz = (dz - d0z) - rho_j * (tjx * dy - tjy * dx) - rho_i * (tix * dy - tiy * dx)
+    rx = tjx - tix
+    ry = tjy - tiy
+    rz = tjz - tiz
+    dun = (dux * dx + duy * dy + duz * dz) / dist
+    us2 = dux * dux + duy * duy + duz * duz - dun * dun
+    rn = (rx * dx + ry * dy + rz * dz) / dist
+    tb2 = rx * rx + ry * ry + rz * rz - rn * rn
+    return un, max(us2, 0.0), rn, max(tb2, 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def bond_elastic_energy(x, theta, bond_i, bond_j, bond_geom, bond_family, bond_kappa,
+                        bond_state, family_params, rotational_factor):
     """Elastic energy stored in the intact bonds [J] (serial, for diagnostics):
-    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2, with the
-    kinematics of `_bond_law_block`."""
+    (1 - D) (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 + k_t th_t^2) / 2
+    (`_bond_deformation`)."""
     energy = 0.0
-    d = np.empty(3)
-    du = np.empty(3)
-    r = np.empty(3)
     for b in range(bond_i.shape[0]):
         if bond_state[b] != BOND_INTACT:
             continue
         i = bond_i[b]
         j = bond_j[b]
-        rho_i = bond_geom[b, GEOM_RHO]
-        rho_j = 1.0 - rho_i
-        for c in range(3):
-            d[c] = x[j, c] - x[i, c]
-        dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        un = dist - bond_geom[b, GEOM_L0]
-        for c in range(3):
-            r[c] = theta[j, c] - theta[i, c]
-        # du = (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
-        for c in range(3):
-            c1 = (c + 1) % 3
-            c2 = (c + 2) % 3
-            cross_j = theta[j, c1] * d[c2] - theta[j, c2] * d[c1]
-            cross_i = theta[i, c1] * d[c2] - theta[i, c2] * d[c1]
-            du[c] = (d[c] - bond_geom[b, GEOM_D0 + c]) - rho_j * cross_j - rho_i * cross_i
-        dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
-        us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
-        rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
-        tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
+        un, us2, rn, tb2 = _bond_deformation(
+            x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2],
+            bond_geom[b, GEOM_D0], bond_geom[b, GEOM_D0 + 1], bond_geom[b, GEOM_D0 + 2],
+            bond_geom[b, GEOM_RHO], bond_geom[b, GEOM_L0],
+            theta[i, 0], theta[i, 1], theta[i, 2], theta[j, 0], theta[j, 1], theta[j, 2])
         f = bond_family[b]
-        alpha = family[f, FAM_SHEAR_RATIO]
+        alpha = family_params[f, FAM_SHEAR_RATIO]
         rb = bond_geom[b, GEOM_RB]
         kn = bond_geom[b, GEOM_KN]
         kb = rotational_factor * kn * rb * rb * 0.25
         kt = rotational_factor * alpha * kn * rb * rb * 0.5
         u0 = bond_geom[b, GEOM_U0]
-        uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
-        g = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
-        energy += 0.5 * g * (kn * un * un + alpha * kn * max(us2, 0.0)
-                             + kb * max(tb2, 0.0) + kt * rn * rn)
+        uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
+        g = 1.0 - _damage(bond_kappa[b], u0, uf)
+        energy += 0.5 * g * (kn * un * un + alpha * kn * us2 + kb * tb2 + kt * rn * rn)
     return energy
 
 
 @njit(cache=True, error_model="numpy")
 def _block_bond_energy(k, tin, alpha, rotational_factor):
     """Undamaged elastic energy (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 +
-    k_t th_t^2) / 2 of bond k of a gathered block, with the kinematics of
-    `_bond_law_block`. Serial and scalar: it runs only for the few bonds that
-    soften or break in a step (energy bookkeeping)."""
-    d = np.empty(3)
-    du = np.empty(3)
-    r = np.empty(3)
-    rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]
-    rho_j = 1.0 - rho_i
-    for c in range(3):
-        d[c] = tin[(IN_DX + c) * BLOCK + k]
-    dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    for c in range(3):
-        c1 = (c + 1) % 3
-        c2 = (c + 2) % 3
-        thi1 = tin[(IN_THI + c1) * BLOCK + k]
-        thi2 = tin[(IN_THI + c2) * BLOCK + k]
-        thj1 = tin[(IN_THJ + c1) * BLOCK + k]
-        thj2 = tin[(IN_THJ + c2) * BLOCK + k]
-        r[c] = tin[(IN_THJ + c) * BLOCK + k] - tin[(IN_THI + c) * BLOCK + k]
-        # (d - d0) + theta_j x (-rho_j d) - theta_i x (rho_i d)
-        du[c] = ((d[c] - tin[(IN_GEOM + GEOM_D0 + c) * BLOCK + k])
-                 - rho_j * (thj1 * d[c2] - thj2 * d[c1]) - rho_i * (thi1 * d[c2] - thi2 * d[c1]))
-    un = dist - tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
-    dun = (du[0] * d[0] + du[1] * d[1] + du[2] * d[2]) / dist
-    us2 = du[0] * du[0] + du[1] * du[1] + du[2] * du[2] - dun * dun
-    rn = (r[0] * d[0] + r[1] * d[1] + r[2] * d[2]) / dist
-    tb2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - rn * rn
+    k_t th_t^2) / 2 of bond k of a gathered block (`_bond_deformation`). Serial
+    and scalar: it runs only for the few bonds that soften or break in a step
+    (energy bookkeeping)."""
+    un, us2, rn, tb2 = _bond_deformation(
+        tin[(IN_DX + 0) * BLOCK + k], tin[(IN_DX + 1) * BLOCK + k], tin[(IN_DX + 2) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_D0) * BLOCK + k], tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k], tin[(IN_GEOM + GEOM_RHO) * BLOCK + k],
+        tin[(IN_GEOM + GEOM_L0) * BLOCK + k],
+        tin[(IN_THI + 0) * BLOCK + k], tin[(IN_THI + 1) * BLOCK + k],
+        tin[(IN_THI + 2) * BLOCK + k], tin[(IN_THJ + 0) * BLOCK + k],
+        tin[(IN_THJ + 1) * BLOCK + k], tin[(IN_THJ + 2) * BLOCK + k])
     kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
     rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
     rb2 = rotational_factor * rb * rb
-    return 0.5 * kn * (un * un + alpha * max(us2, 0.0) + 0.25 * rb2 * max(tb2, 0.0)
-                       + 0.5 * alpha * rb2 * rn * rn)
+    return 0.5 * kn * (un * un + alpha * us2 + 0.25 * rb2 * tb2 + 0.5 * alpha * rb2 * rn * rn)
 
 
 @njit(cache=True)
@@ -356,6 +440,20 @@ def _slip_dissipation(kt, scale, sx, sy, sz, px, py, pz):
     sliding, and the released spring energy when the normal force drops."""
     g = 0.5 * kt * (1.0 - scale)
     return g * (sx * (px + scale * sx) + sy * (py + scale * sy) + sz * (pz + scale * sz))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_stiffness(ri, rj, ei, ej):
+    """Normal stiffness of a particle-particle contact, the two spheres' springs
+    in series: k_n = pi Rb^2 / (r_i / E_i + r_j / E_j), Rb = min(r_i, r_j)."""
+    rb = min(ri, rj)
+    return math.pi * rb * rb / (ri / ei + rj / ej)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _platen_stiffness(r, e):
+    """Normal stiffness of a sphere against a rigid plane or wall: pi r E."""
+    return math.pi * r * e
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,20 +482,8 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
     delta = reach - dist
-    inv = 1.0 / dist
-    nx = dx * inv
-    ny = dy * inv
-    nz = dz * inv
-    rho_i = ri / reach
-    rho_j = 1.0 - rho_i
-    aix = rho_i * dx
-    aiy = rho_i * dy
-    aiz = rho_i * dz
-    ajx = -rho_j * dx
-    ajy = -rho_j * dy
-    ajz = -rho_j * dz
-    rb = min(ri, rj)
-    kn = math.pi * rb * rb / (ri / phase_modulus[phase[i]] + rj / phase_modulus[phase[j]])
+    nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(dx, dy, dz, dist, ri / reach)
+    kn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]])
     kt = shear_ratio * kn
     mu = min(phase_friction[phase[i]], phase_friction[phase[j]])
     # relative velocity of the contact points
@@ -459,9 +545,8 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
         delta = radius[i] + radius[j] - math.sqrt(_dot(d, d))
         if delta <= 0.0:
             continue
-        rb = min(radius[i], radius[j])
-        kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
-                                  + radius[j] / phase_modulus[phase[j]])
+        kn = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
+                                phase_modulus[phase[j]])
         energy += 0.5 * kn * (delta * delta + shear_ratio * _dot(pair_us[p], pair_us[p]))
     return energy
 
@@ -501,7 +586,7 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, error_model="numpy")
-def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family,
+def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family_params,
                            rotational_factor):
     """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
     from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
@@ -510,12 +595,12 @@ def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family,
     k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
     f = bond_family[b]
     u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
-    uf = (1.0 + family[f, FAM_SOFTENING_RATIO]) * u0
-    g_old = 1.0 - _bond_damage(bond_kappa[b], u0, uf)
-    g_new = 0.0 if kappa >= uf else 1.0 - _bond_damage(kappa, u0, uf)
+    uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
+    g_old = 1.0 - _damage(bond_kappa[b], u0, uf)
+    g_new = 0.0 if kappa >= uf else 1.0 - _damage(kappa, u0, uf)
     if g_old <= g_new:
         return 0.0
-    return (g_old - g_new) * _block_bond_energy(k, tin, family[f, FAM_SHEAR_RATIO],
+    return (g_old - g_new) * _block_bond_energy(k, tin, family_params[f, FAM_SHEAR_RATIO],
                                                 rotational_factor)
 
 
@@ -528,9 +613,8 @@ def _contact_normal_energy(i, j, x, radius, phase_modulus, phase):
     delta = radius[i] + radius[j] - math.sqrt(dx * dx + dy * dy + dz * dz)
     if delta <= 0.0:
         return 0.0
-    rb = min(radius[i], radius[j])
-    kn = math.pi * rb * rb / (radius[i] / phase_modulus[phase[i]]
-                              + radius[j] / phase_modulus[phase[j]])
+    kn = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
+                            phase_modulus[phase[j]])
     return 0.5 * kn * delta * delta
 
 
@@ -544,18 +628,47 @@ def _add6(buf, p, fx, fy, fz, tx, ty, tz):
     buf[p, 5] += tz
 
 
+@njit(cache=True, inline="always")
+def _add_interaction(buf, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+                     fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz):
+    """Add one interaction (F_j, T_i, T_j) to a chunk's buffer: -F_j and T_i to
+    the running sums (fx..tz) of the particle i whose interactions are being
+    visited (``owner``; its sums go into the buffer when i changes), F_j and
+    T_j to row j at once. Returns the owner and its sums."""
+    if i != owner:
+        if owner >= 0:
+            _add6(buf, base + owner, fx, fy, fz, tx, ty, tz)
+        owner = i
+        fx = fy = fz = tx = ty = tz = 0.0
+    fx -= fjx
+    fy -= fjy
+    fz -= fjz
+    tx += tix
+    ty += tiy
+    tz += tiz
+    _add6(buf, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
+    return owner, fx, fy, fz, tx, ty, tz
+
+
 @njit(cache=True, error_model="numpy")
-def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
-                  contact_shear_ratio, rotational_factor, dt,
-                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                  bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                  chunk_first, chunk_offset, chunk_buffer, dissipation):
+def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
     torque side by side, one cache line per particle). Within the chunk,
     the contributions of a particle's own interactions (it is i) are summed in
     registers and added once; those where it is j are added one by one.
     Adds the energy its interactions dissipated in this step to row c of
-    ``dissipation`` (DISS_*). Returns the number of bonds that broke."""
+    ``chunks.dissipation`` (DISS_*). Returns the number of bonds that broke."""
+    x, v, w, radius, phase, pstate = (particles.x, particles.v, particles.w, particles.radius,
+                                      particles.phase, particles.pstate)
+    bond_i, bond_j, bond_geom, bond_family = bonds.i, bonds.j, bonds.geom, bonds.family
+    bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
+    bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
+    pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
+    chunk_first, chunk_offset, chunk_buffer = chunks.first, chunks.offset, chunks.buffer
+    dissipation = chunks.dissipation
+    phase_modulus, phase_friction, family_params = (law.phase_modulus, law.phase_friction,
+                                                    law.family_params)
+    contact_shear_ratio, rotational_factor = law.contact_shear_ratio, law.rotational_factor
     p0 = chunk_first[c]
     p1 = chunk_first[c + 1]
     base = chunk_offset[c] - p0  # buffer row of particle p: base + p
@@ -574,7 +687,7 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
         _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-        _bond_law_block(start, n, bond_family, bond_kappa, family, rotational_factor,
+        _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor,
                         tin, tout)
         for k in range(n):
             b = start + k
@@ -587,7 +700,8 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
                     softening += _softening_dissipation(k, b, kappa, tin, bond_family,
-                                                        bond_kappa, family, rotational_factor)
+                                                        bond_kappa, family_params,
+                                                        rotational_factor)
                 bond_kappa[b] = kappa
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
@@ -603,25 +717,17 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
                     breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
-                                                        bond_kappa, family, rotational_factor)
+                                                        bond_kappa, family_params,
+                                                        rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
                     contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us)
                 n_broken += fresh
                 friction += sl
-            if i != owner:
-                if owner >= 0:
-                    _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
-                owner = i
-                fx = fy = fz = tx = ty = tz = 0.0
-            fx -= fjx
-            fy -= fjy
-            fz -= fjz
-            tx += tix
-            ty += tiy
-            tz += tiz
-            _add6(chunk_buffer, base + j, fjx, fjy, fjz, tjx, tjy, tjz)
+            owner, fx, fy, fz, tx, ty, tz = _add_interaction(
+                chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+                fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz)
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
     owner = -1
@@ -630,18 +736,9 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
         j = pair_j[q]
         r = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
                          contact_shear_ratio, dt, pair_us, q)
-        if i != owner:
-            if owner >= 0:
-                _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
-            owner = i
-            fx = fy = fz = tx = ty = tz = 0.0
-        fx -= r[0]
-        fy -= r[1]
-        fz -= r[2]
-        tx += r[3]
-        ty += r[4]
-        tz += r[5]
-        _add6(chunk_buffer, base + j, r[0], r[1], r[2], r[6], r[7], r[8])
+        owner, fx, fy, fz, tx, ty, tz = _add_interaction(
+            chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
         friction += r[9]
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
@@ -652,18 +749,16 @@ def _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                       contact_shear_ratio, rotational_factor, dt, force, torque,
-                       bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                       bond_us, family, bond_start, pair_i, pair_j, pair_us, pair_start,
-                       chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer,
-                       dissipation):
-    """Bond and contact forces and torques into ``force``/``torque``
-    (overwritten). Chunk c covers particles chunk_first[c] <= p < chunk_end[c]
-    in buffer rows from chunk_offset[c]; chunk_cover[c] is the first chunk whose
-    buffer reaches into chunk c. Chunk c adds the energy its interactions
-    dissipate to ``dissipation[c]`` (n_chunks, N_DISSIPATION). Returns the
-    number of bonds that broke."""
+def interaction_forces(particles, bonds, pairs, chunks, law, dt):
+    """Bond and contact forces and torques into ``particles.force``/``torque``
+    (overwritten). Chunk c covers particles first[c] <= p < end[c] in buffer
+    rows from offset[c]; cover[c] is the first chunk whose buffer reaches into
+    chunk c (`Chunks`). Chunk c adds the energy its interactions dissipate to
+    ``chunks.dissipation[c]``. Returns the number of bonds that broke."""
+    x, theta, pstate = particles.x, particles.theta, particles.pstate
+    force, torque = particles.force, particles.torque
+    chunk_first, chunk_end, chunk_cover = chunks.first, chunks.end, chunks.cover
+    chunk_offset, chunk_buffer = chunks.offset, chunks.buffer
     n = x.shape[0]
     for p in prange(n):
         for k in range(3):
@@ -672,12 +767,7 @@ def interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_frict
     n_chunks = chunk_end.shape[0]
     n_broken = 0
     for c in prange(n_chunks):
-        n_broken += _chunk_forces(c, x, v, w, radius, phase, phase_modulus, phase_friction,
-                                  contact_shear_ratio, rotational_factor, dt, bond_i, bond_j,
-                                  bond_geom, pstate, bond_family, bond_kappa, bond_state,
-                                  bond_us, family, bond_start, pair_i, pair_j, pair_us,
-                                  pair_start, chunk_first, chunk_offset, chunk_buffer,
-                                  dissipation)
+        n_broken += _chunk_forces(c, particles, bonds, pairs, chunks, law, dt)
     for c in prange(n_chunks):
         for p in range(chunk_first[c], chunk_first[c + 1]):
             fx = fy = fz = tx = ty = tz = 0.0
@@ -735,7 +825,7 @@ def platen_forces(x, v, w, radius, phase_modulus, phase, shear_ratio, end_fricti
             platen_us[i, 0] = 0.0
             platen_us[i, 1] = 0.0
             continue
-        kn = math.pi * r * phase_modulus[phase[i]]
+        kn = _platen_stiffness(r, phase_modulus[phase[i]])
         fn = kn * delta
         force[i, 2] += side * fn
         reaction += fn
@@ -779,7 +869,7 @@ def wall_forces(x, radius, phase_modulus, phase, candidates, wall_radius, force)
         delta = rho + radius[i] - wall_radius
         if delta <= 0.0 or rho == 0.0:
             continue
-        fn = math.pi * radius[i] * phase_modulus[phase[i]] * delta
+        fn = _platen_stiffness(radius[i], phase_modulus[phase[i]]) * delta
         force[i, 0] -= fn * x[i, 0] / rho
         force[i, 1] -= fn * x[i, 1] / rho
 
@@ -792,7 +882,7 @@ def wall_elastic_energy(x, radius, phase_modulus, phase, candidates, wall_radius
         i = candidates[c]
         delta = math.sqrt(x[i, 0] * x[i, 0] + x[i, 1] * x[i, 1]) + radius[i] - wall_radius
         if delta > 0.0:
-            energy += 0.5 * math.pi * radius[i] * phase_modulus[phase[i]] * delta * delta
+            energy += 0.5 * _platen_stiffness(radius[i], phase_modulus[phase[i]]) * delta * delta
     return energy
 
 
@@ -807,7 +897,7 @@ def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidat
         delta = _platen_overlap(x[i, 2], r, side, z_platen)
         if delta <= 0.0:
             continue
-        kn = math.pi * r * phase_modulus[phase[i]]
+        kn = _platen_stiffness(r, phase_modulus[phase[i]])
         energy += 0.5 * kn * (delta * delta
                               + shear_ratio * (platen_us[i, 0] ** 2 + platen_us[i, 1] ** 2))
     return energy
@@ -826,9 +916,17 @@ def _damped(f, v_mid, damping):
     return f - math.copysign(damping * abs(f), v_mid)
 
 
+@njit(cache=True, inline="always")
+def _kick(f0, v0, inv_m, damping, half, dt):
+    """One component of the kick: the damped force F_d (`_damped`; undamped on a
+    held particle, inv_m = 0) and the new mid-step velocity v0 + dt F_d / m.
+    The same for a torque and an angular velocity with 1 / I."""
+    f = _damped(f0, v0 + half * f0 * inv_m, damping) if inv_m > 0.0 else f0
+    return f, v0 + dt * f * inv_m
+
+
 @njit(cache=True, parallel=True)
-def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_work, x_ref,
-               damping, dt, half_skin, do_kick, do_drift):
+def kick_drift(particles, damping, dt, half_skin, do_kick, do_drift):
     """Leapfrog update of every particle: the kick v += dt F_d / m,
     w += dt T_d / I (with the damped force F_d written back into ``force`` and
     ``torque``: it is what the velocity really felt), then the drift x += dt v,
@@ -842,6 +940,10 @@ def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_wor
     the specimen; `Simulation` counts it as such). Returns how many particles are,
     after the drift, more than half the Verlet skin away from where the
     neighbour list was built."""
+    x, theta, v, w = particles.x, particles.theta, particles.v, particles.w
+    force, torque, x_ref = particles.force, particles.torque, particles.x_ref
+    inv_mass, inv_inertia = particles.inv_mass, particles.inv_inertia
+    damping_work = particles.damping_work
     half = 0.5 * dt
     limit = half_skin * half_skin
     n_moved = 0
@@ -854,15 +956,13 @@ def kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia, damping_wor
             for k in range(3):
                 f0 = force[p, k]
                 v0 = v[p, k]
-                f = _damped(f0, v0 + half * f0 * im, damping) if im > 0.0 else f0
+                f, v1 = _kick(f0, v0, im, damping, half, dt)
                 force[p, k] = f
-                v1 = v0 + dt * f * im
                 v[p, k] = v1
                 t0 = torque[p, k]
                 w0 = w[p, k]
-                t = _damped(t0, w0 + half * t0 * ii, damping) if ii > 0.0 else t0
+                t, w1 = _kick(t0, w0, ii, damping, half, dt)
                 torque[p, k] = t
-                w1 = w0 + dt * t * ii
                 w[p, k] = w1
                 lost += (f0 - f) * (v0 + v1) + (t0 - t) * (w0 + w1) + grip * (
                     f0 * v0 + t0 * w0)
@@ -899,12 +999,14 @@ def kinetic_energy(v, w, force, torque, inv_mass, inv_inertia, dt):
 
 
 @njit(cache=True)
-def collect_breaks(x, radius, bond_i, bond_j, bond_state, step, log_step, log_bond,
-                   log_position, n_logged):
+def collect_breaks(particles, bonds, step, log, n_logged):
     """Move the bonds that broke in this step into the break log (serial, in bond
     order), with the position of their contact point. Returns the new log
     length; stops early when the log is full, leaving the rest marked as just
     broken for the next call."""
+    x, radius = particles.x, particles.radius
+    bond_i, bond_j, bond_state = bonds.i, bonds.j, bonds.state
+    log_step, log_bond, log_position = log.step, log.bond, log.position
     cap = log_step.shape[0]
     for b in range(bond_i.shape[0]):
         s = bond_state[b]
@@ -933,46 +1035,35 @@ def _any_just_broken(bond_state):
 
 
 @njit(cache=True)
-def all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-               contact_shear_ratio, rotational_factor, end_friction, dt, force, torque,
-               bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-               family, bond_start, pair_i, pair_j, pair_us, pair_start,
-               chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
-               bottom_candidates, top_candidates, wall_candidates, platen, platen_us):
+def all_forces(particles, bonds, pairs, chunks, platens, law, dt):
     """Forces and torques of every interaction at the current positions, and the
-    platen reactions into ``platen``; the energy dissipated by the interactions
-    in ``dissipation`` and platen[PLATEN_FRICTION_WORK]. Returns the number of
-    bonds broken."""
-    n_broken = interaction_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                                  contact_shear_ratio, rotational_factor, dt, force, torque,
-                                  bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa,
-                                  bond_state, bond_us, family, bond_start, pair_i, pair_j,
-                                  pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                                  chunk_offset, chunk_buffer, dissipation)
+    platen reactions into ``platens.slots``; the energy dissipated by the
+    interactions in ``chunks.dissipation`` and slots[PLATEN_FRICTION_WORK].
+    Returns the number of bonds broken."""
+    x, v, w = particles.x, particles.v, particles.w
+    radius, phase = particles.radius, particles.phase
+    force, torque = particles.force, particles.torque
+    phase_modulus, shear_ratio, end_friction = (law.phase_modulus, law.contact_shear_ratio,
+                                                law.end_friction)
+    platen = platens.slots
+    n_broken = interaction_forces(particles, bonds, pairs, chunks, law, dt)
     bottom, slip_bottom = platen_forces(
-        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
-        bottom_candidates, 1, platen[PLATEN_Z_BOTTOM], platen_us, force, torque)
+        x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
+        platens.bottom, 1, platen[PLATEN_Z_BOTTOM], platens.us, force, torque)
     top, slip_top = platen_forces(
-        x, v, w, radius, phase_modulus, phase, contact_shear_ratio, end_friction, dt,
-        top_candidates, -1, platen[PLATEN_Z_TOP], platen_us, force, torque)
+        x, v, w, radius, phase_modulus, phase, shear_ratio, end_friction, dt,
+        platens.top, -1, platen[PLATEN_Z_TOP], platens.us, force, torque)
     platen[PLATEN_FORCE_BOTTOM] = bottom
     platen[PLATEN_FORCE_TOP] = top
     platen[PLATEN_FRICTION_WORK] += slip_bottom + slip_top
-    wall_forces(x, radius, phase_modulus, phase, wall_candidates, platen[PLATEN_WALL_RADIUS],
+    wall_forces(x, radius, phase_modulus, phase, platens.wall, platen[PLATEN_WALL_RADIUS],
                 force)
     return n_broken
 
 
 @njit(cache=True)
 def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
-              end_friction, contact_shear_ratio, rotational_factor,
-              x, v, theta, w, force, torque, x_ref, radius, inv_mass, inv_inertia,
-              damping_work, phase, phase_modulus, phase_friction,
-              bond_i, bond_j, bond_geom, pstate, bond_family, bond_kappa, bond_state, bond_us,
-              family, bond_start, pair_i, pair_j, pair_us, pair_start,
-              chunk_first, chunk_end, chunk_cover, chunk_offset, chunk_buffer, dissipation,
-              bottom_candidates, top_candidates, wall_candidates, platen, platen_us,
-              log_step, log_bond, log_position, n_logged):
+              particles, bonds, pairs, chunks, platens, law, log, n_logged):
     """Advance the state by up to ``n_steps`` leapfrog steps.
 
     Between steps the state is (x_n, v_{n+1/2}, F_n): positions, mid-step
@@ -986,11 +1077,11 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
     chunk returns CHUNK_NEEDS_REBUILD with that step's drift done; the caller
     rebuilds the list and calls again with ``drifted=True`` to finish the step.
     After a step whose breaks overflowed the log it returns CHUNK_LOG_FULL."""
+    platen = platens.slots
     dz = platen_velocity * dt
     n_moved = 0
     if not drifted:
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
-                             damping_work, x_ref, damping, dt, half_skin, False, True)
+        n_moved = kick_drift(particles, damping, dt, half_skin, False, True)
         platen[PLATEN_Z_BOTTOM] += dz
         platen[PLATEN_Z_TOP] -= dz
     for s in range(n_steps):
@@ -1000,13 +1091,7 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
             return s, CHUNK_NEEDS_REBUILD, n_logged
         step = step0 + s + 1
         reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
-        n_broken = all_forces(x, v, w, theta, radius, phase, phase_modulus, phase_friction,
-                              contact_shear_ratio, rotational_factor, end_friction, dt, force,
-                              torque, bond_i, bond_j, bond_geom, pstate, bond_family,
-                              bond_kappa, bond_state, bond_us, family, bond_start, pair_i,
-                              pair_j, pair_us, pair_start, chunk_first, chunk_end, chunk_cover,
-                              chunk_offset, chunk_buffer, dissipation, bottom_candidates,
-                              top_candidates, wall_candidates, platen, platen_us)
+        n_broken = all_forces(particles, bonds, pairs, chunks, platens, law, dt)
         # the platens advance into the specimen against their reactions; the
         # trapezoidal rule (reactions before and after the drift) makes the work
         # of a linear platen contact equal its change of energy, step by step
@@ -1014,12 +1099,10 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
                                       + platen[PLATEN_FORCE_TOP]) * dz
         log_full = False
         if n_broken > 0:
-            n_logged = collect_breaks(x, radius, bond_i, bond_j, bond_state, step,
-                                      log_step, log_bond, log_position, n_logged)
-            log_full = n_logged >= log_step.shape[0] and _any_just_broken(bond_state)
+            n_logged = collect_breaks(particles, bonds, step, log, n_logged)
+            log_full = n_logged >= log.step.shape[0] and _any_just_broken(bonds.state)
         last = s == n_steps - 1 or log_full
-        n_moved = kick_drift(x, theta, v, w, force, torque, inv_mass, inv_inertia,
-                             damping_work, x_ref, damping, dt, half_skin, True, not last)
+        n_moved = kick_drift(particles, damping, dt, half_skin, True, not last)
         if log_full:
             return s + 1, CHUNK_LOG_FULL, n_logged
         if not last:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..core import Simulation, kernels
+from ..core import Simulation
 from ..core.params import FAMILY_NAMES
 
 if TYPE_CHECKING:
@@ -178,17 +178,7 @@ def particle_damage(sim: Simulation) -> np.ndarray:
     counts 1, an intact one its softening damage D = 1 - u0 (uf - kappa) /
     (kappa (uf - u0)) (docs/model.md, Bonds); 0 for a particle without bonds."""
     b = sim.bonds
-    # ISSUE 14 (core part): the damage law below is the kernels' own, written
-    # again in NumPy; it becomes one call of the kernel-side damage function
-    # when that lands (dem_size/core, the other half of issue 14)
-    u0 = sim.bond_geom[:, kernels.GEOM_U0]
-    uf = (1.0 + sim.family[b.family, kernels.FAM_SOFTENING_RATIO]) * u0
-    kappa = sim.bond_kappa
-    softening = (kappa > u0) & (uf > u0)
-    d = np.zeros(len(b))
-    k, a, f = kappa[softening], u0[softening], uf[softening]
-    d[softening] = np.clip(1.0 - a * (f - k) / (k * (f - a)), 0.0, 1.0)
-    d[sim.bond_state != kernels.BOND_INTACT] = 1.0
+    d = sim.bond_damage()
     total = np.bincount(b.i, d, minlength=sim.n) + np.bincount(b.j, d, minlength=sim.n)
     count = np.bincount(b.i, minlength=sim.n) + np.bincount(b.j, minlength=sim.n)
     return np.divide(total, count, out=np.zeros(sim.n), where=count > 0)

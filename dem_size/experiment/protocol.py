@@ -30,7 +30,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..core import Platens, Simulation, create_bonds, kernels
+from ..core import Platens, Simulation, create_bonds
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .measure import peak_and_modulus, post_peak_slope, reaction_mismatch
@@ -72,7 +72,7 @@ def p_wave_speed(sim: Simulation) -> float:
     b = sim.bonds
     if len(b) == 0:
         raise ValueError("the specimen has no bonds")
-    kn = sim.bond_geom[:, kernels.GEOM_KN]
+    kn = sim.bond_normal_stiffness
     m = 0.5 * (sim.mass[b.i] + sim.mass[b.j])
     return float(np.median(b.l0 * np.sqrt(kn / m)))
 

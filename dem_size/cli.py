@@ -303,7 +303,9 @@ def export_vtk(run_file, out_dir):
               help="override a material key of the start (repeatable)")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="calibrated material YAML to write (the start's comments are kept)")
-@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--threads", type=int, default=None,
+              help="Numba threads (default: one, or the free cores where a start-up "
+                   "probe of the run finds them faster; see README, Speed)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
               aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
@@ -405,7 +407,9 @@ def parse_end_friction(text: str) -> float:
               default="compression", show_default=True,
               help="compression between the platens, or direct tension with the end "
                    "particles held by them (--end-friction is then unused)")
-@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--threads", type=int, default=None,
+              help="Numba threads (default: one, or the free cores where a start-up "
+                   "probe of the run finds them faster; see README, Speed)")
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="run file (.h5)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @click.option("--quiet", is_flag=True, help="no progress display")

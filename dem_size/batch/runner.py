@@ -145,8 +145,8 @@ def _worker_init(threads: int) -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
         if os.getppid() == 1:  # the parent died before prctl took effect
             os._exit(1)
-    import numba
-    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    from ..threads import set_threads
+    set_threads(threads)
 
 
 # --- the study -------------------------------------------------------------------
@@ -366,6 +366,15 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) ->
             pool.shutdown(wait=True)
 
 
+def _execute_on_dask(task: RunTask) -> RunOutcome:
+    """`execute_run` in a Dask worker, on the run's threads: a worker's thread
+    starts at Numba's default (a thread per core), which the other workers'
+    runs would oversubscribe."""
+    from ..threads import set_threads
+    set_threads(task.threads)
+    return execute_run(task)
+
+
 def _run_dask(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
     """The same runs on a Dask cluster: an existing one (tcp://HOST:PORT) or a
     LocalCluster of ``workers`` single-threaded processes. A run whose worker
@@ -395,7 +404,7 @@ def _run_dask(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> 
     try:
         state.capacity = max(1, sum(client.nthreads().values()))
         for spec in todo:
-            future = client.submit(execute_run, tasks[spec], pure=False,
+            future = client.submit(_execute_on_dask, tasks[spec], pure=False,
                                    key=f"dem-size-run-{tasks[spec].run_id}-{os.getpid()}",
                                    priority=int(state.cost[spec] // 1e6))
             futures[future] = spec

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..threads import choose_threads
 from . import kernels
 from .bonds import BondSet, bond_csr
 from .params import FAMILY_NAMES, ModelParameters
@@ -68,6 +69,9 @@ def _check_bonds(bonds: BondSet, n: int) -> None:
 class Simulation:
     """A bonded-particle assembly between two platens.
 
+    threads: Numba threads of the steps; None (the default): chosen at the first
+    `run` by `dem_size.threads.choose_threads` (one, unless more are free and a
+    short probe of this scene finds them faster). Results do not depend on it.
     Arrays (N particles, B bonds, P contact candidates), all C-contiguous:
     x, v, theta, w, force, torque: (N, 3) float64 position [m], mid-step velocity
         [m/s], accumulated rotation [rad], mid-step angular velocity [rad/s], and
@@ -265,10 +269,9 @@ class Simulation:
 
     # ------------------------------------------------------------------
     def _with_threads(self, fn):
-        if self.threads is None:
-            return fn()
+        # threads=None: one thread until `run` chooses the count (dem_size.threads)
         old = numba.get_num_threads()
-        numba.set_num_threads(self.threads)
+        numba.set_num_threads(1 if self.threads is None else self.threads)
         try:
             return fn()
         finally:
@@ -484,6 +487,8 @@ class Simulation:
     def run(self, n_steps: int) -> None:
         """Advance by n_steps steps, checking every `check_interval` steps and at
         the end that the state is sane (raises InstabilityError otherwise)."""
+        if self.threads is None:
+            self.threads = choose_threads(self)
         remaining = int(n_steps)
         while remaining > 0:
             # an unstable step size shows within tens of steps: check early, then less often

@@ -53,11 +53,11 @@ def configure_layer() -> None:
     spawned workers (the process pool, Dask workers) and Numba's own reloads of
     its configuration agree; OpenMP reads it when Numba first loads it."""
     os.environ.setdefault("OMP_WAIT_POLICY", OMP_WAIT_POLICY)
-    if "NUMBA_THREADING_LAYER" in os.environ:
-        return
-    os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", " ".join(LAYER_PRIORITY))
     import numba
 
+    if "NUMBA_THREADING_LAYER" in os.environ or numba.config.THREADING_LAYER != "default":
+        return  # a layer named in the environment or set in numba.config by the caller
+    os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", " ".join(LAYER_PRIORITY))
     numba.config.reload_config()
 
 
@@ -163,11 +163,13 @@ def choose_threads(sim, limit: int | None = None, free: int | None = None) -> in
     import numba
 
     limit = numba.get_num_threads() if limit is None else limit
+    chunks = int(sim.chunk_end.shape[0])
+    if min(chunks, limit) <= 1:  # no need to look at the machine
+        return 1
     free = free_cores() if free is None else free
-    n = candidate_threads(free, int(sim.chunk_end.shape[0]), limit)
+    n = candidate_threads(free, chunks, limit)
     if n <= 1:
-        log.debug("1 thread (free cores %d, chunks %d, limit %d)", free,
-                  sim.chunk_end.shape[0], limit)
+        log.debug("1 thread (free cores %d, chunks %d, limit %d)", free, chunks, limit)
         return 1
     scratch = copy.deepcopy(sim)
 

@@ -72,14 +72,15 @@ def main(argv=None) -> int:
            "blocks": args.blocks, "steps_per_block": args.steps,
            "ms_per_step_1": t1 * 1e3, f"ms_per_step_{args.threads}": tn * 1e3,
            "speed_up": t1 / tn, "speed_up_per_block_median": statistics.median(ratios),
-           "identical": identical, "broken_bonds": int(np.count_nonzero(one.bond_state))}
+           "identical": identical, "broken_bonds": int(np.count_nonzero(one.bond_state)),
+           "threading_layer": numba.threading_layer()}
     if args.json:
         print(json.dumps(out))
     else:
         print(f"{one.n} particles, {len(one.bonds)} bonds: {t1 * 1e3:.2f} ms/step on 1 thread, "
               f"{tn * 1e3:.2f} ms/step on {args.threads}: speed-up {t1 / tn:.2f} "
               f"(median of the block ratios {statistics.median(ratios):.2f}); "
-              f"results identical: {identical}")
+              f"results identical: {identical}; threading layer {numba.threading_layer()}")
     return 0 if identical else 1
 
 

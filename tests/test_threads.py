@@ -155,6 +155,24 @@ def test_set_threads_caps_at_the_process_limit():
         numba.set_num_threads(old)
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads")
+def test_a_dask_task_runs_on_the_threads_of_its_run(monkeypatch):
+    """A Dask worker's thread starts at Numba's default (a thread per core)."""
+    from types import SimpleNamespace
+
+    from dem_size.batch import runner
+    seen = []
+    monkeypatch.setattr(runner, "execute_run",
+                        lambda task: seen.append(numba.get_num_threads()) or "outcome")
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(2)
+        assert runner._execute_on_dask(SimpleNamespace(threads=1)) == "outcome"
+        assert seen == [1]
+    finally:
+        numba.set_num_threads(old)
+
+
 # the threading layer ----------------------------------------------------------------------
 def test_a_layer_the_user_names_is_kept(monkeypatch):
     monkeypatch.setenv("NUMBA_THREADING_LAYER", "workqueue")

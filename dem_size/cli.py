@@ -474,7 +474,9 @@ def export_vtk(run_file, out_dir):
 @material_options("material YAML to start from", "a material key of the start")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="calibrated material YAML to write (the start's comments are kept)")
-@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--threads", type=int, default=None,
+              help="Numba threads (default: one, or the free cores where a start-up "
+                   "probe of the run finds them faster; see README, Speed)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @no_limits_option
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
@@ -574,7 +576,9 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
               default="compression", show_default=True,
               help="compression between the platens, or direct tension with the end "
                    "particles held by them (--end-friction is then unused)")
-@click.option("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+@click.option("--threads", type=int, default=None,
+              help="Numba threads (default: one, or the free cores where a start-up "
+                   "probe of the run finds them faster; see README, Speed)")
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="run file (.h5)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @click.option("--quiet", is_flag=True, help="no progress display")

@@ -225,7 +225,7 @@ def test_chunked_forces_on_one_and_two_threads_match_a_hand_sum():
         assert sim.chunk_first.shape[0] > 4 and np.any(sim.chunk_end > sim.chunk_first[1:])
         sim.x[:] = stretched
         sim.evaluate_forces()
-        assert np.all(sim.bond_state == 0) and sim.pair_j.shape[0] >= 0
+        assert np.all(sim.bond_state == 0)
         np.testing.assert_allclose(sim.force, force, rtol=0, atol=1e-9 * scale)
         np.testing.assert_allclose(sim.torque, torque, rtol=0, atol=1e-9 * scale * 1e-3)
 

@@ -88,7 +88,8 @@ def critical_time_step(sim: Simulation) -> float:
 
 def _hint(sim: Simulation) -> str:
     return (f"The time step is too large for these stiffnesses: lower dt_safety "
-            f"(now {sim.params.dt_safety:g}; 0.5 or less is stable) or check the bond "
+            f"(now {sim.params.dt_safety:g}; up to 2.0 was measured stable on the specimens "
+            f"a study can hold, benchmarks/dt_safety_small_specimens.txt) or check the bond "
             f"and contact moduli against the particle densities.")
 
 
@@ -97,9 +98,7 @@ def check_finite_positions(sim: Simulation) -> None:
     which could not bin such a particle)."""
     if not np.isfinite(sim.x).all():
         raise InstabilityError(
-            f"Unstable run: non-finite positions at step {sim.step_count}. "
-            f"The time step is too large for these stiffnesses: lower dt_safety "
-            f"(now {sim.params.dt_safety:g}; 0.5 or less is stable).")
+            f"Unstable run: non-finite positions at step {sim.step_count}. {_hint(sim)}")
 
 
 def check_stability(sim: Simulation, energy_tolerance: float) -> None:

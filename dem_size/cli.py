@@ -42,6 +42,18 @@ def load_material_or_fail(material_path, overrides):
         fail(str(exc))
 
 
+def load_study_or_fail(study_file, no_limits: bool):
+    """The study of STUDY_FILE, its runs expanded, or exit 2 naming the file and
+    key that are wrong."""
+    from .config import ConfigError
+    from .config.study import load_study
+
+    try:
+        return load_study(study_file, limits_of(no_limits))
+    except ConfigError as exc:
+        fail(str(exc))
+
+
 def end_friction_or_fail(text: str) -> float:
     """--end-friction as the coefficient the core takes (math.inf for 'fixed')."""
     from .config.loading import parse_end_friction
@@ -255,13 +267,9 @@ def plan(study_file, no_limits):
     Example:
       dem-size plan studies/quick.yaml
     """
-    from .config import ConfigError
-    from .config.study import estimated_cost, load_study
+    from .config.study import estimated_cost
 
-    try:
-        study = load_study(study_file, limits_of(no_limits))
-    except ConfigError as exc:
-        fail(str(exc))
+    study = load_study_or_fail(study_file, no_limits)
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
     click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
                f"{'end_friction':>12} {'seed':>4} {'particles':>9} {'steps':>8}")
@@ -311,8 +319,6 @@ def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait
     from .batch.lock import FolderLocked
     from .batch.runner import (EXIT_FAILED, EXIT_LOCKED, ClusterLost, Interrupted, RunOptions,
                                results_folder, run_study)
-    from .config import ConfigError
-    from .config.study import load_study
 
     if workers is not None and workers < 1:
         fail(f"--workers must be >= 1, got {workers}")
@@ -325,10 +331,7 @@ def run(study_file, out, workers, threads_per_run, scheduler, retry_failed, wait
             import distributed  # noqa: F401
         except ImportError:
             fail("--scheduler needs Dask: pip install 'dem-size[cluster]'")
-    try:
-        study = load_study(study_file, limits_of(no_limits))
-    except ConfigError as exc:
-        fail(str(exc))
+    study = load_study_or_fail(study_file, no_limits)
     check_results_folder(results_folder(study, out), "results folder")
     options = RunOptions(out=out, workers=workers, threads_per_run=threads_per_run,
                          scheduler=scheduler, retry_failed=retry_failed, wait=wait, quiet=quiet,

@@ -76,10 +76,11 @@ def report(study):
 
 def test_every_promised_file_exists_and_is_not_empty(study, report):
     res = study["results"]
-    crack = f"crack_pattern_{study['ids'][DONE[0]]}.png"
+    cracks = [f"{kind}_{study['ids'][DONE[0]]}.png"
+              for kind in ("crack_pattern", "crack_slice", "damage_map")]
     names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
              "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
-             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", crack]
+             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", *cracks]
     for name in names:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
@@ -225,7 +226,8 @@ def test_report_command_prints_the_table_and_paths(study):
     out = CliRunner().invoke(main, ["report", str(res), "--run", fixed])
     assert out.exit_code == 0, out.output
     assert "peak stress [MPa]" in out.output and "report.md" in out.output
-    assert (res / "report" / f"crack_pattern_{fixed}.png").stat().st_size > 0
+    for kind in ("crack_pattern", "crack_slice", "damage_map"):
+        assert (res / "report" / f"{kind}_{fixed}.png").stat().st_size > 0
     bad = CliRunner().invoke(main, ["report", str(res), "--run", study["ids"][MISSING]])
     assert bad.exit_code == 2 and study["ids"][MISSING] in bad.output
     none = CliRunner().invoke(main, ["report", str(res / "nothing")])
@@ -239,7 +241,8 @@ def test_report_of_a_single_run_file(study):
     folder = path.with_name(f"{path.stem}_report")
     names = sorted(p.name for p in folder.iterdir())
     assert names == sorted(["report.md", "summary_by_group.csv", "stress_strain_d16mm.png",
-                            f"crack_pattern_{path.stem}.png"])
+                            f"crack_pattern_{path.stem}.png", f"crack_slice_{path.stem}.png",
+                            f"damage_map_{path.stem}.png"])
     table = pd.read_csv(folder / "summary_by_group.csv")
     assert table.peak_stress_mpa_mean.iloc[0] == read_run(path)["attrs"]["peak_stress_mpa"]
 

@@ -151,13 +151,13 @@ class Progress(Observer):
 
 
 class BreakRecords(Observer):
-    """At the end: the break records (step, position, family and mode of every
-    break, in order) and the particles (`final_particles`)."""
+    """At the end: the break records (step, position, family, mode and bond
+    index of every break, in order) and the particles (`final_particles`)."""
 
     def finish(self, sim: Simulation, result: TestResult) -> None:
         log = sim.break_log()
         result.breaks = {"step": log.step, "position_m": log.position, "family": log.family,
-                         "mode": log.mode}
+                         "mode": log.mode, "bond": log.bond}
         result.particles = final_particles(sim, log.bond)
 
 
@@ -166,11 +166,23 @@ def final_particles(sim: Simulation, broken: np.ndarray) -> dict[str, np.ndarray
     export: x0_m and x_m (N, 3) positions at bond creation and now [m],
     radius_m (N,), phase (N,) int8, damage (N,) from `particle_damage`, and
     broken_bond_ends (K, 2) int64, the two particles of each broken bond in the
-    order of the break records (``broken``: their bond indices)."""
+    order of the break records (``broken``: their bond indices), and
+    bond_x0_m (M, 3) float32, the contact point of every bond at creation, in
+    bond order (the break records' ``bond`` indexes it): what the damage map
+    counts its cells' bonds from."""
     ends = np.stack([sim.bonds.i[broken], sim.bonds.j[broken]], axis=1).astype(np.int64)
     return {"x0_m": sim.x0.copy(), "x_m": sim.x.copy(), "radius_m": sim.radius.copy(),
             "phase": sim.phase.copy(), "damage": particle_damage(sim),
-            "broken_bond_ends": ends.reshape(-1, 2)}
+            "broken_bond_ends": ends.reshape(-1, 2), "bond_x0_m": bond_points(sim)}
+
+
+def bond_points(sim: Simulation) -> np.ndarray:
+    """(M, 3) float32 the contact point of every bond at creation [m]: on the
+    line of centres, at r_i / (r_i + r_j) of the way from i to j (as the break
+    records place theirs, `kernels.collect_breaks`)."""
+    i, j = sim.bonds.i, sim.bonds.j
+    rho = (sim.radius[i] / (sim.radius[i] + sim.radius[j]))[:, None]
+    return (sim.x0[i] + rho * (sim.x0[j] - sim.x0[i])).astype(np.float32).reshape(-1, 3)
 
 
 def particle_damage(sim: Simulation) -> np.ndarray:

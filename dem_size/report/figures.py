@@ -17,11 +17,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
+from . import cracks
 from .table import REFERENCE_ASPECT_RATIO, friction_order
 
 LINESTYLES = ("-", "--", ":", "-.")
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 MODE_COLOURS = {1: ("tension", "tab:blue"), 2: ("shear", "tab:red")}
+TIME_COLOURS = ("0.6", "tab:orange", "tab:purple")  # by cracks.TIME_CLASSES
 STRAIN_LABEL = "axial strain [‰]"   # strain is plotted in per mille (1e-3)
 STRESS_LABEL = "axial stress [MPa]"
 MEAN_POINTS = 200
@@ -231,11 +233,7 @@ def crack_pattern_figure(run: dict, title: str = "") -> Figure:
     """The broken bonds of a run in side view (x-z, every break projected onto
     the plane through the axis), at their contact points, coloured by failure
     mode, inside the specimen outline. One point collection per mode."""
-    x0, x1, z0, z1 = specimen_outline(run)
-    width = 4.0 * (x1 - x0) / (z1 - z0)
-    fig, ax = new_figure(min(max(width + 1.8, 4.0), 9.0), 5.6)
-    ax.add_patch(Rectangle((1e3 * x0, 1e3 * z0), 1e3 * (x1 - x0), 1e3 * (z1 - z0),
-                           fill=False, edgecolor="0.2", linewidth=1.2, label="specimen"))
+    fig, ax = _side_view_axes(specimen_outline(run), title or "Broken bonds, side view")
     pos, mode = run["breaks"]["position_m"].reshape(-1, 3), run["breaks"]["mode"]
     for code, (name, colour) in MODE_COLOURS.items():
         sel = mode == code
@@ -244,12 +242,65 @@ def crack_pattern_figure(run: dict, title: str = "") -> Figure:
                        linewidths=0, label=f"{name} ({int(sel.sum())})")
     if not len(mode):
         ax.text(0.5, 0.5, "no broken bonds", transform=ax.transAxes, ha="center")
+    ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    return fig
+
+
+def _side_view_axes(outline, title: str):
+    """A figure sized to the specimen's side view, its outline drawn."""
+    x0, x1, z0, z1 = outline
+    width = 4.0 * (x1 - x0) / (z1 - z0)
+    fig, ax = new_figure(min(max(width + 1.8, 4.0), 9.0), 5.6)
+    ax.add_patch(Rectangle((1e3 * x0, 1e3 * z0), 1e3 * (x1 - x0), 1e3 * (z1 - z0),
+                           fill=False, edgecolor="0.2", linewidth=1.2, label="specimen"))
     pad = 0.05 * (z1 - z0)
     ax.set_xlim(1e3 * (x0 - pad), 1e3 * (x1 + pad))
     ax.set_ylim(1e3 * (z0 - pad), 1e3 * (z1 + pad))
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("z (axis) [mm]")
-    ax.set_title(title or "Broken bonds, side view")
-    ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    ax.set_title(title)
+    return fig, ax
+
+
+def crack_slice_figure(run: dict, title: str = "") -> Figure | None:
+    """The breaks within one r_max of the plane y = 0 (`cracks.crack_slice`),
+    drawn in that plane at their contact points, coloured by when they broke:
+    one point collection per time class, later classes on top. None when the
+    run's r_max is not known."""
+    cut = cracks.crack_slice(run)
+    if cut is None:
+        return None
+    fig, ax = _side_view_axes(specimen_outline(run), title or "Broken bonds, slice y = 0")
+    for k, (name, colour) in enumerate(zip(cracks.TIME_CLASSES, TIME_COLOURS)):
+        sel = cut.time_class == k
+        if sel.any():
+            ax.scatter(1e3 * cut.x_m[sel], 1e3 * cut.z_m[sel], s=9 if k else 5, color=colour,
+                       alpha=0.8, linewidths=0, label=f"{name} ({int(sel.sum())})")
+    if not len(cut.x_m):
+        ax.text(0.5, 0.5, "no broken bonds in the slice", transform=ax.transAxes,
+                ha="center")
+    ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1,
+              title=f"|y| <= r_max = {1e3 * cut.half_width_m:.2g} mm: {len(cut.x_m)} of "
+                    f"{cut.n_breaks} breaks", title_fontsize="small")
+    return fig
+
+
+def damage_map_figure(run: dict, title: str = "") -> Figure | None:
+    """The fraction of the bonds broken in each cell of the slab |y| <= r_max
+    (`cracks.damage_map`), on a scale from 0 to the largest cell's fraction;
+    cells without bonds blank. None for a file without the bonds' points."""
+    outline = specimen_outline(run)
+    damage = cracks.damage_map(run, outline)
+    if damage is None:
+        return None
+    fig, ax = _side_view_axes(outline, title or "Damage map, slab |y| <= r_max")
+    top = np.nanmax(damage.fraction, initial=0.0) if np.isfinite(damage.fraction).any() else 1
+    mesh = ax.pcolormesh(1e3 * damage.x_edges_m, 1e3 * damage.z_edges_m, damage.fraction.T,
+                         cmap="magma_r", vmin=0.0, vmax=max(top, 1e-3))
+    fig.colorbar(mesh, ax=ax, label="bonds broken in the cell [-]", shrink=0.8)
+    ax.text(0.5, -0.12, f"cells {1e3 * damage.cell_m:.2g} mm (2 r_max), slab |y| <= "
+            f"{1e3 * damage.half_width_m:.2g} mm; {int(damage.bonds.sum())} bonds, "
+            f"{int(damage.broken.sum())} broken", transform=ax.transAxes, ha="center",
+            va="top", fontsize="small")
     return fig

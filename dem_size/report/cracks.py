@@ -1,0 +1,136 @@
+"""The crack pattern of a run read in one plane: the breaks near a diametral
+plane, classed by when they broke, and the damage map of that plane.
+
+The plane is the x-z plane through the cylinder's axis (y = 0: packings are made
+on the z axis). The slice keeps the breaks within one r_max of it (|y| <= r_max,
+r_max the largest particle radius of the run), at their contact points when they
+broke. The damage map counts the bonds of that slab by their contact points at
+bond creation, in square cells of 2 r_max in x and z over the specimen outline,
+and gives the fraction of each cell's bonds broken at the end of the run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+
+BEFORE_PEAK, TO_80_POST_PEAK, AFTER_80_POST_PEAK = 0, 1, 2
+TIME_CLASSES = ("before the peak", "peak to 80 % post-peak", "after 80 % post-peak")
+POST_PEAK_FRACTION = 0.8
+CELL_RADII = 2.0  # the damage map's cell side, in r_max
+
+
+def largest_radius(run: dict) -> float | None:
+    """r_max [m]: the largest particle radius of the run, from its particles or,
+    in a file written before they were recorded, from the grading of its
+    config (half the largest diameter); None when neither is there."""
+    radius = (run.get("particles") or {}).get("radius_m")
+    if radius is not None and len(radius):
+        return float(np.max(radius))
+    try:
+        grading = yaml.safe_load(run["attrs"]["config"])["material"]["grading"]
+        return 0.5e-3 * max(max(grading["aggregate_diameters_mm"]),
+                            max(grading["mortar_diameters_mm"]))
+    except (KeyError, TypeError, ValueError, yaml.YAMLError):
+        return None
+
+
+def time_bounds(step: np.ndarray, stress_mpa: np.ndarray) -> tuple[int, int | None]:
+    """(peak step, 80 % step) of a curve: the step of its first largest sample,
+    and that of the first sample after it whose stress is at most 0.8 times the
+    peak (None when the run stopped before one)."""
+    step, stress = np.asarray(step), np.asarray(stress_mpa, float)
+    k = int(np.argmax(stress))
+    after = np.flatnonzero(stress[k + 1:] <= POST_PEAK_FRACTION * stress[k])
+    return int(step[k]), (int(step[k + 1 + after[0]]) if len(after) else None)
+
+
+def time_classes(break_step: np.ndarray, peak_step: int, step_80: int | None) -> np.ndarray:
+    """(K,) int8 the class of each break by its step s: BEFORE_PEAK for
+    s <= peak step (it broke by the peak sample), TO_80_POST_PEAK for
+    peak step < s <= 80 % step, AFTER_80_POST_PEAK for later ones."""
+    s = np.asarray(break_step)
+    out = np.full(s.shape, TO_80_POST_PEAK, dtype=np.int8)
+    out[s <= peak_step] = BEFORE_PEAK
+    if step_80 is not None:
+        out[s > step_80] = AFTER_80_POST_PEAK
+    return out
+
+
+@dataclass(frozen=True)
+class CrackSlice:
+    """The breaks within ``half_width_m`` of the plane y = 0: x_m, z_m (K,)
+    their in-plane coordinates [m], time_class (K,) int8 (`time_classes`),
+    with the curve's peak step and 80 % step (None: not reached)."""
+
+    x_m: np.ndarray
+    z_m: np.ndarray
+    time_class: np.ndarray
+    half_width_m: float
+    peak_step: int
+    step_80: int | None
+    n_breaks: int  # in the whole specimen
+
+
+def crack_slice(run: dict, half_width_m: float | None = None) -> CrackSlice | None:
+    """The slice of a run (`CrackSlice`), half width r_max unless given; None
+    when r_max is not known (`largest_radius`)."""
+    half = largest_radius(run) if half_width_m is None else half_width_m
+    if half is None:
+        return None
+    b = run["breaks"]
+    pos = np.asarray(b["position_m"], float).reshape(-1, 3)
+    keep = np.abs(pos[:, 1]) <= half
+    peak_step, step_80 = time_bounds(run["step"], run["stress_mpa"])
+    return CrackSlice(pos[keep, 0], pos[keep, 2],
+                      time_classes(np.asarray(b["step"])[keep], peak_step, step_80),
+                      float(half), peak_step, step_80, len(pos))
+
+
+@dataclass(frozen=True)
+class DamageMap:
+    """The damage of the slab |y| <= half_width_m: bonds and broken (nx, nz)
+    int64 the bonds whose contact point at creation lies in each cell, and how
+    many of them broke; fraction (nx, nz) broken / bonds, NaN in a cell
+    without bonds; x_edges_m (nx + 1,), z_edges_m (nz + 1,) the cell edges [m]."""
+
+    x_edges_m: np.ndarray
+    z_edges_m: np.ndarray
+    bonds: np.ndarray
+    broken: np.ndarray
+    fraction: np.ndarray
+    cell_m: float
+    half_width_m: float
+
+
+def damage_map(run: dict, outline: tuple[float, float, float, float],
+               cell_m: float | None = None,
+               half_width_m: float | None = None) -> DamageMap | None:
+    """The damage map of a run over ``outline`` (x_min, x_max, z_min, z_max)
+    [m], cells from x_min and z_min of side ``cell_m`` (default 2 r_max), slab
+    half width r_max unless given; None for a file without the bonds' points
+    (``particles/bond_x0_m`` and ``breaks/bond``, recorded since the damage map)."""
+    points = (run.get("particles") or {}).get("bond_x0_m")
+    broken_bonds = run["breaks"].get("bond")
+    r_max = largest_radius(run)
+    if points is None or broken_bonds is None or r_max is None:
+        return None
+    half = r_max if half_width_m is None else half_width_m
+    cell = CELL_RADII * r_max if cell_m is None else cell_m
+    x0, x1, z0, z1 = outline
+    x_edges = x0 + cell * np.arange(int(np.ceil((x1 - x0) / cell - 1e-9)) + 1)
+    z_edges = z0 + cell * np.arange(int(np.ceil((z1 - z0) / cell - 1e-9)) + 1)
+    p = np.asarray(points, float).reshape(-1, 3)
+    broken = np.zeros(len(p), dtype=bool)
+    broken[np.asarray(broken_bonds, dtype=np.int64)] = True
+    keep = np.abs(p[:, 1]) <= half
+
+    def count(sel):
+        h, _, _ = np.histogram2d(p[sel, 0], p[sel, 2], bins=(x_edges, z_edges))
+        return h.astype(np.int64)
+
+    bonds, hit = count(keep), count(keep & broken)
+    fraction = np.divide(hit, bonds, out=np.full(bonds.shape, np.nan), where=bonds > 0)
+    return DamageMap(x_edges, z_edges, bonds, hit, fraction, float(cell), float(half))

@@ -10,7 +10,7 @@ from dem_size.experiment.protocol import TestResult
 from dem_size.report import build_report, cracks, figures
 from dem_size.store.runfile import check_run_file, read_run, write_run
 
-R_MAX = 1e-3  # the largest particle radius [m]: slab |y| <= 1 mm, cells 2 mm
+R_MAX = 1e-3  # the largest particle radius [m]: slab |y| <= 1 mm, cells 1 mm
 
 # the curve: peak 10 MPa at step 200; the first sample after it at <= 8 MPa is step 400
 STEP = np.array([0, 100, 200, 300, 400, 500])
@@ -98,8 +98,10 @@ def test_damage_map_cell_fractions_equal_hand_counts(run_file):
     run = read_run(run_file)
     outline = figures.specimen_outline(run)
     assert outline == pytest.approx((-4e-3, 4e-3, 0.0, 8e-3))
-    damage = cracks.damage_map(run, outline)
-    assert damage.cell_m == pytest.approx(2 * R_MAX) and damage.bonds.shape == (4, 4)
+    assert cracks.damage_map(run, outline).bonds.shape == (8, 8)  # default cells r_max
+    damage = cracks.damage_map(run, outline, cell_m=2 * R_MAX)
+    assert damage.bonds.shape == (4, 4)
+    np.testing.assert_allclose(damage.x_edges_m, [-4e-3, -2e-3, 0.0, 2e-3, 4e-3], atol=1e-15)
     bonds, broken = np.zeros((4, 4), int), np.zeros((4, 4), int)
     bonds[0, 0], broken[0, 0] = 4, 1
     bonds[3, 2], broken[3, 2] = 2, 2
@@ -109,9 +111,13 @@ def test_damage_map_cell_fractions_equal_hand_counts(run_file):
     expected = np.full((4, 4), np.nan)
     expected[0, 0], expected[3, 2], expected[2, 1] = 0.25, 1.0, 0.0
     np.testing.assert_array_equal(damage.fraction, expected)
+    # a grid that does not fit the outline is centred on it
+    np.testing.assert_allclose(cracks.damage_map(run, outline, cell_m=3e-3).x_edges_m,
+                               [-4.5e-3, -1.5e-3, 1.5e-3, 4.5e-3], atol=1e-15)
     mesh = [c for c in figures.damage_map_figure(run).axes[0].collections
             if isinstance(c, QuadMesh)]
-    assert len(mesh) == 1 and np.ma.count(mesh[0].get_array()) == 3  # three cells with bonds
+    shown = np.isfinite(cracks.damage_map(run, outline).fraction).sum()
+    assert len(mesh) == 1 and np.ma.count(mesh[0].get_array()) == shown > 0  # cells with bonds
 
 
 def test_the_single_file_report_shows_slice_and_map_with_captions(run_file):
@@ -123,7 +129,7 @@ def test_the_single_file_report_shows_slice_and_map_with_captions(run_file):
         assert f"*{names[name]}*" in page
     assert "before the peak" in names["crack_slice_hand.png"]
     assert "80 %" in names["crack_slice_hand.png"]
-    assert "2 r_max" in names["damage_map_hand.png"]
+    assert "cell of r_max" in names["damage_map_hand.png"]
 
 
 def test_an_old_file_without_bond_points_reports_without_the_map(tmp_path):

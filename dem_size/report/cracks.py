@@ -5,8 +5,12 @@ The plane is the x-z plane through the cylinder's axis (y = 0: packings are made
 on the z axis). The slice keeps the breaks within one r_max of it (|y| <= r_max,
 r_max the largest particle radius of the run), at their contact points when they
 broke. The damage map counts the bonds of that slab by their contact points at
-bond creation, in square cells of 2 r_max in x and z over the specimen outline,
-and gives the fraction of each cell's bonds broken at the end of the run.
+bond creation, in square cells of r_max in x and z over the specimen outline
+(centred on it), and gives the fraction of each cell's bonds broken at the end
+of the run. Cells of r_max, not 2 r_max: with 10 mm aggregate a 30 mm cylinder is
+only three 2 r_max cells wide, too coarse to show a cone or a split, while an
+r_max cell of the slab still holds about 80 bonds (D 30 mm, default concrete),
+a sampling error of the fraction near 0.05.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import yaml
 BEFORE_PEAK, TO_80_POST_PEAK, AFTER_80_POST_PEAK = 0, 1, 2
 TIME_CLASSES = ("before the peak", "peak to 80 % post-peak", "after 80 % post-peak")
 POST_PEAK_FRACTION = 0.8
-CELL_RADII = 2.0  # the damage map's cell side, in r_max
+CELL_RADII = 1.0  # the damage map's cell side, in r_max
 
 
 def largest_radius(run: dict) -> float | None:
@@ -109,7 +113,7 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
                cell_m: float | None = None,
                half_width_m: float | None = None) -> DamageMap | None:
     """The damage map of a run over ``outline`` (x_min, x_max, z_min, z_max)
-    [m], cells from x_min and z_min of side ``cell_m`` (default 2 r_max), slab
+    [m], square cells of side ``cell_m`` (default r_max) centred on it, slab
     half width r_max unless given; None for a file without the bonds' points
     (``particles/bond_x0_m`` and ``breaks/bond``, recorded since the damage map)."""
     points = (run.get("particles") or {}).get("bond_x0_m")
@@ -119,9 +123,8 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
         return None
     half = r_max if half_width_m is None else half_width_m
     cell = CELL_RADII * r_max if cell_m is None else cell_m
-    x0, x1, z0, z1 = outline
-    x_edges = x0 + cell * np.arange(int(np.ceil((x1 - x0) / cell - 1e-9)) + 1)
-    z_edges = z0 + cell * np.arange(int(np.ceil((z1 - z0) / cell - 1e-9)) + 1)
+    x_edges, z_edges = (_centred_edges(a, b, cell) for a, b in
+                        ((outline[0], outline[1]), (outline[2], outline[3])))
     p = np.asarray(points, float).reshape(-1, 3)
     broken = np.zeros(len(p), dtype=bool)
     broken[np.asarray(broken_bonds, dtype=np.int64)] = True
@@ -134,3 +137,10 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
     bonds, hit = count(keep), count(keep & broken)
     fraction = np.divide(hit, bonds, out=np.full(bonds.shape, np.nan), where=bonds > 0)
     return DamageMap(x_edges, z_edges, bonds, hit, fraction, float(cell), float(half))
+
+
+def _centred_edges(low: float, high: float, cell: float) -> np.ndarray:
+    """The edges of the fewest cells of side ``cell`` that cover [low, high],
+    centred on it."""
+    n = max(1, int(np.ceil((high - low) / cell - 1e-9)))
+    return 0.5 * (low + high - n * cell) + cell * np.arange(n + 1)

@@ -23,7 +23,7 @@ from .table import REFERENCE_ASPECT_RATIO, friction_order
 LINESTYLES = ("-", "--", ":", "-.")
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 MODE_COLOURS = {1: ("tension", "tab:blue"), 2: ("shear", "tab:red")}
-TIME_COLOURS = ("0.6", "tab:orange", "tab:purple")  # by cracks.TIME_CLASSES
+TIME_COLOURS = ("0.72", "tab:orange", "tab:purple")  # by cracks.TIME_CLASSES
 STRAIN_LABEL = "axial strain [‰]"   # strain is plotted in per mille (1e-3)
 STRESS_LABEL = "axial stress [MPa]"
 MEAN_POINTS = 200
@@ -246,11 +246,12 @@ def crack_pattern_figure(run: dict, title: str = "") -> Figure:
     return fig
 
 
-def _side_view_axes(outline, title: str):
-    """A figure sized to the specimen's side view, its outline drawn."""
+def _side_view_axes(outline, title: str, extra_width: float = 0.0):
+    """A figure sized to the specimen's side view (``extra_width`` inches more
+    for a colour bar), its outline drawn."""
     x0, x1, z0, z1 = outline
     width = 4.0 * (x1 - x0) / (z1 - z0)
-    fig, ax = new_figure(min(max(width + 1.8, 4.0), 9.0), 5.6)
+    fig, ax = new_figure(min(max(width + 1.8, 4.0), 9.0) + extra_width, 5.6)
     ax.add_patch(Rectangle((1e3 * x0, 1e3 * z0), 1e3 * (x1 - x0), 1e3 * (z1 - z0),
                            fill=False, edgecolor="0.2", linewidth=1.2, label="specimen"))
     pad = 0.05 * (z1 - z0)
@@ -275,7 +276,7 @@ def crack_slice_figure(run: dict, title: str = "") -> Figure | None:
     for k, (name, colour) in enumerate(zip(cracks.TIME_CLASSES, TIME_COLOURS)):
         sel = cut.time_class == k
         if sel.any():
-            ax.scatter(1e3 * cut.x_m[sel], 1e3 * cut.z_m[sel], s=9 if k else 5, color=colour,
+            ax.scatter(1e3 * cut.x_m[sel], 1e3 * cut.z_m[sel], s=10 if k else 4, color=colour,
                        alpha=0.8, linewidths=0, label=f"{name} ({int(sel.sum())})")
     if not len(cut.x_m):
         ax.text(0.5, 0.5, "no broken bonds in the slice", transform=ax.transAxes,
@@ -294,13 +295,13 @@ def damage_map_figure(run: dict, title: str = "") -> Figure | None:
     damage = cracks.damage_map(run, outline)
     if damage is None:
         return None
-    fig, ax = _side_view_axes(outline, title or "Damage map, slab |y| <= r_max")
-    top = np.nanmax(damage.fraction, initial=0.0) if np.isfinite(damage.fraction).any() else 1
+    fig, ax = _side_view_axes(outline, title or "Damage map, slab |y| <= r_max", 1.4)
+    have = np.isfinite(damage.fraction)
+    top = float(damage.fraction[have].max()) if have.any() else 1.0
     mesh = ax.pcolormesh(1e3 * damage.x_edges_m, 1e3 * damage.z_edges_m, damage.fraction.T,
                          cmap="magma_r", vmin=0.0, vmax=max(top, 1e-3))
-    fig.colorbar(mesh, ax=ax, label="bonds broken in the cell [-]", shrink=0.8)
-    ax.text(0.5, -0.12, f"cells {1e3 * damage.cell_m:.2g} mm (2 r_max), slab |y| <= "
-            f"{1e3 * damage.half_width_m:.2g} mm; {int(damage.bonds.sum())} bonds, "
-            f"{int(damage.broken.sum())} broken", transform=ax.transAxes, ha="center",
-            va="top", fontsize="small")
+    fig.colorbar(mesh, ax=ax, label="fraction of the cell's bonds broken [-]", shrink=0.8)
+    ax.set_xlabel(f"x [mm]\ncells {1e3 * damage.cell_m:.3g} mm, slab |y| <= "
+                  f"{1e3 * damage.half_width_m:.3g} mm:\n{int(damage.broken.sum())} of "
+                  f"{int(damage.bonds.sum())} bonds broken", fontsize="small")
     return fig

@@ -148,7 +148,7 @@ def _draw_crack_plane(put, crack: dict, notes: list[str]) -> None:
     """The slice and the damage map of the crack run (report/cracks.py), or a
     note saying why one is left out."""
     rid = crack["run_id"]
-    fig = figures.crack_slice_figure(crack, f"Broken bonds near the plane y = 0, run {rid}")
+    fig = figures.crack_slice_figure(crack, f"Broken bonds near y = 0\nrun {rid}")
     if fig is None:
         notes.append(f"run {rid}: its largest particle radius is not recorded: no crack slice")
     else:
@@ -158,14 +158,14 @@ def _draw_crack_plane(put, crack: dict, notes: list[str]) -> None:
             "points when they broke, coloured by when they broke: grey before the peak "
             "stress, orange from the peak to the first sample after it at 80 % of the peak, "
             "purple after that (to the end of the run).")
-    fig = figures.damage_map_figure(crack, f"Damage map near the plane y = 0, run {rid}")
+    fig = figures.damage_map_figure(crack, f"Damage near y = 0\nrun {rid}")
     if fig is None:
         notes.append(f"run {rid}: the run file has no bond positions (written before they "
                      "were recorded): no damage map")
     else:
         put(f"damage_map_{rid}.png", fig,
             f"Damage map of run {rid}: the fraction of the bonds broken at the end of the run "
-            "in each square cell of 2 r_max of the x-z plane, counting the bonds within one "
+            "in each square cell of r_max of the x-z plane, counting the bonds within one "
             "r_max of the plane y = 0 at their contact points at bond creation; colour from "
             "white (none broken) to black (the largest cell fraction, on the colour bar); "
             "blank: no bonds.")

@@ -111,9 +111,9 @@ def test_damage_map_cell_fractions_equal_hand_counts(run_file):
     expected = np.full((4, 4), np.nan)
     expected[0, 0], expected[3, 2], expected[2, 1] = 0.25, 1.0, 0.0
     np.testing.assert_array_equal(damage.fraction, expected)
-    # a grid that does not fit the outline is centred on it
+    # cells that do not fit the outline are resized to tile it
     np.testing.assert_allclose(cracks.damage_map(run, outline, cell_m=3e-3).x_edges_m,
-                               [-4.5e-3, -1.5e-3, 1.5e-3, 4.5e-3], atol=1e-15)
+                               [-4e-3, -4e-3 / 3, 4e-3 / 3, 4e-3], atol=1e-15)
     mesh = [c for c in figures.damage_map_figure(run).axes[0].collections
             if isinstance(c, QuadMesh)]
     shown = np.isfinite(cracks.damage_map(run, outline).fraction).sum()
@@ -129,7 +129,7 @@ def test_the_single_file_report_shows_slice_and_map_with_captions(run_file):
         assert f"*{names[name]}*" in page
     assert "before the peak" in names["crack_slice_hand.png"]
     assert "80 %" in names["crack_slice_hand.png"]
-    assert "cell of r_max" in names["damage_map_hand.png"]
+    assert "about r_max" in names["damage_map_hand.png"]
 
 
 def test_an_old_file_without_bond_points_reports_without_the_map(tmp_path):

@@ -5,8 +5,8 @@ The plane is the x-z plane through the cylinder's axis (y = 0: packings are made
 on the z axis). The slice keeps the breaks within one r_max of it (|y| <= r_max,
 r_max the largest particle radius of the run), at their contact points when they
 broke. The damage map counts the bonds of that slab by their contact points at
-bond creation, in square cells of r_max in x and z over the specimen outline
-(centred on it), and gives the fraction of each cell's bonds broken at the end
+bond creation, in cells of about r_max in x and z that tile the specimen
+outline, and gives the fraction of each cell's bonds broken at the end
 of the run. Cells of r_max, not 2 r_max: with 10 mm aggregate a 30 mm cylinder is
 only three 2 r_max cells wide, too coarse to show a cone or a split, while an
 r_max cell of the slab still holds about 80 bonds (D 30 mm, default concrete),
@@ -95,7 +95,8 @@ def crack_slice(run: dict, half_width_m: float | None = None) -> CrackSlice | No
 
 @dataclass(frozen=True)
 class DamageMap:
-    """The damage of the slab |y| <= half_width_m: bonds and broken (nx, nz)
+    """The damage of the slab |y| <= half_width_m, in cells of about cell_m:
+    bonds and broken (nx, nz)
     int64 the bonds whose contact point at creation lies in each cell, and how
     many of them broke; fraction (nx, nz) broken / bonds, NaN in a cell
     without bonds; x_edges_m (nx + 1,), z_edges_m (nz + 1,) the cell edges [m]."""
@@ -113,7 +114,7 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
                cell_m: float | None = None,
                half_width_m: float | None = None) -> DamageMap | None:
     """The damage map of a run over ``outline`` (x_min, x_max, z_min, z_max)
-    [m], square cells of side ``cell_m`` (default r_max) centred on it, slab
+    [m] in cells of about ``cell_m`` (default r_max) that tile it, slab
     half width r_max unless given; None for a file without the bonds' points
     (``particles/bond_x0_m`` and ``breaks/bond``, recorded since the damage map)."""
     points = (run.get("particles") or {}).get("bond_x0_m")
@@ -123,7 +124,7 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
         return None
     half = r_max if half_width_m is None else half_width_m
     cell = CELL_RADII * r_max if cell_m is None else cell_m
-    x_edges, z_edges = (_centred_edges(a, b, cell) for a, b in
+    x_edges, z_edges = (_tiling_edges(a, b, cell) for a, b in
                         ((outline[0], outline[1]), (outline[2], outline[3])))
     p = np.asarray(points, float).reshape(-1, 3)
     broken = np.zeros(len(p), dtype=bool)
@@ -139,8 +140,7 @@ def damage_map(run: dict, outline: tuple[float, float, float, float],
     return DamageMap(x_edges, z_edges, bonds, hit, fraction, float(cell), float(half))
 
 
-def _centred_edges(low: float, high: float, cell: float) -> np.ndarray:
-    """The edges of the fewest cells of side ``cell`` that cover [low, high],
-    centred on it."""
-    n = max(1, int(np.ceil((high - low) / cell - 1e-9)))
-    return 0.5 * (low + high - n * cell) + cell * np.arange(n + 1)
+def _tiling_edges(low: float, high: float, cell: float) -> np.ndarray:
+    """The edges of the equal cells, nearest ``cell`` in size, that tile
+    [low, high] (no cell half outside the specimen)."""
+    return np.linspace(low, high, max(1, round((high - low) / cell)) + 1)

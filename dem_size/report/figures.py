@@ -289,19 +289,22 @@ def crack_slice_figure(run: dict, title: str = "") -> Figure | None:
 
 def damage_map_figure(run: dict, title: str = "") -> Figure | None:
     """The fraction of the bonds broken in each cell of the slab |y| <= r_max
-    (`cracks.damage_map`), on a scale from 0 to the largest cell's fraction;
-    cells without bonds blank. None for a file without the bonds' points."""
+    (`cracks.damage_map`), on a scale from the smallest to the largest cell's
+    fraction (pervasive damage would leave a 0-1 scale one dark shade); cells
+    without bonds blank. None for a file without the bonds' points."""
     outline = specimen_outline(run)
     damage = cracks.damage_map(run, outline)
     if damage is None:
         return None
     fig, ax = _side_view_axes(outline, title or "Damage map, slab |y| <= r_max", 1.4)
-    have = np.isfinite(damage.fraction)
-    top = float(damage.fraction[have].max()) if have.any() else 1.0
+    have = damage.fraction[np.isfinite(damage.fraction)]
+    low, top = (float(have.min()), float(have.max())) if len(have) else (0.0, 1.0)
     mesh = ax.pcolormesh(1e3 * damage.x_edges_m, 1e3 * damage.z_edges_m, damage.fraction.T,
-                         cmap="magma_r", vmin=0.0, vmax=max(top, 1e-3))
+                         cmap="magma_r", vmin=low, vmax=max(top, low + 1e-3))
+    ax.patches[0].set_zorder(3)  # the outline over the cells
     fig.colorbar(mesh, ax=ax, label="fraction of the cell's bonds broken [-]", shrink=0.8)
-    ax.set_xlabel(f"x [mm]\ncells {1e3 * damage.cell_m:.3g} mm, slab |y| <= "
+    dx, dz = np.diff(damage.x_edges_m)[0], np.diff(damage.z_edges_m)[0]
+    ax.set_xlabel(f"x [mm]\ncells {1e3 * dx:.3g} x {1e3 * dz:.3g} mm, slab |y| <= "
                   f"{1e3 * damage.half_width_m:.3g} mm:\n{int(damage.broken.sum())} of "
                   f"{int(damage.bonds.sum())} bonds broken", fontsize="small")
     return fig

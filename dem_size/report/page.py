@@ -165,10 +165,10 @@ def _draw_crack_plane(put, crack: dict, notes: list[str]) -> None:
     else:
         put(f"damage_map_{rid}.png", fig,
             f"Damage map of run {rid}: the fraction of the bonds broken at the end of the run "
-            "in each square cell of r_max of the x-z plane, counting the bonds within one "
-            "r_max of the plane y = 0 at their contact points at bond creation; colour from "
-            "white (none broken) to black (the largest cell fraction, on the colour bar); "
-            "blank: no bonds.")
+            "in each cell (about r_max square, tiling the specimen's side view) of the x-z "
+            "plane, counting the bonds within one r_max of the plane y = 0 at their contact "
+            "points at bond creation; colour from light (the least damaged cell) to dark (the "
+            "most damaged), the values on the colour bar; blank: no bonds.")
 
 
 def missing_notes(rows: pd.DataFrame) -> list[str]:

@@ -318,3 +318,20 @@ def test_export_vtk_of_a_file_without_particles_is_refused(study, tmp_path, monk
     out = CliRunner().invoke(main, ["export-vtk", str(path), "--out", str(tmp_path / "v")])
     assert out.exit_code == 2 and path.name in out.output and "particle" in out.output
     assert not (tmp_path / "v").exists()
+
+
+def test_run_files_hold_the_bond_points_of_the_damage_map(study):
+    run = read_run(study["results"] / "runs" / f"{study['ids'][DONE[0]]}.h5")
+    p, b = run["particles"], run["breaks"]
+    points = p["bond_x0_m"]
+    assert points.shape == (run["attrs"]["n_bonds"], 3) and points.dtype == np.float32
+    bond = b["bond"]
+    assert len(bond) == len(b["mode"]) > 0 and len(np.unique(bond)) == len(bond)
+    # a broken bond's point at creation: r_i / (r_i + r_j) along its particles' x0
+    i, j = p["broken_bond_ends"].T
+    rho = (p["radius_m"][i] / (p["radius_m"][i] + p["radius_m"][j]))[:, None]
+    np.testing.assert_allclose(points[bond], p["x0_m"][i] + rho * (p["x0_m"][j] - p["x0_m"][i]),
+                               atol=1e-7)
+    # and where it broke, moved by no more than the particles have moved
+    moved = np.abs(p["x_m"] - p["x0_m"]).max()
+    assert np.abs(points[bond] - b["position_m"]).max() <= moved + 1e-7

@@ -76,10 +76,11 @@ def report(study):
 
 def test_every_promised_file_exists_and_is_not_empty(study, report):
     res = study["results"]
-    crack = f"crack_pattern_{study['ids'][DONE[0]]}.png"
+    cracks = [f"{kind}_{study['ids'][DONE[0]]}.png"
+              for kind in ("crack_pattern", "crack_slice", "damage_map")]
     names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
              "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
-             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", crack]
+             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", *cracks]
     for name in names:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
@@ -225,7 +226,8 @@ def test_report_command_prints_the_table_and_paths(study):
     out = CliRunner().invoke(main, ["report", str(res), "--run", fixed])
     assert out.exit_code == 0, out.output
     assert "peak stress [MPa]" in out.output and "report.md" in out.output
-    assert (res / "report" / f"crack_pattern_{fixed}.png").stat().st_size > 0
+    for kind in ("crack_pattern", "crack_slice", "damage_map"):
+        assert (res / "report" / f"{kind}_{fixed}.png").stat().st_size > 0
     bad = CliRunner().invoke(main, ["report", str(res), "--run", study["ids"][MISSING]])
     assert bad.exit_code == 2 and study["ids"][MISSING] in bad.output
     none = CliRunner().invoke(main, ["report", str(res / "nothing")])
@@ -239,7 +241,8 @@ def test_report_of_a_single_run_file(study):
     folder = path.with_name(f"{path.stem}_report")
     names = sorted(p.name for p in folder.iterdir())
     assert names == sorted(["report.md", "summary_by_group.csv", "stress_strain_d16mm.png",
-                            f"crack_pattern_{path.stem}.png"])
+                            f"crack_pattern_{path.stem}.png", f"crack_slice_{path.stem}.png",
+                            f"damage_map_{path.stem}.png"])
     table = pd.read_csv(folder / "summary_by_group.csv")
     assert table.peak_stress_mpa_mean.iloc[0] == read_run(path)["attrs"]["peak_stress_mpa"]
 
@@ -315,3 +318,20 @@ def test_export_vtk_of_a_file_without_particles_is_refused(study, tmp_path, monk
     out = CliRunner().invoke(main, ["export-vtk", str(path), "--out", str(tmp_path / "v")])
     assert out.exit_code == 2 and path.name in out.output and "particle" in out.output
     assert not (tmp_path / "v").exists()
+
+
+def test_run_files_hold_the_bond_points_of_the_damage_map(study):
+    run = read_run(study["results"] / "runs" / f"{study['ids'][DONE[0]]}.h5")
+    p, b = run["particles"], run["breaks"]
+    points = p["bond_x0_m"]
+    assert points.shape == (run["attrs"]["n_bonds"], 3) and points.dtype == np.float32
+    bond = b["bond"]
+    assert len(bond) == len(b["mode"]) > 0 and len(np.unique(bond)) == len(bond)
+    # a broken bond's point at creation: r_i / (r_i + r_j) along its particles' x0
+    i, j = p["broken_bond_ends"].T
+    rho = (p["radius_m"][i] / (p["radius_m"][i] + p["radius_m"][j]))[:, None]
+    np.testing.assert_allclose(points[bond], p["x0_m"][i] + rho * (p["x0_m"][j] - p["x0_m"][i]),
+                               atol=1e-7)
+    # and where it broke, moved by no more than the particles have moved
+    moved = np.abs(p["x_m"] - p["x0_m"]).max()
+    assert np.abs(points[bond] - b["position_m"]).max() <= moved + 1e-7

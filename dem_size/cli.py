@@ -570,6 +570,9 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
               help="the platens move this many times faster until the first bond breaks "
                    "(compression; 1 = off)")
+@click.option("--gauge-length-ratio", type=NUMBER, default=0.5, show_default=True,
+              help="the axial strain gauge spans this share of the height, centred on "
+                   "mid-height, in (0, 1]")
 @click.option("--loading", "test", type=click.Choice(["compression", "tension"]),
               default="compression", show_default=True,
               help="compression between the platens, or direct tension with the end "
@@ -580,8 +583,8 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--quiet", is_flag=True, help="no progress display")
 @no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet,
-             no_limits):
+             seed, transits, elastic_rate_factor, gauge_length_ratio, test, threads, out,
+             cache_dir, quiet, no_limits):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -611,6 +614,9 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
         fail(f"--transits must be > 0, got {transits}")
     if not elastic_rate_factor >= 1:
         fail(f"--elastic-rate-factor must be >= 1, got {elastic_rate_factor}")
+    if not 0 < gauge_length_ratio <= 1:
+        fail(f"--gauge-length-ratio must be in (0, 1] (a share of the height), "
+             f"got {gauge_length_ratio}")
     check_out_file(out)
     mat = load_material_or_fail(material_path, overrides)
     try:
@@ -638,11 +644,13 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     diameter = None if packing_path else diameter_mm * 1e-3
     try:
         if test == "tension":
-            loading = tension_loading(transits_to_peak=transits)
+            loading = tension_loading(transits_to_peak=transits,
+                                      gauge_length_ratio=gauge_length_ratio)
             result = run_tension(packing, prm, loading, threads=threads, diameter=diameter)
         else:
             loading = Loading(end_friction=mu, transits_to_peak=transits,
-                              elastic_rate_factor=elastic_rate_factor)
+                              elastic_rate_factor=elastic_rate_factor,
+                              gauge_length_ratio=gauge_length_ratio)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
                                      diameter=diameter)
     except (InstabilityError, ValueError) as exc:

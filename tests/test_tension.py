@@ -68,6 +68,10 @@ def test_a_concrete_cylinder_fails_in_tension_well_below_its_compressive_strengt
     assert abs(t["tare_stress_mpa"]) < 0.5 * t["peak_stress_mpa"]
     # a tension run that stopped past its peak records its softening slope too
     assert t["post_peak_slope_gpa"] < 0
+    # the gauges (issue 16): the modulus on the gauge strain, the grips' one kept;
+    # Poisson's ratio and the dilation onset are compression figures
+    assert t["modulus_gpa"] > 0 and t["platen_modulus_gpa"] > 0 and t["peak_gauge_strain"] > 0
+    assert math.isnan(t["poisson_ratio"]) and math.isnan(t["dilation_onset_stress_mpa"])
 
 
 def test_grips_that_leave_nothing_between_them_are_refused(cylinder):

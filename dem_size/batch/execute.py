@@ -62,7 +62,8 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
                           "elastic_rate_factor": loading.elastic_rate_factor,
                           "expected_peak_strain": loading.expected_peak_strain,
                           "stop_fraction": loading.stop_fraction,
-                          "strain_limit": loading.strain_limit},
+                          "strain_limit": loading.strain_limit,
+                          "gauge_length_ratio": loading.gauge_length_ratio},
               **extra}
     return yaml.safe_dump(config, sort_keys=False)
 
@@ -74,7 +75,8 @@ def execute_run(task: RunTask) -> RunOutcome:
     spec = task.spec
     worker = f"{socket.gethostname()}:{os.getpid()}"
     loading = Loading(end_friction=parse_end_friction(spec.end_friction),
-                      transits_to_peak=spec.transits_to_peak)
+                      transits_to_peak=spec.transits_to_peak,
+                      gauge_length_ratio=spec.gauge_length_ratio)
     d = spec.diameter_mm * 1e-3
     config = ""
     try:
@@ -97,7 +99,8 @@ def execute_run(task: RunTask) -> RunOutcome:
                          "end_friction": end_friction_setting(loading.end_friction),
                          "nominal_diameter_mm": spec.diameter_mm,
                          "nominal_height_mm": spec.height_mm,
-                         "transits_to_peak": spec.transits_to_peak, "worker": worker})
+                         "transits_to_peak": spec.transits_to_peak,
+                         "gauge_length_ratio": spec.gauge_length_ratio, "worker": worker})
     wall = time.perf_counter() - t0
     # wall_s: the whole run as the study sees it, packing included
     result.attrs.update(compression_wall_s=result.attrs["wall_s"], wall_s=wall)

@@ -69,6 +69,8 @@ class Loading:
     elastic_rate_factor: the platens move this many times faster until the first
         bond breaks (the response is elastic up to there), then slow down to the
         set rate over ``ramp_transits`` (benchmarks: BENCHMARKS.md, issue 6).
+    gauge_length_ratio: the axial strain gauge spans this share of the height,
+        centred on mid-height (`experiment.gauges`; 0.5: the middle half).
     """
 
     end_friction: float = 0.2
@@ -79,6 +81,7 @@ class Loading:
     samples_to_peak: int = 200
     ramp_transits: float = 3.0
     elastic_rate_factor: float = 4.0
+    gauge_length_ratio: float = 0.5
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -88,3 +91,5 @@ class Loading:
         require(self.ramp_transits >= 0, "ramp_transits", self.ramp_transits, ">= 0")
         require(self.elastic_rate_factor >= 1, "elastic_rate_factor",
                 self.elastic_rate_factor, ">= 1")
+        require(0 < self.gauge_length_ratio <= 1, "gauge_length_ratio",
+                self.gauge_length_ratio, "in (0, 1] (a share of the height)")

@@ -32,7 +32,7 @@ STUDY_KEYS = {
     "material": None,
     "overrides": None,
     "specimen": {"diameter_mm": None, "aspect_ratio": None},
-    "loading": {"end_friction": None, "transits_to_peak": None},
+    "loading": {"end_friction": None, "transits_to_peak": None, "gauge_length_ratio": None},
     "replicates": None,
     "first_seed": None,
 }
@@ -53,6 +53,7 @@ class RunSpec:
     end_friction: float | str  # a number, or "fixed"
     seed: int
     transits_to_peak: float
+    gauge_length_ratio: float = Loading.gauge_length_ratio
 
     @property
     def height_mm(self) -> float:
@@ -66,7 +67,8 @@ class RunSpec:
                 # the loading settings a study does not set count too: a new
                 # default is a new run
                 "loading": {**dataclasses.asdict(Loading()), "end_friction": self.end_friction,
-                            "transits_to_peak": self.transits_to_peak},
+                            "transits_to_peak": self.transits_to_peak,
+                            "gauge_length_ratio": self.gauge_length_ratio},
                 "model_version": MODEL_VERSION,
                 # the packing generator makes the specimen: a new one is a new run
                 "packing": {"generator_version": GENERATOR_VERSION,
@@ -168,6 +170,11 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                             "a number > 0")
     if len(transits) != 1:
         raise ConfigError(f"{source}: 'loading.transits_to_peak' is one number, not a list")
+    gauge = data["loading"].get("gauge_length_ratio", Loading.gauge_length_ratio)
+    gauge = _number_list(gauge, "loading.gauge_length_ratio", source, lambda v: 0 < v <= 1,
+                         "a share of the height in (0, 1]")
+    if len(gauge) != 1:
+        raise ConfigError(f"{source}: 'loading.gauge_length_ratio' is one number, not a list")
     replicates = data.get("replicates", 1)
     if not isinstance(replicates, int) or isinstance(replicates, bool) or replicates < 1:
         raise ConfigError(f"{source}: 'replicates' must be a whole number >= 1, "
@@ -197,7 +204,7 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
     check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
               (f"{source}: 'specimen.diameter_mm'", f"{source}: 'loading.transits_to_peak'"),
               limits)
-    runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0])
+    runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], gauge[0])
                  for d, a, f, r in itertools.product(diameters, ratios, frictions,
                                                      range(replicates)))
     return Study(name.strip(), path, material, runs)

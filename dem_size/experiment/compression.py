@@ -18,7 +18,7 @@ from ..core import Platens, Simulation
 from ..config.loading import Loading
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .measure import peak_and_modulus, post_peak_slope
+from .measure import astm_chord, dilation_onset, peak_and_modulus, post_peak_slope
 from .observers import Observer
 from .protocol import LoadingTest, Specimen, TestResult, run_test, speed_factor
 
@@ -30,7 +30,11 @@ __all__ = ["Compression", "Loading", "peak_and_modulus", "post_peak_slope", "run
 class Compression(LoadingTest):
     """Compression between two platens: they approach each other, each at the
     set speed; the strain is the change of their gap over the height, the
-    reactions are the platens' (compression positive)."""
+    reactions are the platens' (compression positive). The modulus and
+    Poisson's ratio are ASTM C469 chords on the gauge strain (the platen
+    strain's chord modulus is kept as platen_modulus_gpa)."""
+
+    strain_sign = -1.0  # shortening positive
 
     def __init__(self, loading: Loading):
         super().__init__(loading)
@@ -49,8 +53,14 @@ class Compression(LoadingTest):
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:
-        _, _, modulus = peak_and_modulus(curve["strain"], curve["stress_mpa"])
-        return {"modulus_gpa": modulus / 1e3, "bond_compactions": sim.n_compactions}
+        stress = curve["stress_mpa"]
+        _, _, platen_modulus = peak_and_modulus(curve["strain"], stress)
+        modulus, poisson = astm_chord(curve["gauge_strain"], stress, curve["lateral_strain"])
+        onset, _ = dilation_onset(curve["volumetric_strain"], stress)
+        return {"modulus_gpa": modulus / 1e3, "platen_modulus_gpa": platen_modulus / 1e3,
+                "poisson_ratio": poisson, "dilation_onset_stress_mpa": onset,
+                "modulus_definition": "ASTM C469 chord on the gauge strain",
+                "bond_compactions": sim.n_compactions}
 
 
 def run_compression(packing: Packing, params: ModelParameters, loading: Loading,

@@ -91,3 +91,72 @@ def reaction_mismatch(top_n: np.ndarray, bottom_n: np.ndarray, stress_mpa: np.nd
     if not peak > 0:
         return math.nan
     return float(np.max(np.abs(top_n[:k + 1] - bottom_n[:k + 1])) / (peak * 1e6 * area))
+
+
+ASTM_FIRST_STRAIN = 50e-6  # ASTM C469: the chord starts at this axial strain
+ASTM_STRESS_FRACTION = 0.4  # ... and ends at this fraction of the peak stress
+
+
+def first_crossing(values: np.ndarray, level: float) -> float:
+    """The fractional index where ``values`` first reach ``level``: j - 1 + the
+    share of the step from sample j - 1 to j, j the first sample at or above it
+    (0 where the first sample is); NaN where none is. Unlike np.interp it needs
+    no increasing samples (a gauge reading is not, in its first noisy samples)."""
+    above = np.nonzero(np.asarray(values) >= level)[0]
+    if above.shape[0] == 0:
+        return math.nan
+    j = int(above[0])
+    if j == 0:
+        return 0.0
+    a, b = float(values[j - 1]), float(values[j])
+    return j - 1 + (level - a) / (b - a)
+
+
+def value_at(values: np.ndarray, position: float) -> float:
+    """``values`` linearly interpolated at a fractional index."""
+    return float(np.interp(position, np.arange(len(values)), values))
+
+
+def astm_chord(axial: np.ndarray, stress: np.ndarray, lateral: np.ndarray | None = None
+               ) -> tuple[float, float]:
+    """(chord modulus, Poisson's ratio) by ASTM C469 on the ascending branch (up
+    to the first peak): between the point where the axial strain first reaches
+    50e-6 and the point where the stress first reaches 40 % of the peak,
+
+        E = (S2 - S1) / (eps2 - eps1),   nu = -(epsl2 - epsl1) / (eps2 - eps1),
+
+    with ``lateral`` the lateral strain in the sense of ``axial`` (compression
+    positive: an expansion is negative, so that nu > 0). The modulus is in
+    stress units per unit strain; NaN for what cannot be measured (no positive
+    peak, no 50e-6 before 40 % of it; nu without ``lateral``)."""
+    axial, stress = np.asarray(axial, float), np.asarray(stress, float)
+    k, peak = first_peak(stress)
+    if not peak > 0 or k == 0:
+        return math.nan, math.nan
+    up = slice(0, k + 1)
+    p1 = first_crossing(axial[up], ASTM_FIRST_STRAIN)
+    p2 = first_crossing(stress[up], ASTM_STRESS_FRACTION * peak)
+    if not p1 < p2:  # NaN, or 50e-6 only after 40 % of the peak
+        return math.nan, math.nan
+    de = value_at(axial[up], p2) - value_at(axial[up], p1)
+    if not de > 0:
+        return math.nan, math.nan
+    modulus = (value_at(stress[up], p2) - value_at(stress[up], p1)) / de
+    if lateral is None:
+        return modulus, math.nan
+    lateral = np.asarray(lateral, float)[up]
+    return modulus, -(value_at(lateral, p2) - value_at(lateral, p1)) / de
+
+
+def dilation_onset(volumetric: np.ndarray, stress: np.ndarray) -> tuple[float, float]:
+    """(stress, volumetric strain) at the onset of dilation: the first largest
+    sample of the volumetric strain (compression positive: the volume stops
+    shrinking and starts to grow). NaN where the curve never turns (its largest
+    value is the first or the last sample)."""
+    volumetric = np.asarray(volumetric, float)
+    if volumetric.shape[0] < 3:
+        return math.nan, math.nan
+    k = int(np.argmax(volumetric))
+    if k == 0 or k == volumetric.shape[0] - 1:
+        return math.nan, math.nan
+    return float(stress[k]), float(volumetric[k])

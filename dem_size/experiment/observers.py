@@ -29,9 +29,12 @@ BROKEN_COLUMNS = tuple(f"{f}_{m}" for f in FAMILY_NAMES for m in ("tension", "sh
 
 @dataclass(frozen=True)
 class Sample:
-    """One measurement of a test: the strain, the stress (mean of the two end
-    reactions over the nominal area, positive in the test's sense) and the two
-    reactions, with the broken bonds per `BROKEN_COLUMNS` name."""
+    """One measurement of a test: the strain (of the ends: the platen gap or the
+    grips), the stress (mean of the two end reactions over the nominal area,
+    positive in the test's sense) and the two reactions, with the broken bonds
+    per `BROKEN_COLUMNS` name; and the gauges' strains (`experiment.gauges`) in
+    the test's sense: the axial one on the gauge length and the lateral one at
+    mid-height (an expansion is negative in compression)."""
 
     step: int
     strain: float
@@ -39,6 +42,8 @@ class Sample:
     top_force_n: float
     bottom_force_n: float
     broken: dict[str, int]
+    gauge_strain: float = math.nan
+    lateral_strain: float = math.nan
 
 
 class Observer:
@@ -56,11 +61,16 @@ class Observer:
 
 @dataclass
 class Curve(Observer):
-    """The measurements of a run, one row per sample: the sample and the energy
-    budget so far (Simulation.energy_budget, docs/model.md, Energy)."""
+    """The measurements of a run, one row per sample: the sample, the volumetric
+    strain gauge_strain + 2 lateral_strain (in the test's sense: a shrinking
+    volume is positive in compression), and the energy budget so far
+    (Simulation.energy_budget, docs/model.md, Energy)."""
 
     step: list = field(default_factory=list)
     strain: list = field(default_factory=list)
+    gauge_strain: list = field(default_factory=list)
+    lateral_strain: list = field(default_factory=list)
+    volumetric_strain: list = field(default_factory=list)
     stress_mpa: list = field(default_factory=list)
     top_force_n: list = field(default_factory=list)
     bottom_force_n: list = field(default_factory=list)
@@ -80,8 +90,10 @@ class Curve(Observer):
               "energy_balance_error": "balance_error"}
 
     def observe(self, sim: Simulation, sample: Sample) -> None:
-        for name in ("step", "strain", "stress_mpa", "top_force_n", "bottom_force_n"):
+        for name in ("step", "strain", "gauge_strain", "lateral_strain", "stress_mpa",
+                     "top_force_n", "bottom_force_n"):
             getattr(self, name).append(getattr(sample, name))
+        self.volumetric_strain.append(sample.gauge_strain + 2.0 * sample.lateral_strain)
         self.broken_bonds.append([sample.broken[c] for c in BROKEN_COLUMNS])
         budget = sim.energy_budget()
         for name, term in self.ENERGY.items():

@@ -5,11 +5,13 @@ A test (a `LoadingTest`: compression, tension) says how it drives the ends of
 the specimen and what it measures; `run_test` does the rest, for every test
 alike::
 
-    bond the packing, make the Simulation, let the test set up its ends
+    bond the packing, make the Simulation, let the test set up its ends,
+        fix the strain gauges (`experiment.gauges`) on the particles as they are
     repeat every output interval:
         drive the ends at the set speed times the rate schedule (`speed_factor`)
         sim.run(interval)
-        measure (strain, the two end reactions) -> a Sample for every observer
+        measure (strain, the two end reactions, the gauges) -> a Sample for
+            every observer
         stop when an observer says so (the post-peak stop, the strain limit)
     the summary attributes: the common ones and the test's own
 
@@ -33,7 +35,8 @@ import numpy as np
 from ..core import Platens, Simulation, create_bonds, kernels
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .measure import peak_and_modulus, post_peak_slope, reaction_mismatch
+from .gauges import Gauges
+from .measure import first_peak, peak_and_modulus, post_peak_slope, reaction_mismatch
 from .observers import (BreakRecords, Curve, Observer, PostPeakStop, Progress, Sample,
                         StrainLimit)
 
@@ -120,6 +123,9 @@ class LoadingTest:
     #: the end speed over the set speed until the first break (the response is
     #: elastic up to there); 1 = the set rate throughout
     elastic_rate_factor = 1.0
+    #: the sign that makes an extension the test's strain: -1 where shortening
+    #: is positive (compression), +1 where lengthening is (tension)
+    strain_sign = 1.0
 
     def __init__(self, loading):
         self.loading = loading
@@ -189,6 +195,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
                      platens=test.platens(specimen), threads=threads)
     rate = Schedule.of(loading, sim, specimen.height)
     test.start(sim, specimen, rate.p_wave_speed)
+    gauges = Gauges.place(sim.x, sim.radius, zb, zt, loading.gauge_length_ratio)
     watch = [Curve(), PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
              StrainLimit(loading.strain_limit), BreakRecords(), *observers]
     if progress:
@@ -206,7 +213,9 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
         strain, top, bottom = test.measure(sim, specimen)
         broken = sim.broken_count()
         sample = Sample(sim.step_count, strain, 0.5 * (bottom + top) / specimen.area / 1e6,
-                        top, bottom, broken)
+                        top, bottom, broken,
+                        gauge_strain=test.strain_sign * gauges.axial_extension(sim.x),
+                        lateral_strain=test.strain_sign * gauges.lateral_extension(sim.x))
         if math.isinf(t_first_break) and sum(broken.values()):
             t_first_break = (sim.step_count - step0) * sim.dt
         reasons = [obs.observe(sim, sample) for obs in watch]
@@ -214,7 +223,8 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     result = TestResult({}, {}, {})
     for obs in watch:
         obs.finish(sim, result)
-    result.attrs = {**summary(sim, result.curve, specimen, rate), "stop_reason": stop,
+    result.attrs = {**summary(sim, result.curve, specimen, rate), **gauge_attrs(gauges),
+                    "stop_reason": stop,
                     **test.attrs(sim, result.curve, specimen),
                     "wall_s": time.perf_counter() - t0, **energy_attrs(sim.energy_budget())}
     return result
@@ -227,6 +237,7 @@ def summary(sim: Simulation, curve: dict[str, np.ndarray], specimen: Specimen,
     peak, peak_strain, _ = peak_and_modulus(strain, stress)
     return {
         "peak_stress_mpa": peak, "peak_strain": peak_strain,
+        "peak_gauge_strain": float(curve["gauge_strain"][first_peak(stress)[0]]),
         "post_peak_slope_gpa": post_peak_slope(strain, stress) / 1e3,
         "n_particles": sim.n, "n_bonds": len(sim.bonds), "steps": sim.step_count,
         "dt_s": sim.dt, "diameter_mm": specimen.diameter * 1e3,
@@ -234,3 +245,12 @@ def summary(sim: Simulation, curve: dict[str, np.ndarray], specimen: Specimen,
         "platen_speed_m_s": rate.speed, "output_interval_steps": rate.interval,
         "reaction_mismatch_before_peak": reaction_mismatch(
             curve["top_force_n"], curve["bottom_force_n"], stress, specimen.area)}
+
+
+def gauge_attrs(gauges: Gauges) -> dict:
+    """Where the gauges sit: the gauge length, the radius of the lateral gauge
+    [mm] and the particles each reads."""
+    return {"gauge_length_mm": gauges.length * 1e3,
+            "lateral_gauge_radius_mm": gauges.radius0 * 1e3,
+            "gauge_particles": min(len(gauges.bottom), len(gauges.top)),
+            "lateral_gauge_particles": len(gauges.lateral)}

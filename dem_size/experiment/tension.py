@@ -14,6 +14,7 @@ stress has fallen below ``stop_fraction`` of the peak.
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Sequence
 
 import numpy as np
@@ -47,7 +48,9 @@ class Tension(LoadingTest):
     rigidly apart, each grip at the set speed, from the start of loading on
     (the elastic rate factor is not used). Strain: the change of the grip
     separation over H; the reactions: the forces on the grips, tared after the
-    specimen has settled in the still grips."""
+    specimen has settled in the still grips. The modulus is the secant on the
+    gauge strain (the grips' one is platen_modulus_gpa); Poisson's ratio and
+    the dilation onset are compression figures, unmeasured here."""
 
     def __init__(self, loading: Loading, packing: Packing, grip_depth: float | None = None):
         super().__init__(loading)
@@ -86,9 +89,12 @@ class Tension(LoadingTest):
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:
+        stress = curve["stress_mpa"]
         return {"test": "tension",
-                "modulus_gpa": secant_modulus(curve["strain"], curve["stress_mpa"]) / 1e3,
-                "modulus_definition": "secant to 40 % of the peak",
+                "modulus_gpa": secant_modulus(curve["gauge_strain"], stress) / 1e3,
+                "platen_modulus_gpa": secant_modulus(curve["strain"], stress) / 1e3,
+                "modulus_definition": "secant to 40 % of the peak on the gauge strain",
+                "poisson_ratio": math.nan, "dilation_onset_stress_mpa": math.nan,
                 "n_held": int(self.bottom.sum() + self.top.sum()), "grip_depth_m": self.grip,
                 "tare_stress_mpa": self.tare / specimen.area / 1e6}
 

@@ -253,3 +253,40 @@ def crack_pattern_figure(run: dict, title: str = "") -> Figure:
     ax.set_title(title or "Broken bonds, side view")
     ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     return fig
+
+
+def volumetric_figure(rows: pd.DataFrame, volumetric: dict, diameter: float,
+                      styles: Styles) -> Figure:
+    """Axial stress against volumetric strain of the done runs of one diameter
+    that recorded it, one line per run (colour by aspect ratio, line style by
+    end friction), a dot at each run's onset of dilation (its largest
+    volumetric strain, `measure.dilation_onset`). ``volumetric`` maps run_id
+    to (volumetric_strain, stress_mpa)."""
+    from ..experiment.measure import dilation_onset
+
+    fig, ax = new_figure()
+    done = rows[(rows["status"] == "done") & np.isclose(rows["diameter_mm"], diameter)]
+    ratios, frictions = set(), set()
+    for rid, a, f in zip(done["run_id"], done["aspect_ratio"], done["end_friction"]):
+        if rid not in volumetric:
+            continue
+        ev, s = volumetric[rid]
+        ratios.add(a)
+        frictions.add(f)
+        style = dict(color=styles.ratio_colour[a], linestyle=styles.linestyle[f])
+        ax.plot(1e3 * ev, s, linewidth=1.2, **style)
+        onset, at = dilation_onset(ev, s)
+        if np.isfinite(onset):
+            ax.plot([1e3 * at], [onset], marker="o", linestyle="none",
+                    color=styles.ratio_colour[a])
+    ax.axvline(0.0, color="0.6", linewidth=0.8, zorder=0)
+    ax.set_xlabel("volumetric strain [‰] (compression positive)")
+    ax.set_ylabel(STRESS_LABEL)
+    ax.set_title(f"Volumetric strain, D = {diameter:g} mm")
+    handles = (styles.ratio_handles(sorted(ratios))
+               + styles.friction_handles(sorted(frictions, key=friction_order))
+               + [Line2D([], [], color="0.3", marker="o", linestyle="none",
+                         label="onset of dilation")])
+    ax.legend(handles=handles, fontsize="small")
+    ax.set_ylim(bottom=0)
+    return fig

@@ -61,9 +61,11 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
     report = Report(page, figure_dir / "summary_by_group.csv", groups, rows)
     write_atomic(report.table_csv, groups.to_csv(index=False))
     report.notes += missing_notes(rows)
+    volumetric: dict = {}
     curves, crack = load_runs(done, run_id or (done["run_id"].iat[0] if len(done) else None),
-                              report.notes)
+                              report.notes, volumetric)
     _draw_all(report, figure_dir, curves, crack, many=source.is_dir())
+    _draw_volumetric(report, figure_dir, volumetric)
     for stale in set(figure_dir.glob("*.png")) - set(report.figures):
         stale.unlink()  # figures of an earlier report that this one does not show
     write_atomic(page, page_text(title, report, out_dir))
@@ -71,10 +73,13 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
 
 
 def load_runs(done: pd.DataFrame, crack_id: str | None,
-              notes: list[str] | None = None) -> tuple[dict, dict | None]:
+              notes: list[str] | None = None,
+              volumetric: dict | None = None) -> tuple[dict, dict | None]:
     """The curves (run_id -> (strain, stress_mpa)) of the done runs, and the
     whole record of the run whose crack pattern is drawn; a run file that cannot
-    be read is left out, with a line in ``notes``."""
+    be read is left out, with a line in ``notes``. ``volumetric``, where given,
+    gets run_id -> (volumetric_strain, stress_mpa) of the runs that have one
+    (files from before the gauges have none)."""
     curves, crack = {}, None
     for rid, path in zip(done["run_id"], done["path"]):
         try:
@@ -84,6 +89,8 @@ def load_runs(done: pd.DataFrame, crack_id: str | None,
                 notes.append(f"run {rid}: {path} cannot be read ({exc}); its curve is left out")
             continue
         curves[rid] = (np.asarray(run["strain"], float), np.asarray(run["stress_mpa"], float))
+        if volumetric is not None and "volumetric_strain" in run:
+            volumetric[rid] = (np.asarray(run["volumetric_strain"], float), curves[rid][1])
         if rid == crack_id:
             crack = run
             crack["run_id"] = rid
@@ -143,6 +150,30 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         notes.append("the run of the crack pattern cannot be read: no crack pattern")
 
 
+def _draw_volumetric(report: Report, folder: Path, volumetric: dict) -> None:
+    """Stress against volumetric strain, one figure per diameter with a run
+    that has it; a note where done runs have none (older run files)."""
+    rows, groups = report.rows, report.groups
+    styles = figures.Styles(groups)
+    done = rows[rows["status"] == "done"]
+    for d in sorted(done["diameter_mm"].dropna().unique()):
+        ids = done[np.isclose(done["diameter_mm"], d)]["run_id"]
+        if not any(r in volumetric for r in ids):
+            continue
+        name = folder / f"volumetric_strain_d{d:g}mm.png"
+        fig = figures.volumetric_figure(rows, volumetric, d, styles)
+        report.figures[figures.save(fig, name)] = (
+            f"Axial stress against volumetric strain eps_v = eps_axial + 2 eps_lateral of the "
+            f"D = {d:g} mm cylinders (compression positive: a shrinking volume is positive; "
+            "colour: H/D, line style: end friction, one line per run). The dot marks the "
+            "onset of dilation, where eps_v is largest: from there on the volume grows.")
+    lacking = [r for r in done["run_id"] if r not in volumetric]
+    if len(done) and lacking:
+        report.notes.append(f"{len(lacking)} done run{'' if len(lacking) == 1 else 's'} "
+                            "recorded no volumetric strain (run files from before the strain "
+                            "gauges): left out of the volumetric strain figures")
+
+
 def missing_notes(rows: pd.DataFrame) -> list[str]:
     """One line per run that is not done: failed (with its error) or missing."""
     notes = []
@@ -164,7 +195,11 @@ def page_text(title: str, report: Report, base: Path) -> str:
              f"{n['failed']} failed, {n['missing']} missing.", "", "## Summary by group", "",
              "Mean ± standard deviation over the done replicates; f / f(H/D=2) is the mean "
              "peak stress over that of the H/D = 2 group of the same diameter and end "
-             f"friction. As CSV: [{_rel(report.table_csv, base)}]"
+             "friction. The modulus and Poisson's ratio are ASTM C469 chords on the strain "
+             "gauges over the middle of the specimen, the platen modulus the chord on the "
+             "platen strain (run files from before model version 4 have the platen one as "
+             "their modulus, and no platen modulus or Poisson's ratio). "
+             f"As CSV: [{_rel(report.table_csv, base)}]"
              f"({_rel(report.table_csv, base)}).", "", markdown_table(report.groups), ""]
     if report.notes:
         lines += ["## Missing and failed", ""] + [f"- {t}" for t in report.notes] + [""]

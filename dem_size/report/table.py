@@ -19,7 +19,8 @@ from ..store.summary import COLUMNS, collect, result_values
 from ..store.runfile import check_run_file, read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
-MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa")
+MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+            "poisson_ratio", "post_peak_slope_gpa")
 REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
 GROUP_COLUMNS = (*GROUP_KEYS, "n_runs", "n_done", "n_failed", "n_missing",
                  *(f"{m}_{s}" for m in MEASURES for s in ("mean", "std")),
@@ -120,7 +121,7 @@ def markdown_table(table: pd.DataFrame) -> str:
 
 HEADERS = ("D [mm]", "H/D", "friction", "runs", "done", "failed", "missing",
            "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]",
-           "post-peak slope [GPa]", "f / f(H/D=2)")
+           "platen modulus [GPa]", "Poisson's ratio", "post-peak slope [GPa]", "f / f(H/D=2)")
 
 
 def _pm(mean: float, std: float, scale: float = 1.0, digits: int = 2) -> str:
@@ -137,6 +138,8 @@ def _cells(r) -> list[str]:
             _pm(r["peak_stress_mpa_mean"], r["peak_stress_mpa_std"]),
             _pm(r["peak_strain_mean"], r["peak_strain_std"], 1e3, 3),
             _pm(r["modulus_gpa_mean"], r["modulus_gpa_std"], digits=1),
+            _pm(r["platen_modulus_gpa_mean"], r["platen_modulus_gpa_std"], digits=1),
+            _pm(r["poisson_ratio_mean"], r["poisson_ratio_std"], digits=3),
             _pm(r["post_peak_slope_gpa_mean"], r["post_peak_slope_gpa_std"], digits=1),
             f"{ratio:.3f}" if math.isfinite(ratio) else "-"]
 

@@ -33,13 +33,16 @@ class RunFileError(ValueError):
 # post-peak slope or the particles were recorded lack only those):
 CURVE_DATASETS = ("step", "strain", "stress_mpa", "top_force_n", "bottom_force_n",
                   "broken_bonds", "kinetic_energy_j")
+# the gauges' curves (issue 16): checked where present, a file from before
+# them is complete without them
+GAUGE_DATASETS = ("gauge_strain", "lateral_strain", "volumetric_strain")
 BREAK_DATASETS = ("step", "position_m", "family", "mode")
 REQUIRED_ATTRS = ("peak_stress_mpa", "peak_strain", "n_particles", "n_bonds", "steps",
                   "wall_s", "diameter_mm", "height_mm", "config", "seed", "version",
                   "model_version")
 # measured, or listed in the `unmeasured` attribute when the run could not measure it
 MEASURED_ATTRS = ("modulus_gpa",)
-assert set(CURVE_DATASETS) <= set(vars(Curve()))
+assert set(CURVE_DATASETS + GAUGE_DATASETS) <= set(vars(Curve()))
 
 
 def run_file_problem(path: str | Path) -> str | None:
@@ -66,10 +69,14 @@ def run_file_problem(path: str | Path) -> str | None:
                 value = _value(value)
                 if isinstance(value, (float, int, np.number)) and not math.isfinite(value):
                     return f"attribute '{name}' is {value}"
-            rows = {f[name].shape[0] if f[name].shape else -1 for name in CURVE_DATASETS}
+            curves = CURVE_DATASETS + tuple(n for n in GAUGE_DATASETS if n in f)
+            for name in curves:
+                if not isinstance(f[name], h5py.Dataset):
+                    return f"'{name}' is not a dataset"
+            rows = {f[name].shape[0] if f[name].shape else -1 for name in curves}
             if len(rows) != 1 or rows.pop() < 1:
                 return "the curve datasets are empty or of unequal lengths"
-            for name in CURVE_DATASETS:
+            for name in curves:
                 data = f[name][()]
                 if not np.issubdtype(data.dtype, np.number) or not np.all(np.isfinite(data)):
                     return f"dataset '{name}' is not all finite numbers"

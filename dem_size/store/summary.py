@@ -20,12 +20,15 @@ from .runfile import read_attrs, read_curve, run_file_problem
 
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
            "end_friction_value", "seed",
-           "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
-           "n_particles", "n_bonds", "steps", "wall_s", "error", "file")
+           "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+           "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s", "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "end_friction", "seed",
                 "transits_to_peak")
-RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
-                  "n_particles", "n_bonds", "steps", "wall_s")
+# modulus_gpa is the gauge strain's chord modulus from model version 4 on, the
+# platen strain's before (whose files leave platen_modulus_gpa and
+# poisson_ratio empty)
+RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+                  "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s")
 
 
 _ROWS: dict[tuple, dict] = {}  # run file (path, mtime, size) -> its row
@@ -133,7 +136,8 @@ def collect(results: str | Path) -> pd.DataFrame:
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
-              "modulus_gpa", "post_peak_slope_gpa", "wall_s", "transits_to_peak"):
+              "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
+              "wall_s", "transits_to_peak"):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")

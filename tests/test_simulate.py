@@ -101,16 +101,26 @@ def test_simulate_writes_a_complete_run_file(small_run, tmp_path):
         stress[j - 1] - stress[j])
     slope_gpa = (half - stress[k]) / (e_half - strain[k]) / 1e3
     assert a["post_peak_slope_gpa"] == pytest.approx(slope_gpa, rel=1e-9) and slope_gpa < 0
-    # chord modulus (ASTM C469): from strain 50e-6 to 40 % of the peak, on the rise
-    e1 = 50e-6
-    m1 = int(np.flatnonzero(strain[:k + 1] >= e1)[0])
-    s1 = stress[m1 - 1] + (stress[m1] - stress[m1 - 1]) * (e1 - strain[m1 - 1]) / (
-        strain[m1] - strain[m1 - 1])
+    # chord modulus (ASTM C469): from strain 50e-6 to 40 % of the peak, on the
+    # rise; on the gauge strain (modulus_gpa) and on the platen strain
+    # (platen_modulus_gpa); Poisson's ratio: the lateral strain's chord over the
+    # same two points
     s2 = 0.4 * stress[k]
     m2 = int(np.flatnonzero(stress[:k + 1] >= s2)[0])
-    e2 = strain[m2 - 1] + (strain[m2] - strain[m2 - 1]) * (s2 - stress[m2 - 1]) / (
-        stress[m2] - stress[m2 - 1])
-    assert a["modulus_gpa"] == pytest.approx((s2 - s1) / (e2 - e1) / 1e3, rel=1e-9)
+    w2 = (s2 - stress[m2 - 1]) / (stress[m2] - stress[m2 - 1])
+    for axial, key in ((strain, "platen_modulus_gpa"), (run["gauge_strain"], "modulus_gpa")):
+        e1 = 50e-6
+        m1 = int(np.flatnonzero(axial[:k + 1] >= e1)[0])
+        w1 = (e1 - axial[m1 - 1]) / (axial[m1] - axial[m1 - 1])
+        s1 = stress[m1 - 1] + (stress[m1] - stress[m1 - 1]) * w1
+        e2 = axial[m2 - 1] + (axial[m2] - axial[m2 - 1]) * w2
+        assert a[key] == pytest.approx((s2 - s1) / (e2 - e1) / 1e3, rel=1e-9)
+    lat = run["lateral_strain"]
+    l1 = lat[m1 - 1] + (lat[m1] - lat[m1 - 1]) * w1
+    l2 = lat[m2 - 1] + (lat[m2] - lat[m2 - 1]) * w2
+    assert a["poisson_ratio"] == pytest.approx(-(l2 - l1) / (e2 - e1), rel=1e-9)
+    assert 0 < a["poisson_ratio"] < 0.5
+    np.testing.assert_allclose(run["volumetric_strain"], run["gauge_strain"] + 2 * lat)
     assert run["broken_bonds"][-1].sum() == run["breaks"]["step"].shape[0] > 0
     assert yaml.safe_load(a["config"])["loading"]["end_friction"] == 0.2
     assert not list(tmp_path.glob(".*tmp*"))

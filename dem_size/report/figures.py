@@ -260,17 +260,21 @@ def volumetric_figure(rows: pd.DataFrame, volumetric: dict, diameter: float,
     """Axial stress against volumetric strain of the done runs of one diameter
     that recorded it, one line per run (colour by aspect ratio, line style by
     end friction), a dot at each run's onset of dilation (its largest
-    volumetric strain, `measure.dilation_onset`). ``volumetric`` maps run_id
-    to (volumetric_strain, stress_mpa)."""
+    volumetric strain, `measure.dilation_onset`); the strain axis spans the
+    curves up to their peaks. ``volumetric`` maps run_id to
+    (volumetric_strain, stress_mpa)."""
     from ..experiment.measure import dilation_onset
 
     fig, ax = new_figure()
     done = rows[(rows["status"] == "done") & np.isclose(rows["diameter_mm"], diameter)]
     ratios, frictions = set(), set()
+    span = [0.0, 0.0]  # the volumetric strains up to the peaks [‰]
     for rid, a, f in zip(done["run_id"], done["aspect_ratio"], done["end_friction"]):
         if rid not in volumetric:
             continue
         ev, s = volumetric[rid]
+        rise = 1e3 * ev[:int(np.argmax(s)) + 1]
+        span = [min(span[0], float(rise.min())), max(span[1], float(rise.max()))]
         ratios.add(a)
         frictions.add(f)
         style = dict(color=styles.ratio_colour[a], linestyle=styles.linestyle[f])
@@ -280,6 +284,9 @@ def volumetric_figure(rows: pd.DataFrame, volumetric: dict, diameter: float,
             ax.plot([1e3 * at], [onset], marker="o", linestyle="none",
                     color=styles.ratio_colour[a])
     ax.axvline(0.0, color="0.6", linewidth=0.8, zorder=0)
+    # up to the peaks: the softening branch dilates far more and runs off the left
+    width = max(span[1] - span[0], 1e-6)
+    ax.set_xlim(span[0] - 0.3 * width, span[1] + 0.3 * width)
     ax.set_xlabel("volumetric strain [‰] (compression positive)")
     ax.set_ylabel(STRESS_LABEL)
     ax.set_title(f"Volumetric strain, D = {diameter:g} mm")

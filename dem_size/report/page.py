@@ -166,7 +166,9 @@ def _draw_volumetric(report: Report, folder: Path, volumetric: dict) -> None:
             f"Axial stress against volumetric strain eps_v = eps_axial + 2 eps_lateral of the "
             f"D = {d:g} mm cylinders (compression positive: a shrinking volume is positive; "
             "colour: H/D, line style: end friction, one line per run). The dot marks the "
-            "onset of dilation, where eps_v is largest: from there on the volume grows.")
+            "onset of dilation, where eps_v is largest: from there on the volume grows. The "
+            "strain axis spans the curves up to their peaks; the softening branches run off "
+            "to the left.")
     lacking = [r for r in done["run_id"] if r not in volumetric]
     if len(done) and lacking:
         report.notes.append(f"{len(lacking)} done run{'' if len(lacking) == 1 else 's'} "

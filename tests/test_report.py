@@ -79,7 +79,8 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
     crack = f"crack_pattern_{study['ids'][DONE[0]]}.png"
     names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
              "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
-             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png", crack]
+             "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png",
+             "volumetric_strain_d12mm.png", "volumetric_strain_d16mm.png", crack]
     for name in names:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
@@ -128,7 +129,8 @@ def test_table_equals_the_numbers_of_the_run_files(study, report):
                              ((16, 2, "0"), [DONE[5]])]:
         row = table[(table.diameter_mm == d) & (table.aspect_ratio == a)
                     & (table.end_friction == f)].iloc[0]
-        for m in ("peak_stress_mpa", "peak_strain", "modulus_gpa"):
+        for m in ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+                  "poisson_ratio"):
             values = np.array([attrs[s][m] for s in specs])
             assert row[f"{m}_mean"] == pytest.approx(values.mean(), rel=1e-12)
             if len(values) > 1:
@@ -239,7 +241,7 @@ def test_report_of_a_single_run_file(study):
     folder = path.with_name(f"{path.stem}_report")
     names = sorted(p.name for p in folder.iterdir())
     assert names == sorted(["report.md", "summary_by_group.csv", "stress_strain_d16mm.png",
-                            f"crack_pattern_{path.stem}.png"])
+                            "volumetric_strain_d16mm.png", f"crack_pattern_{path.stem}.png"])
     table = pd.read_csv(folder / "summary_by_group.csv")
     assert table.peak_stress_mpa_mean.iloc[0] == read_run(path)["attrs"]["peak_stress_mpa"]
 

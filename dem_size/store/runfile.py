@@ -163,6 +163,11 @@ def read_attrs(path: str | Path) -> dict:
 def summary_line(attrs: dict) -> str:
     mod = attrs.get("modulus_gpa", math.nan)
     mod_s = f"{mod:.1f} GPa" if math.isfinite(mod) else "n/a"
+    platen, nu = attrs.get("platen_modulus_gpa", math.nan), attrs.get("poisson_ratio", math.nan)
+    if math.isfinite(platen):
+        mod_s += f" (platens {platen:.1f} GPa)"
+    if math.isfinite(nu):
+        mod_s += f", Poisson's ratio {nu:.3f}"
     test = "tension, " if attrs.get("test") == "tension" else ""
     return (f"D {attrs['diameter_mm']:.1f} mm x H {attrs['height_mm']:.1f} mm: {test}peak "
             f"{attrs['peak_stress_mpa']:.2f} MPa at strain {attrs['peak_strain']:.5f}, "

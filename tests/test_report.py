@@ -131,7 +131,13 @@ def test_table_equals_the_numbers_of_the_run_files(study, report):
                     & (table.end_friction == f)].iloc[0]
         for m in ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
                   "poisson_ratio"):
-            values = np.array([attrs[s][m] for s in specs])
+            # an unmeasured figure is left out (at 5 transits the gauge in the
+            # middle lags the ends: no gauge chord on these quick runs)
+            values = np.array([attrs[s][m] for s in specs
+                               if m not in attrs[s]["unmeasured"].split(",")])
+            if not len(values):
+                assert math.isnan(row[f"{m}_mean"]) and math.isnan(row[f"{m}_std"])
+                continue
             assert row[f"{m}_mean"] == pytest.approx(values.mean(), rel=1e-12)
             if len(values) > 1:
                 assert row[f"{m}_std"] == pytest.approx(values.std(ddof=1), rel=1e-12)

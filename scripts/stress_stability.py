@@ -135,11 +135,15 @@ def run_case(case: Case, packing: Packing, threads: int, timeout: float,
     else:
         a = res.attrs
         # a run stopped at its strain limit never fell to half of its peak: its
-        # post-peak slope is unmeasured by definition (left out of the file);
-        # any other non-finite figure is a defect
+        # post-peak slope is unmeasured by definition (left out of the file), as
+        # are the strain gauges' figures where the gauge could not read them (a
+        # volume that never turned, a 4-layer lattice whose middle lags its ends
+        # until 40 % of the peak; the platen modulus is still required); any
+        # other non-finite figure is a defect
         bad = sorted(k for k, v in a.items()
                      if isinstance(v, float) and not math.isfinite(v)
-                     and not (k == "post_peak_slope_gpa" and a["stop_reason"] == "strain limit"))
+                     and not (k == "post_peak_slope_gpa" and a["stop_reason"] == "strain limit")
+                     and k not in ("modulus_gpa", "poisson_ratio", "dilation_onset_stress_mpa"))
         out.update(outcome="finished", peak_stress_mpa=a["peak_stress_mpa"],
                    peak_strain=a["peak_strain"], energy_balance_error=a["energy_balance_error"],
                    max_sample_energy_error=float(np.max(res.curve["energy_balance_error"])),

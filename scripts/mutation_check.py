@@ -50,6 +50,7 @@ TESTS = [
 K = "dem_size/core/kernels.py"
 S = "dem_size/core/simulation.py"
 P = "dem_size/core/params.py"
+T = "dem_size/core/timestep.py"
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,12 @@ MUTATIONS = [
              "tout[(OUT_TJ + 0) * BLOCK + k] = (ajy * fjz - ajz * fjy) - mx",
              "tout[(OUT_TJ + 0) * BLOCK + k] = (ajy * fjz - ajz * fjy) + mx"),
     # contact point and arms (Eq. 2, Eq. 4)
+    # the arms of bonds and contacts come from one helper, `_normal_and_arms`
     Mutation("bond_rho_swapped", "contact point rho_i = r_i / (r_i + r_j) (bond arms)", K,
-             "rho_i = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]\n        rho_j = 1.0 - rho_i\n"
-             "        dist",
-             "rho_j = tin[(IN_GEOM + GEOM_RHO) * BLOCK + k]\n        rho_i = 1.0 - rho_j\n"
-             "        dist"),
+             "rho_i * dx, rho_i * dy, rho_i * dz,\n"
+             "            -rho_j * dx, -rho_j * dy, -rho_j * dz)",
+             "rho_j * dx, rho_j * dy, rho_j * dz,\n"
+             "            -rho_i * dx, -rho_i * dy, -rho_i * dz)"),
     Mutation("bond_rho_from_rj", "contact point rho_i = r_i / (r_i + r_j) (bond geometry)", S,
              "g[:, kernels.GEOM_RHO] = ri / (ri + rj)", "g[:, kernels.GEOM_RHO] = rj / (ri + rj)"),
     Mutation("bond_rotation_cross_order_x", "contact point moves by dtheta_i x d_ci", K,
@@ -95,8 +97,8 @@ MUTATIONS = [
              "r[kernels.FAM_TENSILE_STRAIN] = self.tensile_strength / self.modulus",
              "r[kernels.FAM_TENSILE_STRAIN] = 1.01 * self.tensile_strength / self.modulus"),
     Mutation("softening_full_damage_2pct", "full damage at (1 + softening_ratio) u0 (mm)", K,
-             "s0 = 1.0 + family[0, FAM_SOFTENING_RATIO]",
-             "s0 = 1.0 + 1.02 * family[0, FAM_SOFTENING_RATIO]"),
+             "s0 = 1.0 + family_params[0, FAM_SOFTENING_RATIO]",
+             "s0 = 1.0 + 1.02 * family_params[0, FAM_SOFTENING_RATIO]"),
     Mutation("softening_reversible", "damage never decreases (kappa kept)", K,
              "kappa = max(bond_kappa[b], un", "kappa = max(0.0 * bond_kappa[b], un"),
     Mutation("damage_spares_bending", "(1 - D) scales k_b", K,
@@ -122,9 +124,10 @@ MUTATIONS = [
     Mutation("tau_without_damage", "tau of a damaged bond, (1 - D) F_s", K,
              "tau = g * alpha * (", "tau = alpha * ("),
     # contacts (MODEL.md 4)
+    # the contact law and its energies share one helper, `_contact_stiffness`
     Mutation("contact_moduli_swapped", "contact k_n = pi Rb^2 / (r_i / E_i + r_j / E_j)", K,
-             "kn = math.pi * rb * rb / (ri / phase_modulus[phase[i]] + rj / phase_modulus[phase[j]])",
-             "kn = math.pi * rb * rb / (ri / phase_modulus[phase[j]] + rj / phase_modulus[phase[i]])"),
+             "return math.pi * rb * rb / (ri / ei + rj / ej)",
+             "return math.pi * rb * rb / (ri / ej + rj / ei)"),
     Mutation("contact_rb_max", "contact k_n with Rb = min(r_i, r_j)", K,
              "    rb = min(ri, rj)\n", "    rb = max(ri, rj)\n"),
     Mutation("contact_kt_2pct", "contact tangential spring alpha_c k_n", K,
@@ -135,14 +138,14 @@ MUTATIONS = [
     Mutation("contact_cap_2pct", "contact Coulomb cap mu |F_n|", K,
              "cap = mu * fn", "cap = 1.02 * mu * fn"),
     Mutation("contact_rho_from_rj", "contact arms d_ci = rho_i d", K,
-             "rho_i = ri / reach", "rho_i = rj / reach"),
+             "dx, dy, dz, dist, ri / reach)", "dx, dy, dz, dist, rj / reach)"),
     Mutation("contact_spin_sign_j", "contact-point velocity v + w x d_c", K,
              "dvx = (v[j, 0] + w[j, 1] * ajz - w[j, 2] * ajy)",
              "dvx = (v[j, 0] + w[j, 1] * ajz + w[j, 2] * ajy)"),
     # platens (MODEL.md 5)
+    # platens, wall and their energies share one helper, `_platen_stiffness`
     Mutation("platen_kn_2pct", "platen normal stiffness pi r E_i", K,
-             "kn = math.pi * r * phase_modulus[phase[i]]\n        fn = kn * delta",
-             "kn = 1.02 * math.pi * r * phase_modulus[phase[i]]\n        fn = kn * delta"),
+             "return math.pi * r * e\n", "return 1.02 * math.pi * r * e\n"),
     Mutation("platen_cap_2pct", "platen Coulomb cap mu_end |F_n|", K,
              "cap = end_friction * fn", "cap = 1.02 * end_friction * fn"),
     Mutation("platen_kt_2pct", "platen tangential spring alpha_c k_n", K,
@@ -151,25 +154,26 @@ MUTATIONS = [
              "arm_z = -side * r", "arm_z = side * r"),
     # motion (MODEL.md 6)
     Mutation("damping_no_torque", "local damping of the torques", K,
-             "t = _damped(t0, w0 + half * t0 * ii, damping) if ii > 0.0 else t0",
-             "t = t0"),
+             "t, w1 = _kick(t0, w0, ii, damping, half, dt)",
+             "t, w1 = _kick(t0, w0, ii, 0.0, half, dt)"),
     Mutation("damping_sign", "local damping F_d = F - alpha_d |F| sign(v)", K,
              "return f - math.copysign(damping * abs(f), v_mid)",
              "return f + math.copysign(damping * abs(f), v_mid)"),
     Mutation("damping_2pct", "local damping alpha_d", K,
              "return f - math.copysign(damping * abs(f), v_mid)",
              "return f - math.copysign(1.02 * damping * abs(f), v_mid)"),
-    Mutation("dt_without_platen", "dt_crit: K_i includes the platen", S,
-             "            k_trans[cand] += kn\n", "            k_trans[cand] += 0.0 * kn\n"),
-    Mutation("dt_formula_2pct", "dt_crit = min_i sqrt(m_i / K_i)", S,
-             "dt_t = np.sqrt(self.mass / k_trans)", "dt_t = np.sqrt(1.02 * self.mass / k_trans)"),
-    Mutation("dt_rot_without_arm", "dt_crit rotational: k_s arm^2 of a bond", S,
+    # the critical time step lives in core/timestep.py
+    Mutation("dt_without_platen", "dt_crit: K_i includes the platen", T,
+             "        k_trans[cand] += kn\n", "        k_trans[cand] += 0.0 * kn\n"),
+    Mutation("dt_formula_2pct", "dt_crit = min_i sqrt(m_i / K_i)", T,
+             "dt_t = np.sqrt(sim.mass / k_trans)", "dt_t = np.sqrt(1.02 * sim.mass / k_trans)"),
+    Mutation("dt_rot_without_arm", "dt_crit rotational: k_s arm^2 of a bond", T,
              "np.add.at(k_rot, b.j, kbt + ks * arm_j ** 2)", "np.add.at(k_rot, b.j, kbt)"),
     Mutation("dt_safety_ignored", "dt = dt_safety dt_crit", S,
-             "self.dt = params.dt_safety * self.dt_crit", "self.dt = self.dt_crit"),
+             "self.dt = self.params.dt_safety * self.dt_crit", "self.dt = self.dt_crit"),
     # energy (the absolute checks beside the invariant tests)
     Mutation("bond_energy_without_twist", "bond elastic energy k_t th_t^2 / 2", K,
-             "+ kb * max(tb2, 0.0) + kt * rn * rn)", "+ kb * max(tb2, 0.0))"),
+             "+ kb * tb2 + kt * rn * rn)", "+ kb * tb2)"),
     Mutation("contact_energy_without_tangential", "contact energy k_t |u_s|^2 / 2", K,
              "energy += 0.5 * kn * (delta * delta + shear_ratio * _dot(pair_us[p], pair_us[p]))",
              "energy += 0.5 * kn * (delta * delta)"),

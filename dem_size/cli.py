@@ -208,13 +208,17 @@ def material(material_path, overrides):
 @click.option("--diameter-mm", type=NUMBER, required=True, help="cylinder diameter [mm]")
 @click.option("--aspect-ratio", type=NUMBER, required=True, help="height / diameter")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
+              show_default=True, help="cast: packed in its mould; cored: cut from a larger "
+                                      "packing")
 @material_options("material YAML whose grading is used")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="packing CSV to write (x,y,z,radius,phase in metres)")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
 @no_limits_option
-def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_dir, no_limits):
+def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides, out, cache_dir,
+         no_limits):
     """Make (or take from the cache) a dense random packing of a cylinder.
 
     \b
@@ -224,7 +228,7 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
     from .config import ConfigError
     from .config.limits import check_run
     from .specimen.cache import cached_packing, describe
-    from .specimen.generate import expected_particles
+    from .specimen.generate import CAST, coring_mould, expected_particles
     from .specimen.packing import write_packing_csv
 
     if not diameter_mm > 0:
@@ -234,13 +238,17 @@ def pack(diameter_mm, aspect_ratio, seed, material_path, overrides, out, cache_d
     check_out_file(out)
     mat = load_material_or_fail(material_path, overrides)
     d = diameter_mm * 1e-3
+    size = (d, aspect_ratio * d)
+    if preparation != CAST:  # the larger mould it is cut from
+        size = coring_mould(*size, mat.grading())[:2]
     try:
-        check_run(expected_particles(d, aspect_ratio * d, mat.grading()), 0,
+        check_run(expected_particles(*size, mat.grading()), 0,
                   f"a D {diameter_mm:g} mm x H {aspect_ratio * diameter_mm:g} mm packing",
                   ("--diameter-mm", "--transits"), limits_of(no_limits))
     except ConfigError as exc:
         fail(str(exc))
-    packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir)
+    packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
+                                     preparation=preparation)
     write_packing_csv(packing, out)
     click.echo(f"{out}: {describe(record['report'])}")
 
@@ -468,6 +476,9 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
+              show_default=True, help="cast: packed in its mould; cored: cut from a larger "
+                                      "packing, its sawn ends seated (docs/model.md)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
@@ -546,14 +557,15 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
 
 
 def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transits: float,
-                           no_limits: bool) -> None:
+                           no_limits: bool, preparation: str = "cast") -> None:
     """A cylinder that the grading can fill (at least MIN_SIZE_PER_AGGREGATE
     largest aggregates across and high, as in a study) and within the limits."""
     from .config.limits import check_run
     from .config.study import RunSpec, check_specimen_size, estimated_cost
 
     check_specimen_size(diameter_mm, aspect_ratio, mat, ("--diameter-mm", "--aspect-ratio"))
-    n, steps = estimated_cost(RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits), mat)
+    n, steps = estimated_cost(RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits, preparation),
+                              mat)
     check_run(n, steps, f"a D {diameter_mm:g} mm x H {diameter_mm * aspect_ratio:g} mm run",
               ("--diameter-mm", "--transits"), limits_of(no_limits))
 @main.command()
@@ -565,6 +577,9 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--packing", "packing_path", type=click.Path(dir_okay=False),
               help="use this packing CSV (x,y,z,radius,phase in metres) instead of making one")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
+              show_default=True, help="cast: packed in its mould; cored: cut from a larger "
+                                      "packing, its sawn ends seated (docs/model.md)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
@@ -580,7 +595,7 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--quiet", is_flag=True, help="no progress display")
 @no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet,
+             seed, preparation, transits, elastic_rate_factor, test, threads, out, cache_dir, quiet,
              no_limits):
     """Compress one cylinder to failure and write its run file.
 
@@ -588,7 +603,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     Example:
       dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
     """
-    from .batch.execute import run_config
+    from .batch.execute import run_config, seating_stress, specimen_attrs
     from .config import ConfigError
     from .config.limits import check_run
     from .config.loading import Loading
@@ -603,6 +618,9 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     mu = end_friction_or_fail(end_friction)
     if packing_path is None and (diameter_mm is None or aspect_ratio is None):
         fail("give --diameter-mm and --aspect-ratio, or --packing FILE")
+    if packing_path and preparation != "cast":
+        fail("--preparation makes the packing from the grading; it cannot be used with "
+             "--packing FILE")
     if diameter_mm is not None and not diameter_mm > 0:
         fail(f"--diameter-mm must be > 0, got {diameter_mm}")
     if aspect_ratio is not None and not aspect_ratio > 0:
@@ -626,10 +644,11 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             packing = packing.sorted_spatially()
             source = str(packing_path)
         else:
-            check_specimen_request(mat, diameter_mm, aspect_ratio, transits, no_limits)
+            check_specimen_request(mat, diameter_mm, aspect_ratio, transits, no_limits,
+                                   preparation)
             d = diameter_mm * 1e-3
             packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
-                                             threads=threads)
+                                             threads=threads, preparation=preparation)
             source = record["file"]
             packing_report = {f"packing_{k}": v for k, v in record["report"].items()}
     except (ConfigError, PackingError) as exc:
@@ -644,12 +663,20 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             loading = Loading(end_friction=mu, transits_to_peak=transits,
                               elastic_rate_factor=elastic_rate_factor)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
-                                     diameter=diameter)
+                                     diameter=diameter,
+                                     seating_stress_mpa=seating_stress(preparation))
     except (InstabilityError, ValueError) as exc:
         fail(str(exc))
     config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
-                              "packing": source, "seed": seed}, loading, test=test)
+                              "preparation": preparation, "packing": source, "seed": seed},
+                        loading, test=test)
     result.attrs.update(packing_report)
+    if packing_path:  # over the packing's own extent
+        result.attrs.update(specimen_attrs(packing, result.attrs["diameter_mm"] * 1e-3,
+                                           None, mat, preparation))
+    else:
+        result.attrs.update(specimen_attrs(packing, diameter, diameter * aspect_ratio, mat,
+                                           preparation))
     try:
         write_run(out, result, config, seed)
     except ResultError as exc:

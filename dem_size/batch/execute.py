@@ -20,9 +20,11 @@ from ..config.loading import Loading, end_friction_setting, parse_end_friction
 from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
-from ..experiment.compression import run_compression
+from ..experiment.compression import SEATING_STRESS_MPA, run_compression
 from ..experiment.protocol import TestResult
 from ..specimen.cache import cached_packing
+from ..specimen.generate import CAST
+from ..specimen.wall_layer import wall_layer_of
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,21 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
     return yaml.safe_dump(config, sort_keys=False)
 
 
+def seating_stress(preparation: str) -> float:
+    """The seating load [MPa] a specimen's ends get: none for the moulded ends of
+    a cast one, SEATING_STRESS_MPA for the sawn ends of a cored one."""
+    return 0.0 if preparation == CAST else SEATING_STRESS_MPA
+
+
+def specimen_attrs(packing, diameter: float, height: float | None, material: Material,
+                   preparation: str) -> dict:
+    """What a run file records of its specimen: the preparation and the
+    wall-layer figures (`specimen.wall_layer`), over the nominal cylinder (the
+    packing's own extent where ``height`` is None)."""
+    ends = None if height is None else (0.0, height)
+    return {"preparation": preparation, **wall_layer_of(packing, diameter, material, ends)}
+
+
 def execute_run(task: RunTask) -> RunOutcome:
     """Make (or reuse) the packing and compress it. Never raises for a failed run:
     the error comes back in the outcome, so one bad run cannot stop a study."""
@@ -79,13 +96,18 @@ def execute_run(task: RunTask) -> RunOutcome:
     config = ""
     try:
         packing, record = cached_packing(d, spec.aspect_ratio * d, task.material.grading(),
-                                         spec.seed, task.cache_dir, threads=task.threads)
+                                         spec.seed, task.cache_dir, threads=task.threads,
+                                         preparation=spec.preparation)
         config = run_config(task.material,
                             {"diameter_mm": spec.diameter_mm, "aspect_ratio": spec.aspect_ratio,
+                             "preparation": spec.preparation,
                              "packing": record["file"], "seed": spec.seed},
                             loading, run_id=task.run_id)
         result = run_compression(packing, task.material.model_parameters(), loading,
-                                 threads=task.threads, diameter=d)
+                                 threads=task.threads, diameter=d,
+                                 seating_stress_mpa=seating_stress(spec.preparation))
+        result.attrs.update(specimen_attrs(packing, d, spec.aspect_ratio * d, task.material,
+                                           spec.preparation))
     except InstabilityError as exc:
         return RunOutcome(task.run_id, None, config, f"unstable: {exc}",
                           traceback.format_exc(), time.perf_counter() - t0, worker)

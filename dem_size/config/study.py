@@ -1,5 +1,5 @@
-"""Study files: lists of diameters, aspect ratios and end frictions, expanded into
-runs, each with a stable id.
+"""Study files: lists of diameters, aspect ratios, preparations and end
+frictions, expanded into runs, each with a stable id.
 
 A study file (see `studies/`) names its material (relative to the study file),
 optional `overrides:` of material keys, the specimen and loading lists and the
@@ -20,7 +20,8 @@ from typing import Any
 
 
 from .. import MODEL_VERSION
-from ..specimen.generate import GENERATOR_VERSION, SOLID_FRACTION, expected_particles
+from ..specimen.generate import (CAST, CORING_MARGIN, CORING_VERSION, GENERATOR_VERSION,
+                                 PREPARATIONS, SOLID_FRACTION, coring_mould, expected_particles)
 from .limits import DEFAULT_LIMITS, Limits, check_run, check_study_size
 from .loading import Loading
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
@@ -31,7 +32,7 @@ STUDY_KEYS = {
     "name": None,
     "material": None,
     "overrides": None,
-    "specimen": {"diameter_mm": None, "aspect_ratio": None},
+    "specimen": {"diameter_mm": None, "aspect_ratio": None, "preparation": None},
     "loading": {"end_friction": None, "transits_to_peak": None},
     "replicates": None,
     "first_seed": None,
@@ -53,16 +54,21 @@ class RunSpec:
     end_friction: float | str  # a number, or "fixed"
     seed: int
     transits_to_peak: float
+    preparation: str = CAST  # one of PREPARATIONS
 
     @property
     def height_mm(self) -> float:
         return self.diameter_mm * self.aspect_ratio
 
     def resolved(self, material: Material) -> dict:
-        """The fully resolved configuration of the run, as its id hashes it."""
+        """The fully resolved configuration of the run, as its id hashes it. A
+        cast run's has no preparation, so that it keeps the id it always had."""
+        coring = ({} if self.preparation == CAST else
+                  {"preparation": self.preparation, "coring_version": CORING_VERSION,
+                   "coring_margin_d_max": CORING_MARGIN})
         return {"material": material.data,
                 "specimen": {"diameter_mm": self.diameter_mm, "aspect_ratio": self.aspect_ratio,
-                             "seed": self.seed},
+                             "seed": self.seed, **coring},
                 # the loading settings a study does not set count too: a new
                 # default is a new run
                 "loading": {**dataclasses.asdict(Loading()), "end_friction": self.end_friction,
@@ -101,6 +107,25 @@ def _number_list(value: Any, key: str, source: str, rule, words: str,
         out.append(float(v))
     if len(set(map(str, out))) != len(out):
         raise ConfigError(f"{source}: '{key}' lists a value twice: {quote(items)}")
+    return out
+
+
+def preparation_list(value: Any, key: str, source: str) -> list[str]:
+    """The preparations a study lists (one of PREPARATIONS, or a list of them)."""
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        raise ConfigError(f"{source}: '{key}' is an empty list; give at least one of "
+                          f"{', '.join(PREPARATIONS)}")
+    out = []
+    for v in items:
+        text = v.strip().lower() if isinstance(v, str) else None
+        if text not in PREPARATIONS:
+            raise ConfigError(f"{source}: '{key}' must hold {' or '.join(PREPARATIONS)} (cast: "
+                              f"packed in its mould; cored: cut from a larger packing), got "
+                              f"{quote(v)}")
+        if text in out:
+            raise ConfigError(f"{source}: '{key}' lists a value twice: {quote(items)}")
+        out.append(text)
     return out
 
 
@@ -161,6 +186,8 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                              lambda v: v > 0, "diameters > 0 (mm)")
     ratios = _number_list(data["specimen"]["aspect_ratio"], "specimen.aspect_ratio", source,
                           lambda v: v > 0, "aspect ratios > 0")
+    preparations = preparation_list(data["specimen"].get("preparation", CAST),
+                                    "specimen.preparation", source)
     frictions = _number_list(data["loading"]["end_friction"], "loading.end_friction", source,
                              lambda v: v >= 0, "frictions >= 0 or 'fixed'", allow=("fixed",))
     transits = data["loading"].get("transits_to_peak", 240.0)
@@ -177,8 +204,8 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
             or first_seed + replicates - 1 > MAX_SEED):
         raise ConfigError(f"{source}: 'first_seed' must be a whole number >= 0 (and the "
                           f"last seed at most 2^63 - 1), got {quote(first_seed)}")
-    check_study_size(len(diameters) * len(ratios) * len(frictions) * replicates, source,
-                     limits)
+    check_study_size(len(diameters) * len(ratios) * len(preparations) * len(frictions)
+                     * replicates, source, limits)
     overrides = data.get("overrides") or {}
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: 'overrides' must map material keys to values")
@@ -192,14 +219,15 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
         for a in ratios:
             check_specimen_size(d, a, material, (f"{source}: 'specimen.diameter_mm'",
                                                  f"{source}: 'specimen.aspect_ratio'"))
-    largest = RunSpec(max(diameters), max(ratios), frictions[0], first_seed, transits[0])
+    largest = RunSpec(max(diameters), max(ratios), frictions[0], first_seed, transits[0],
+                      next((p for p in preparations if p != CAST), CAST))
     n, steps = estimated_cost(largest, material)
     check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
               (f"{source}: 'specimen.diameter_mm'", f"{source}: 'loading.transits_to_peak'"),
               limits)
-    runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0])
-                 for d, a, f, r in itertools.product(diameters, ratios, frictions,
-                                                     range(replicates)))
+    runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], p)
+                 for d, a, p, f, r in itertools.product(diameters, ratios, preparations,
+                                                        frictions, range(replicates)))
     return Study(name.strip(), path, material, runs)
 
 
@@ -223,10 +251,14 @@ def estimated_steps(height: float, transits: float, material: Material) -> float
 
 def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     """(particles, steps) a run will take, roughly: the particles in closed form
-    from the solid fraction and the grading (`expected_particles`), the steps
-    from `estimated_steps`."""
+    from the solid fraction and the grading (`expected_particles`; for a cored
+    run, those of the larger mould it is cut from, the most it holds while
+    packed), the steps from `estimated_steps`."""
     d = run.diameter_mm * 1e-3
-    n = expected_particles(d, run.aspect_ratio * d, material.grading(), SOLID_FRACTION)
+    size = (d, run.aspect_ratio * d)
+    if run.preparation != CAST:
+        size = coring_mould(*size, material.grading())[:2]
+    n = expected_particles(*size, material.grading(), SOLID_FRACTION)
     steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
     return _whole(n), _whole(steps)
 

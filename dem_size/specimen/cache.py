@@ -1,5 +1,5 @@
 """The packing cache: a packing is made once per (D, H, grading, seed, generator
-version) and reused by every run that shares them."""
+version, preparation) and reused by every run that shares them."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
-from .generate import GENERATOR_VERSION, SOLID_FRACTION, PackingReport, pack_cylinder
+from .generate import (CAST, CORING_MARGIN, CORING_VERSION, GENERATOR_VERSION, SOLID_FRACTION,
+                       PackingReport, make_packing)
 from .grading import Grading
 from .packing import Packing, read_packing_csv, write_packing_csv
 
@@ -19,9 +20,15 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("DEM_SIZE_CACHE", Path.home() / ".cache" / "dem-size")) / "packings"
 
 
-def packing_key(diameter: float, height: float, grading: Grading, seed: int) -> dict:
-    """Everything a packing depends on, as the cache keys it (SI units)."""
-    return {"diameter_m": round(diameter, 12), "height_m": round(height, 12),
+def packing_key(diameter: float, height: float, grading: Grading, seed: int,
+                preparation: str = CAST) -> dict:
+    """Everything a packing depends on, as the cache keys it (SI units). A cast
+    packing's key has no preparation (it is the key packings always had); a
+    cored one's names it, with the coring's version and margin."""
+    coring = ({} if preparation == CAST else
+              {"preparation": preparation, "coring_version": CORING_VERSION,
+               "coring_margin_d_max": CORING_MARGIN})
+    return {**coring, "diameter_m": round(diameter, 12), "height_m": round(height, 12),
             "grading": {k: (list(v) if isinstance(v, tuple) else v)
                         for k, v in asdict(grading).items()},
             "seed": int(seed), "solid_fraction": SOLID_FRACTION,
@@ -36,11 +43,11 @@ def cache_paths(key: dict, cache_dir: Path | None = None) -> tuple[Path, Path]:
 
 
 def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
-                   cache_dir: Path | None = None, threads: int | None = None
-                   ) -> tuple[Packing, dict]:
+                   cache_dir: Path | None = None, threads: int | None = None,
+                   preparation: str = CAST) -> tuple[Packing, dict]:
     """The packing for these inputs, from the cache or made (and stored) now.
     Returns it with its record: the key, the report, and the file it is in."""
-    key = packing_key(diameter, height, grading, seed)
+    key = packing_key(diameter, height, grading, seed, preparation)
     csv, meta = cache_paths(key, cache_dir)
     folder = csv.parent
     folder.mkdir(parents=True, exist_ok=True)
@@ -52,7 +59,8 @@ def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
             record = json.loads(meta.read_text())
             if record.get("key") == key:
                 return read_packing_csv(csv), record
-        packing, report = pack_cylinder(diameter, height, grading, seed, threads=threads)
+        packing, report = make_packing(diameter, height, grading, seed, preparation,
+                                       threads=threads)
         tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")
         write_packing_csv(packing, tmp)
         tmp.replace(csv)

@@ -6,6 +6,12 @@ radii inside the cylinder, then grown while frictionless, damped DEM runs inside
 a rigid cylindrical wall and two end planes, until they reach their sizes and
 the assembly is at rest with small overlaps. The result depends only on (D, H,
 grading, seed, GENERATOR_VERSION).
+
+A *cored* specimen (`core_cylinder`) is cut from such a packing grown in a
+larger mould, CORING_MARGIN largest aggregates wider on every side and as much
+higher at both ends: the particles whose centres lie inside the target cylinder
+are kept, so that its mantle and its end faces cut through the bulk, as a drill
+and a saw do, instead of lying against a wall.
 """
 
 from __future__ import annotations
@@ -23,6 +29,13 @@ from .packing import Packing
 
 GENERATOR_VERSION = "1"
 SOLID_FRACTION = 0.64
+# how a specimen is made: packed in its mould (cast) or cut from a larger packing
+PREPARATIONS = ("cast", "cored")
+CAST = "cast"
+CORING_VERSION = "1"
+# the larger mould of a cored specimen reaches this many largest aggregate
+# diameters beyond the specimen on every side (2 d_max wider and higher in all)
+CORING_MARGIN = 1.0
 
 
 def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, exponent: float,
@@ -144,6 +157,51 @@ def pack_cylinder(diameter: float, height: float, grading: Grading, seed: int,
             f"mm cylinder (seed {seed}): {reason} The packing DEM has its own time step "
             f"(dt_safety {PACKING_DT_SAFETY:g}, whatever the material's numerics.dt_safety): "
             f"check the grading ({grading})") from None
+
+
+def coring_mould(diameter: float, height: float, grading: Grading) -> tuple[float, float, float]:
+    """(mould diameter, mould height, margin) [m] of the packing a cored
+    specimen is cut from: CORING_MARGIN largest aggregates beyond it all round."""
+    margin = CORING_MARGIN * grading.aggregate_diameters[1]
+    return diameter + 2.0 * margin, height + 2.0 * margin, margin
+
+
+def core_cylinder(diameter: float, height: float, grading: Grading, seed: int,
+                  solid_fraction: float = SOLID_FRACTION, **options
+                  ) -> tuple[Packing, PackingReport]:
+    """A cylinder of the given diameter and height [m] cored from a packing of
+    the larger mould (`coring_mould`, made by `pack_cylinder` with the same seed):
+    the particles whose centres lie within the radius and between the two cut
+    planes, shifted so that the cuts are at z = 0 and z = H (the spheres cut by
+    them reach a little beyond). The report is the cored specimen's, its solid
+    fraction taken over the nominal cylinder and its steps the mould's."""
+    mould_d, mould_h, margin = coring_mould(diameter, height, grading)
+    big, big_report = pack_cylinder(mould_d, mould_h, grading, seed, solid_fraction, **options)
+    x = big.x - np.array([0.0, 0.0, margin])
+    inside = ((np.hypot(x[:, 0], x[:, 1]) < diameter / 2.0)
+              & (x[:, 2] > 0.0) & (x[:, 2] < height))
+    packing = Packing(np.ascontiguousarray(x[inside]), big.radius[inside].copy(),
+                      big.phase[inside].copy()).sorted_spatially()
+    volumes = 4.0 / 3.0 * math.pi * packing.radius ** 3
+    report = PackingReport(
+        n_particles=len(packing),
+        solid_fraction=float(volumes.sum() / (math.pi * diameter ** 2 / 4.0 * height)),
+        aggregate_volume_fraction=float(volumes[packing.phase == AGGREGATE].sum()
+                                        / volumes.sum()),
+        mean_overlap_ratio=big_report.mean_overlap_ratio,
+        max_overlap_ratio=big_report.max_overlap_ratio,
+        kinetic_energy_j=big_report.kinetic_energy_j, steps=big_report.steps)
+    return packing, report
+
+
+def make_packing(diameter: float, height: float, grading: Grading, seed: int,
+                 preparation: str = CAST, **options) -> tuple[Packing, PackingReport]:
+    """The specimen of a preparation: `pack_cylinder` (cast) or `core_cylinder`."""
+    if preparation not in PREPARATIONS:
+        raise ValueError(f"preparation must be one of {', '.join(PREPARATIONS)}, "
+                         f"got {preparation!r}")
+    make = pack_cylinder if preparation == CAST else core_cylinder
+    return make(diameter, height, grading, seed, **options)
 
 
 def _pack(diameter: float, height: float, grading: Grading, seed: int,

@@ -18,14 +18,19 @@ from ..experiment.measure import post_peak_slope
 from .folder import ResultsError, atomic_path, read_plan, runs_dir, write_atomic
 from .runfile import read_attrs, read_curve, run_file_problem
 
-COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "end_friction",
+# the wall-layer figures of a run (`specimen.wall_layer`; empty for older files)
+WALL_COLUMNS = ("wall_solid_fraction", "core_solid_fraction", "wall_bonds_per_particle",
+                "core_bonds_per_particle", "wall_aggregate_fraction", "core_aggregate_fraction")
+COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
            "end_friction_value", "seed",
            "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
-           "n_particles", "n_bonds", "steps", "wall_s", "error", "file")
-SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "end_friction", "seed",
-                "transits_to_peak")
+           "n_particles", "n_bonds", "steps", "wall_s", *WALL_COLUMNS, "error", "file")
+SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
+                "seed", "transits_to_peak")
 RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "post_peak_slope_gpa",
-                  "n_particles", "n_bonds", "steps", "wall_s")
+                  "n_particles", "n_bonds", "steps", "wall_s", *WALL_COLUMNS)
+# the preparation of a run planned or made before there was a choice
+OLD_PREPARATION = "cast"
 
 
 _ROWS: dict[tuple, dict] = {}  # run file (path, mtime, size) -> its row
@@ -58,6 +63,7 @@ def _row_from_file(path: Path) -> dict:
            "diameter_mm": attrs.get("nominal_diameter_mm", attrs.get("diameter_mm")),
            "aspect_ratio": attrs.get("aspect_ratio"),
            "height_mm": attrs.get("nominal_height_mm", attrs.get("height_mm")),
+           "preparation": attrs.get("preparation", OLD_PREPARATION),
            "end_friction": attrs.get("end_friction"),
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
     row.update(result_values(path, attrs))
@@ -129,11 +135,13 @@ def collect(results: str | Path) -> pd.DataFrame:
         else:
             row.update(status="missing", error="")
         row["end_friction"] = end_friction_label(row["end_friction"])
+        row["preparation"] = row["preparation"] or OLD_PREPARATION
         rows.append(row)
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
-              "modulus_gpa", "post_peak_slope_gpa", "wall_s", "transits_to_peak"):
+              "modulus_gpa", "post_peak_slope_gpa", "wall_s", "transits_to_peak",
+              *WALL_COLUMNS):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")

@@ -1,0 +1,191 @@
+"""Cored specimens beside cast ones (issue 16, section 2): the coring, its cache
+key and run ids, the wall-layer figures, the seating load, and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from dem_size.cli import main
+from dem_size.config import ConfigError, Grading
+from dem_size.config.study import RunSpec, load_study
+from dem_size.core.params import AGGREGATE, MORTAR
+from dem_size.experiment.measure import peak_and_modulus, seated_strain
+from dem_size.specimen.cache import cache_paths, packing_key
+from dem_size.specimen.generate import (CORING_MARGIN, core_cylinder, coring_mould,
+                                        pack_cylinder)
+from dem_size.specimen.packing import Packing
+from dem_size.specimen.wall_layer import wall_layer
+
+from test_study import BASE, ROOT, write
+
+SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
+                aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
+D, H = 0.012, 0.012
+# a short growth and relaxation: these tests are about the cut, not the packing's quality
+QUICK = {"growth_stages": 6, "steps_per_stage": 100, "relax_steps": 500, "max_removals": 0,
+         "threads": 1}
+
+
+@pytest.fixture(scope="module")
+def cored():
+    return core_cylinder(D, H, SMALL, seed=3, **QUICK)
+
+
+def test_the_coring_mould_is_two_largest_aggregates_wider_and_higher():
+    mould_d, mould_h, margin = coring_mould(D, H, SMALL)
+    assert margin == pytest.approx(CORING_MARGIN * 5e-3)
+    assert mould_d - D >= 2 * 5e-3 - 1e-15 and mould_h - H >= 2 * 5e-3 - 1e-15
+
+
+def test_a_cored_specimen_is_the_mould_packing_cut_by_centres(cored):
+    packing, report = cored
+    x = packing.x
+    # every centre inside the target cylinder
+    assert np.all(np.hypot(x[:, 0], x[:, 1]) < D / 2)
+    assert np.all((x[:, 2] > 0) & (x[:, 2] < H))
+    # and the cut goes through the bulk: some spheres reach beyond the cuts
+    assert np.any(np.hypot(x[:, 0], x[:, 1]) + packing.radius > D / 2)
+    assert packing.bounds_z()[0] < 0 and packing.bounds_z()[1] > H
+    # exactly the particles of the larger mould's packing (same seed) whose
+    # centres lie inside, shifted by the margin
+    mould_d, mould_h, margin = coring_mould(D, H, SMALL)
+    big, _ = pack_cylinder(mould_d, mould_h, SMALL, 3, **QUICK)
+    z = big.x[:, 2] - margin
+    inside = (np.hypot(big.x[:, 0], big.x[:, 1]) < D / 2) & (z > 0) & (z < H)
+    assert len(packing) == int(np.count_nonzero(inside)) == report.n_particles
+    assert np.array_equal(np.sort(packing.radius), np.sort(big.radius[inside]))
+    volume = 4 / 3 * math.pi * np.sum(packing.radius ** 3)
+    assert report.solid_fraction == pytest.approx(volume / (math.pi * D ** 2 / 4 * H))
+
+
+def test_coring_is_deterministic(cored):
+    again, _ = core_cylinder(D, H, SMALL, seed=3, **QUICK)
+    packing, _ = cored
+    assert np.array_equal(packing.x, again.x)
+    assert np.array_equal(packing.radius, again.radius)
+    assert np.array_equal(packing.phase, again.phase)
+
+
+def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
+    cast = packing_key(0.03, 0.06, SMALL, 0)
+    cored = packing_key(0.03, 0.06, SMALL, 0, "cored")
+    assert "preparation" not in cast and cored["preparation"] == "cored"
+    assert cache_paths(cast)[0] != cache_paths(cored)[0]
+    # the default concrete's D 30 x 60 mm seed 0 packing, as keyed before there
+    # was a preparation (computed on commit aa1c0d3): cast runs find it again
+    study = load_study(ROOT / "studies" / "size_effect.yaml")
+    key = packing_key(0.03, 0.06, study.material.grading(), 0)
+    assert cache_paths(key)[0].name == "c671acd0204858d29567.csv"
+
+
+def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
+    study = load_study(ROOT / "studies" / "quick.yaml")
+    # the ids of studies/quick.yaml computed on commit aa1c0d3, before this change
+    assert [r.run_id(study.material) for r in study.runs] == [
+        "b15aef3c6d255e8b", "860a6a3389677962", "c233b7343042e74c", "e97d12c88b0070c7",
+        "55eb2e757dc6f98d", "de3e43b21fd10c8f", "6ea6e431cf3573b5", "b2b20d0ba11bdbc1"]
+    run = study.runs[0]
+    assert run.preparation == "cast"
+    assert "preparation" not in run.resolved(study.material)["specimen"]
+    cored = RunSpec(run.diameter_mm, run.aspect_ratio, run.end_friction, run.seed,
+                    run.transits_to_peak, "cored")
+    assert cored.run_id(study.material) != run.run_id(study.material)
+
+
+def test_a_study_lists_preparations_like_the_other_variables(tmp_path):
+    data = dict(BASE, specimen={**BASE["specimen"], "preparation": ["cast", "cored"]})
+    study = load_study(write(tmp_path, data))
+    assert len(study.runs) == 2 * 3 * 2 * 2 * 3
+    assert {r.preparation for r in study.runs} == {"cast", "cored"}
+    ids = [r.run_id(study.material) for r in study.runs]
+    assert len(set(ids)) == len(ids)
+    # without the key every run is cast, with the ids it always had
+    plain = load_study(write(tmp_path, BASE, "plain.yaml"))
+    cast = [r.run_id(study.material) for r in study.runs if r.preparation == "cast"]
+    assert cast == [r.run_id(plain.material) for r in plain.runs]
+
+
+@pytest.mark.parametrize("value, words", [("drilled", "'drilled'"), ([], "empty list"),
+                                          (["cast", "cast"], "twice"), (3, "3")])
+def test_an_unknown_preparation_is_refused_naming_file_and_key(tmp_path, value, words):
+    data = dict(BASE, specimen={**BASE["specimen"], "preparation": value})
+    path = write(tmp_path, data)
+    with pytest.raises(ConfigError) as err:
+        load_study(path)
+    message = str(err.value)
+    assert str(path) in message and "'specimen.preparation'" in message and words in message
+
+
+def test_the_command_line_refuses_a_bad_preparation(tmp_path):
+    out = tmp_path / "r.h5"
+    res = CliRunner().invoke(main, ["simulate", "--diameter-mm", "30", "--aspect-ratio", "2",
+                                    "--preparation", "drilled", "--out", str(out)])
+    assert res.exit_code == 2 and "--preparation" in res.output and not out.exists()
+    packing = tmp_path / "p.csv"
+    packing.write_text("x,y,z,radius,phase\n")
+    res = CliRunner().invoke(main, ["simulate", "--packing", str(packing), "--preparation",
+                                    "cored", "--out", str(out)])
+    assert res.exit_code != 0 and "--preparation" in res.output and not out.exists()
+
+
+def test_wall_layer_figures_of_a_hand_built_packing():
+    mm = 1e-3
+    # a 20 mm x 10 mm cylinder, d_max 4 mm: layer 1 mm, core 2 mm or more inside
+    # the mantle, both over the 8 mm between the two end layers
+    rows = [((9.5, 0, 5), 0.5, AGGREGATE),   # A wall, bonded to G
+            ((9.5, 0, 5.9), 0.5, MORTAR),    # G wall (gap -0.1 mm: overlapping)
+            ((-9.4, 0, 5), 0.5, MORTAR),     # B wall, no bond
+            ((0, 0, 4), 1.0, AGGREGATE),     # C core, touching D
+            ((0, 0, 6), 1.0, MORTAR),        # D core, 0.5 mm from E: |d| / (r + r) = 1.25
+            ((0, 0, 8.5), 1.0, MORTAR),      # E core (1.5 mm below the top)
+            ((0, 5, 0.5), 0.5, MORTAR)]      # F in the bottom end layer: neither
+    packing = Packing(np.array([r[0] for r in rows], float) * mm,
+                      np.array([r[1] for r in rows]) * mm,
+                      np.array([r[2] for r in rows], dtype=np.int8))
+    got = wall_layer(packing, 20 * mm, 4 * mm, gamma=0.5, z_ends=(0.0, 10 * mm))
+    assert got["wall_layer_mm"] == pytest.approx(1.0)
+    # wall: 3 spheres of r 0.5 mm (pi / 6 mm^3 each) in pi (10^2 - 9^2) 8 = 152 pi mm^3
+    assert got["wall_solid_fraction"] == pytest.approx(0.5 / 152)
+    # core: 3 spheres of r 1 mm (4 pi / 3 each) in pi 8^2 8 = 512 pi mm^3
+    assert got["core_solid_fraction"] == pytest.approx(4 / 512)
+    assert got["wall_bonds_per_particle"] == pytest.approx(2 / 3)   # A 1, G 1, B 0
+    assert got["core_bonds_per_particle"] == pytest.approx(4 / 3)   # C 1, D 2, E 1
+    assert got["wall_aggregate_fraction"] == pytest.approx(1 / 3)
+    assert got["core_aggregate_fraction"] == pytest.approx(1 / 3)
+    # end layers: F alone, pi / 6 mm^3 in 2 x 1 mm x pi 10^2
+    assert got["end_solid_fraction"] == pytest.approx(1 / 1200)
+
+
+def test_the_seating_load_moves_the_strain_zero_to_it():
+    strain = np.array([0.0, 1e-4, 2e-4, 3e-4, 4e-4])
+    stress = np.array([0.0, 0.2, 0.8, 1.4, 2.0])
+    seated, e_s = seated_strain(strain, stress, 0.5)
+    # 0.5 lies halfway between 0.2 and 0.8: e_s = 1.5e-4
+    assert e_s == pytest.approx(1.5e-4)
+    assert seated == pytest.approx((strain - 1.5e-4) / (1 - 1.5e-4))
+    # the linear part above the toe (slope 6000) is what the seated chord sees:
+    # 50e-6 seated is 0.5 + 6000 x 50e-6 (1 - e_s) MPa, 40 % of 2.0 is 0.8
+    modulus = peak_and_modulus(seated, stress)[2]
+    s1 = 0.5 + 6000 * 50e-6 * (1 - 1.5e-4)
+    assert modulus == pytest.approx((0.8 - s1) / ((2e-4 - 1.5e-4) / (1 - 1.5e-4) - 50e-6))
+    same, missing = seated_strain(strain, stress, 5.0)
+    assert math.isnan(missing) and np.array_equal(same, strain)
+
+
+def test_a_run_records_its_preparation_and_wall_layer(tmp_path):
+    from dem_size.batch.execute import specimen_attrs
+    from dem_size.config.material import load_material
+
+    material = load_material(None, {"grading.aggregate_diameters_mm": [3.0, 5.0],
+                                    "grading.mortar_diameters_mm": [1.6, 2.4]},
+                             override_source="test")
+    packing, _ = core_cylinder(D, H, material.grading(), seed=3, **QUICK)
+    attrs = specimen_attrs(packing, D, H, material, "cored")
+    assert attrs["preparation"] == "cored"
+    assert attrs == {"preparation": "cored",
+                     **wall_layer(packing, D, 5e-3, material.model_parameters().gamma,
+                                  (0.0, H))}
+    assert 0 < attrs["wall_solid_fraction"] < 1 and 0 < attrs["core_solid_fraction"] < 1

@@ -272,13 +272,15 @@ def plan(study_file, no_limits):
         fail(str(exc))
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
     click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
-               f"{'end_friction':>12} {'seed':>4} {'particles':>9} {'steps':>8}")
+               f"{'preparation':>11} {'end_friction':>12} {'seed':>4} {'particles':>9} "
+               f"{'steps':>8}")
     total = 0
     for run in study.runs:
         n, steps = estimated_cost(run, study.material)
         total += n * steps
         click.echo(f"{run.run_id(study.material):16}  {run.diameter_mm:11.1f} "
-                   f"{run.aspect_ratio:12.2f} {run.height_mm:9.1f} {str(run.end_friction):>12} "
+                   f"{run.aspect_ratio:12.2f} {run.height_mm:9.1f} {run.preparation:>11} "
+                   f"{str(run.end_friction):>12} "
                    f"{run.seed:4d} {n:9d} {steps:8d}")
     click.echo(f"about {total / 1e9:.2f} G particle-steps in all")
 
@@ -561,13 +563,17 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
     """A cylinder that the grading can fill (at least MIN_SIZE_PER_AGGREGATE
     largest aggregates across and high, as in a study) and within the limits."""
     from .config.limits import check_run
-    from .config.study import RunSpec, check_specimen_size, estimated_cost
+    from .config.study import RunSpec, check_specimen_size, estimated_cost, packing_particles
 
     check_specimen_size(diameter_mm, aspect_ratio, mat, ("--diameter-mm", "--aspect-ratio"))
-    n, steps = estimated_cost(RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits, preparation),
-                              mat)
+    run = RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits, preparation)
+    n, steps = estimated_cost(run, mat)
     check_run(n, steps, f"a D {diameter_mm:g} mm x H {diameter_mm * aspect_ratio:g} mm run",
               ("--diameter-mm", "--transits"), limits_of(no_limits))
+    if preparation != "cast":  # the larger packing it is cut from
+        check_run(packing_particles(run, mat), 0, f"the packing a D {diameter_mm:g} mm x H "
+                  f"{diameter_mm * aspect_ratio:g} mm specimen is cored from",
+                  ("--diameter-mm", "--transits"), limits_of(no_limits))
 @main.command()
 @click.option("--diameter-mm", type=NUMBER, help="cylinder diameter [mm] (made from the grading)")
 @click.option("--aspect-ratio", type=NUMBER, help="height / diameter")

@@ -224,7 +224,8 @@ class _Study:
         else:
             self.cost_done += self.cost[spec]
         label = (f"D {spec.diameter_mm:g} mm, H/D {spec.aspect_ratio:g}, "
-                 f"friction {spec.end_friction}, seed {spec.seed}")
+                 f"friction {spec.end_friction}, seed {spec.seed}"
+                 + ("" if spec.preparation == "cast" else f", {spec.preparation}"))
         finished = self.n_done + self.n_failed + 1
         if error:
             self.n_failed += 1

@@ -225,6 +225,11 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
     check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
               (f"{source}: 'specimen.diameter_mm'", f"{source}: 'loading.transits_to_peak'"),
               limits)
+    if largest.preparation != CAST:  # the larger packing it is cut from
+        check_run(packing_particles(largest, material), 0,
+                  f"the packing a D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm "
+                  "specimen is cored from", (f"{source}: 'specimen.diameter_mm'",
+                                             f"{source}: 'loading.transits_to_peak'"), limits)
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], p)
                  for d, a, p, f, r in itertools.product(diameters, ratios, preparations,
                                                         frictions, range(replicates)))
@@ -251,16 +256,22 @@ def estimated_steps(height: float, transits: float, material: Material) -> float
 
 def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     """(particles, steps) a run will take, roughly: the particles in closed form
-    from the solid fraction and the grading (`expected_particles`; for a cored
-    run, those of the larger mould it is cut from, the most it holds while
-    packed), the steps from `estimated_steps`."""
+    from the solid fraction and the grading (`expected_particles`), the steps
+    from `estimated_steps`. A cored run's packing holds more (`packing_particles`)."""
+    d = run.diameter_mm * 1e-3
+    n = expected_particles(d, run.aspect_ratio * d, material.grading(), SOLID_FRACTION)
+    steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
+    return _whole(n), _whole(steps)
+
+
+def packing_particles(run: RunSpec, material: Material) -> int:
+    """The particles the packing DEM of a run moves, roughly: the specimen's for a
+    cast run, the larger mould's (`coring_mould`) for a cored one."""
     d = run.diameter_mm * 1e-3
     size = (d, run.aspect_ratio * d)
     if run.preparation != CAST:
         size = coring_mould(*size, material.grading())[:2]
-    n = expected_particles(*size, material.grading(), SOLID_FRACTION)
-    steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
-    return _whole(n), _whole(steps)
+    return _whole(expected_particles(*size, material.grading(), SOLID_FRACTION))
 
 
 def _whole(value: float) -> int:

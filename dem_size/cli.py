@@ -480,7 +480,7 @@ def export_vtk(run_file, out_dir):
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
-                                      "packing, its sawn ends seated (docs/model.md)")
+                                      "packing, its sawn ends capped (docs/model.md)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
@@ -585,7 +585,7 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
-                                      "packing, its sawn ends seated (docs/model.md)")
+                                      "packing, its sawn ends capped (docs/model.md)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
@@ -609,7 +609,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     Example:
       dem-size simulate --diameter-mm 50 --aspect-ratio 2 --end-friction 0.2 --out run.h5
     """
-    from .batch.execute import run_config, seating_stress, specimen_attrs
+    from .batch.execute import capped, run_config, specimen_attrs
     from .config import ConfigError
     from .config.limits import check_run
     from .config.loading import Loading
@@ -670,7 +670,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                               elastic_rate_factor=elastic_rate_factor)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
                                      diameter=diameter,
-                                     seating_stress_mpa=seating_stress(preparation))
+                                     capped=capped(preparation))
     except (InstabilityError, ValueError) as exc:
         fail(str(exc))
     config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,

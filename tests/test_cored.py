@@ -1,5 +1,5 @@
 """Cored specimens beside cast ones (issue 16, section 2): the coring, its cache
-key and run ids, the wall-layer figures, the seating load, and bad input."""
+key and run ids, the wall-layer figures, the capped ends, and bad input."""
 
 import math
 
@@ -12,7 +12,6 @@ from dem_size.cli import main
 from dem_size.config import ConfigError, Grading
 from dem_size.config.study import RunSpec, load_study
 from dem_size.core.params import AGGREGATE, MORTAR
-from dem_size.experiment.measure import peak_and_modulus, seated_strain
 from dem_size.specimen.cache import cache_paths, packing_key
 from dem_size.specimen.generate import (CORING_MARGIN, core_cylinder, coring_mould,
                                         pack_cylinder)
@@ -42,19 +41,22 @@ def test_the_coring_mould_is_two_largest_aggregates_wider_and_higher():
 
 def test_a_cored_specimen_is_the_mould_packing_cut_by_centres(cored):
     packing, report = cored
-    x = packing.x
-    # every centre inside the target cylinder
+    x, r = packing.x, packing.radius
+    # every centre inside the target cylinder, every sphere between the end planes
     assert np.all(np.hypot(x[:, 0], x[:, 1]) < D / 2)
-    assert np.all((x[:, 2] > 0) & (x[:, 2] < H))
-    # and the cut goes through the bulk: some spheres reach beyond the cuts
-    assert np.any(np.hypot(x[:, 0], x[:, 1]) + packing.radius > D / 2)
-    assert packing.bounds_z()[0] < 0 and packing.bounds_z()[1] > H
+    assert np.all((x[:, 2] - r >= 0) & (x[:, 2] + r <= H))
+    # and the drill goes through the bulk: some spheres reach beyond the mantle
+    assert np.any(np.hypot(x[:, 0], x[:, 1]) + r > D / 2)
     # exactly the particles of the larger mould's packing (same seed) whose
-    # centres lie inside, shifted by the margin
+    # centres lie inside the mantle and spheres between the cuts, shifted by the
+    # margin
     mould_d, mould_h, margin = coring_mould(D, H, SMALL)
     big, _ = pack_cylinder(mould_d, mould_h, SMALL, 3, **QUICK)
     z = big.x[:, 2] - margin
-    inside = (np.hypot(big.x[:, 0], big.x[:, 1]) < D / 2) & (z > 0) & (z < H)
+    inside = ((np.hypot(big.x[:, 0], big.x[:, 1]) < D / 2) & (z - big.radius >= 0)
+              & (z + big.radius <= H))
+    assert np.count_nonzero((np.hypot(big.x[:, 0], big.x[:, 1]) < D / 2) & (z > 0)
+                            & (z < H)) > len(packing)  # the saw took the spheres it cut
     assert len(packing) == int(np.count_nonzero(inside)) == report.n_particles
     assert np.array_equal(np.sort(packing.radius), np.sort(big.radius[inside]))
     volume = 4 / 3 * math.pi * np.sum(packing.radius ** 3)
@@ -159,20 +161,33 @@ def test_wall_layer_figures_of_a_hand_built_packing():
     assert got["end_solid_fraction"] == pytest.approx(1 / 1200)
 
 
-def test_the_seating_load_moves_the_strain_zero_to_it():
-    strain = np.array([0.0, 1e-4, 2e-4, 3e-4, 4e-4])
-    stress = np.array([0.0, 0.2, 0.8, 1.4, 2.0])
-    seated, e_s = seated_strain(strain, stress, 0.5)
-    # 0.5 lies halfway between 0.2 and 0.8: e_s = 1.5e-4
-    assert e_s == pytest.approx(1.5e-4)
-    assert seated == pytest.approx((strain - 1.5e-4) / (1 - 1.5e-4))
-    # the linear part above the toe (slope 6000) is what the seated chord sees:
-    # 50e-6 seated is 0.5 + 6000 x 50e-6 (1 - e_s) MPa, 40 % of 2.0 is 0.8
-    modulus = peak_and_modulus(seated, stress)[2]
-    s1 = 0.5 + 6000 * 50e-6 * (1 - 1.5e-4)
-    assert modulus == pytest.approx((0.8 - s1) / ((2e-4 - 1.5e-4) / (1 - 1.5e-4) - 50e-6))
-    same, missing = seated_strain(strain, stress, 5.0)
-    assert math.isnan(missing) and np.array_equal(same, strain)
+def test_capped_ends_move_rigidly_and_measure_their_own_approach():
+    from dem_size.config.loading import Loading
+    from dem_size.core import Simulation, create_bonds
+    from dem_size.experiment.compression import CappedCompression
+    from dem_size.experiment.protocol import Specimen
+
+    from helpers import lattice, params
+
+    x, r, phase = lattice((3, 3, 6))  # r 1 mm, spacing 2.1 mm: 6 layers, 11.5 mm high
+    packing = Packing(x, r, phase)
+    test = CappedCompression(Loading(), packing)
+    # the caps are the layers whose surfaces reach within a mean radius of the ends
+    assert test.bottom.sum() == 9 and test.top.sum() == 9
+    assert np.all(x[test.bottom, 2] == x[:, 2].min()) and np.all(x[test.top, 2] == x[:, 2].max())
+    prm = params()
+    sim = Simulation(x, r, phase, create_bonds(x, r, phase, prm.gamma), prm, threads=1)
+    zb, zt = packing.bounds_z()
+    specimen = Specimen(zb, zt, 6.3e-3)
+    test.start(sim, specimen, c_p=2000.0)
+    assert test.tare == pytest.approx(0.0, abs=1e-9)  # an unstressed lattice presses on nothing
+    speed, steps = 0.01, 200
+    test.drive(sim, speed)
+    sim.run(steps)
+    strain, top, bottom = test.measure(sim, specimen)
+    # each cap moved speed x steps x dt towards the other, exactly
+    assert strain == pytest.approx(2 * speed * steps * sim.dt / (zt - zb), rel=1e-9)
+    assert top > 0 and bottom > 0  # the column, shortened, pushes both caps back
 
 
 def test_a_run_records_its_preparation_and_wall_layer(tmp_path):

@@ -20,7 +20,7 @@ from ..config.loading import Loading, end_friction_setting, parse_end_friction
 from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
-from ..experiment.compression import SEATING_STRESS_MPA, run_compression
+from ..experiment.compression import run_compression
 from ..experiment.protocol import TestResult
 from ..specimen.cache import cached_packing
 from ..specimen.generate import CAST
@@ -69,10 +69,11 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
     return yaml.safe_dump(config, sort_keys=False)
 
 
-def seating_stress(preparation: str) -> float:
-    """The seating load [MPa] a specimen's ends get: none for the moulded ends of
-    a cast one, SEATING_STRESS_MPA for the sawn ends of a cored one."""
-    return 0.0 if preparation == CAST else SEATING_STRESS_MPA
+def capped(preparation: str) -> bool:
+    """Whether a specimen's ends are capped: the sawn ends of a cored one are
+    (`compression.CappedCompression`); the moulded ends of a cast one meet the
+    platens."""
+    return preparation != CAST
 
 
 def specimen_attrs(packing, diameter: float, height: float | None, material: Material,
@@ -105,7 +106,7 @@ def execute_run(task: RunTask) -> RunOutcome:
                             loading, run_id=task.run_id)
         result = run_compression(packing, task.material.model_parameters(), loading,
                                  threads=task.threads, diameter=d,
-                                 seating_stress_mpa=seating_stress(spec.preparation))
+                                 capped=capped(spec.preparation))
         result.attrs.update(specimen_attrs(packing, d, spec.aspect_ratio * d, task.material,
                                            spec.preparation))
     except InstabilityError as exc:

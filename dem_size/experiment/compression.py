@@ -18,14 +18,9 @@ from ..core import Platens, Simulation
 from ..config.loading import Loading
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
-from .measure import peak_and_modulus, post_peak_slope, seated_strain
+from .measure import peak_and_modulus, post_peak_slope
 from .observers import Observer
 from .protocol import LoadingTest, Specimen, TestResult, run_test, speed_factor
-
-#: the seating load of a cored specimen's rough sawn ends [MPa]: its strain
-#: (and so its modulus and peak strain) is counted from the platen gap at
-#: which the mean stress first reaches it (docs/model.md, "Cored specimens")
-SEATING_STRESS_MPA = 0.5
 
 # the names callers import from here
 __all__ = ["Compression", "Loading", "peak_and_modulus", "post_peak_slope", "run_compression",
@@ -35,14 +30,11 @@ __all__ = ["Compression", "Loading", "peak_and_modulus", "post_peak_slope", "run
 class Compression(LoadingTest):
     """Compression between two platens: they approach each other, each at the
     set speed; the strain is the change of their gap over the height, the
-    reactions are the platens' (compression positive). With a seating stress
-    [MPa] > 0 the modulus and the peak strain are taken on the strain counted
-    from the seating load (`seated_strain`); the curve keeps the platen strain."""
+    reactions are the platens' (compression positive)."""
 
-    def __init__(self, loading: Loading, seating_stress_mpa: float = 0.0):
+    def __init__(self, loading: Loading):
         super().__init__(loading)
         self.elastic_rate_factor = loading.elastic_rate_factor
-        self.seating_stress_mpa = seating_stress_mpa
 
     def platens(self, specimen: Specimen) -> Platens:
         return Platens(specimen.z_bottom, specimen.z_top, speed=0.0,
@@ -57,27 +49,72 @@ class Compression(LoadingTest):
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:
-        strain, stress = curve["strain"], curve["stress_mpa"]
-        seating = {}
-        if self.seating_stress_mpa > 0:
-            _, _, unseated = peak_and_modulus(strain, stress)
-            strain, e_s = seated_strain(strain, stress, self.seating_stress_mpa)
-            seating = {"seating_stress_mpa": self.seating_stress_mpa, "seating_strain": e_s,
-                       "unseated_modulus_gpa": unseated / 1e3,
-                       "peak_strain": peak_and_modulus(strain, stress)[1]}
-        _, _, modulus = peak_and_modulus(strain, stress)
-        return {"modulus_gpa": modulus / 1e3, "bond_compactions": sim.n_compactions, **seating}
+        _, _, modulus = peak_and_modulus(curve["strain"], curve["stress_mpa"])
+        return {"modulus_gpa": modulus / 1e3, "bond_compactions": sim.n_compactions}
+
+
+class CappedCompression(Compression):
+    """Compression of a capped specimen (a cored one's sawn ends, ASTM C617): a
+    thin rigid cap, bonded to each end, is the particles whose surfaces reach
+    within ``cap_depth`` [m] of the end face (default the mean particle radius,
+    about one layer); each cap moves rigidly at the set speed towards the other
+    and does not rotate (`Simulation.hold`), so the ends are held as by
+    'fixed' platens whatever the end friction. Strain: the change of the cap
+    separation over H; the reactions: the forces on the caps, tared after the
+    specimen has settled in the still caps (as in `tension.Tension`)."""
+
+    def __init__(self, loading: Loading, packing: Packing, cap_depth: float | None = None):
+        super().__init__(loading)
+        zb, zt = packing.bounds_z()
+        self.cap = float(np.mean(packing.radius)) if cap_depth is None else float(cap_depth)
+        z, r = packing.x[:, 2], packing.radius
+        self.bottom = z - r < zb + self.cap
+        self.top = (z + r > zt - self.cap) & ~self.bottom
+        if not self.bottom.any() or not self.top.any() or (self.bottom | self.top).all():
+            raise ValueError(f"caps of {self.cap:.3g} m leave no particle between them, or "
+                             "hold none: the specimen is too short for its particles")
+
+    def platens(self, specimen: Specimen) -> Platens | None:
+        return None  # the caps load the specimen
+
+    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, 0.0))
+        sim.hold(self.top, (0.0, 0.0, 0.0))
+        sim.run(max(1, int(round(self.loading.ramp_transits * specimen.height / c_p / sim.dt))))
+        self.tare = 0.5 * (float(sim.force[self.top, 2].sum())
+                           - float(sim.force[self.bottom, 2].sum()))
+        self.z_top0 = float(sim.x[self.top, 2][0])
+        self.z_bottom0 = float(sim.x[self.bottom, 2][0])
+
+    def drive(self, sim: Simulation, speed: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, speed))
+        sim.hold(self.top, (0.0, 0.0, -speed))
+
+    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
+        shortening = ((self.z_top0 - float(sim.x[self.top, 2][0]))
+                      + (float(sim.x[self.bottom, 2][0]) - self.z_bottom0))
+        # the specimen pushes the top cap up and the bottom one down
+        f_top = float(sim.force[self.top, 2].sum()) - self.tare
+        f_bottom = -float(sim.force[self.bottom, 2].sum()) - self.tare
+        return shortening / specimen.height, f_top, f_bottom
+
+    def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
+              specimen: Specimen) -> dict:
+        return {**super().attrs(sim, curve, specimen), "capped": 1,
+                "n_capped": int(self.bottom.sum() + self.top.sum()), "cap_depth_m": self.cap,
+                "tare_stress_mpa": self.tare / specimen.area / 1e6}
 
 
 def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
                     threads: int | None = None, progress: bool = False,
                     diameter: float | None = None, observers: Sequence[Observer] = (),
                     simulation: Callable[..., Simulation] = Simulation,
-                    seating_stress_mpa: float = 0.0) -> TestResult:
+                    capped: bool = False) -> TestResult:
     """Bond the packing, compress it to failure, return the curve and summary.
     The stress is the mean platen reaction over pi D^2 / 4, with D the nominal
     diameter when given, else the packing's own (twice the largest distance of a
     particle's surface from the axis). ``observers`` and ``simulation``: see
-    `run_test`; ``seating_stress_mpa``: see `Compression`."""
-    return run_test(Compression(loading, seating_stress_mpa), packing, params, threads, diameter,
-                    progress, observers, simulation)
+    `run_test`; ``capped``: the ends are capped (`CappedCompression`) instead
+    of meeting the platens."""
+    test = CappedCompression(loading, packing) if capped else Compression(loading)
+    return run_test(test, packing, params, threads, diameter, progress, observers, simulation)

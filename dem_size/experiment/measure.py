@@ -44,24 +44,6 @@ def peak_and_modulus(strain: np.ndarray, stress: np.ndarray) -> tuple[float, flo
     return peak, peak_strain, (s2 - s1) / (e2 - e1)
 
 
-def seated_strain(strain: np.ndarray, stress: np.ndarray, seating_stress: float
-                  ) -> tuple[np.ndarray, float]:
-    """(the strain counted from the seating load, the strain at the seating load):
-    with e_s the strain where the stress first reaches ``seating_stress``
-    (interpolated), the strain over the gap at the seating load,
-    (e - e_s) / (1 - e_s), negative before it. e_s is NaN, and the strain is
-    returned as it is, where the stress never reaches the seating stress."""
-    strain = np.asarray(strain, float)
-    stress = np.asarray(stress, float)
-    above = np.nonzero(stress >= seating_stress)[0]
-    if above.shape[0] == 0:
-        return strain, math.nan
-    j = int(above[0])
-    e_s = float(strain[0]) if j == 0 else float(
-        np.interp(seating_stress, [stress[j - 1], stress[j]], [strain[j - 1], strain[j]]))
-    return (strain - e_s) / (1.0 - e_s), e_s
-
-
 def secant_modulus(strain: np.ndarray, stress: np.ndarray, fraction: float = 0.4) -> float:
     """Secant modulus from the origin to ``fraction`` of the peak, on the
     ascending branch (stress units per unit strain); NaN without a peak."""

@@ -9,9 +9,10 @@ grading, seed, GENERATOR_VERSION).
 
 A *cored* specimen (`core_cylinder`) is cut from such a packing grown in a
 larger mould, CORING_MARGIN largest aggregates wider on every side and as much
-higher at both ends: the particles whose centres lie inside the target cylinder
-are kept, so that its mantle and its end faces cut through the bulk, as a drill
-and a saw do, instead of lying against a wall.
+higher at both ends: the particles whose centres lie inside the mantle and
+whose spheres lie between the two end planes are kept, so that its mantle and
+its end faces cut through the bulk, as a drill and a saw do, instead of lying
+against a wall.
 """
 
 from __future__ import annotations
@@ -170,16 +171,20 @@ def core_cylinder(diameter: float, height: float, grading: Grading, seed: int,
                   solid_fraction: float = SOLID_FRACTION, **options
                   ) -> tuple[Packing, PackingReport]:
     """A cylinder of the given diameter and height [m] cored from a packing of
-    the larger mould (`coring_mould`, made by `pack_cylinder` with the same seed):
-    the particles whose centres lie within the radius and between the two cut
-    planes, shifted so that the cuts are at z = 0 and z = H (the spheres cut by
-    them reach a little beyond). The report is the cored specimen's, its solid
-    fraction taken over the nominal cylinder and its steps the mould's."""
+    the larger mould (`coring_mould`, made by `pack_cylinder` with the same seed),
+    shifted so that the cuts are at z = 0 and z = H: the particles whose centres
+    lie within the radius (the drill: the spheres it cuts reach up to a radius
+    beyond the mantle) and whose spheres lie wholly between the two end planes
+    (the saw, the end faces ground flat). The report is the cored specimen's,
+    its solid fraction over the nominal cylinder, its steps the mould's."""
     mould_d, mould_h, margin = coring_mould(diameter, height, grading)
     big, big_report = pack_cylinder(mould_d, mould_h, grading, seed, solid_fraction, **options)
     x = big.x - np.array([0.0, 0.0, margin])
+    # drilled: the centre inside the mantle; sawn and ground flat: the whole
+    # sphere between the two end planes (a sphere cannot be cut, and one left
+    # standing proud of the face would meet the platen alone)
     inside = ((np.hypot(x[:, 0], x[:, 1]) < diameter / 2.0)
-              & (x[:, 2] > 0.0) & (x[:, 2] < height))
+              & (x[:, 2] - big.radius >= 0.0) & (x[:, 2] + big.radius <= height))
     packing = Packing(np.ascontiguousarray(x[inside]), big.radius[inside].copy(),
                       big.phase[inside].copy()).sorted_spatially()
     volumes = 4.0 / 3.0 * math.pi * packing.radius ** 3

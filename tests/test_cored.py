@@ -204,3 +204,18 @@ def test_a_run_records_its_preparation_and_wall_layer(tmp_path):
                      **wall_layer(packing, D, 5e-3, material.model_parameters().gamma,
                                   (0.0, H))}
     assert 0 < attrs["wall_solid_fraction"] < 1 and 0 < attrs["core_solid_fraction"] < 1
+
+
+def test_an_older_run_file_without_the_wall_layer_is_complete_and_cast(tmp_path):
+    from dem_size.store.runfile import run_file_problem
+    from dem_size.store.summary import WALL_COLUMNS, collect
+
+    from test_hostile_input import synthetic_run
+
+    (tmp_path / "runs").mkdir()
+    path = synthetic_run(tmp_path / "runs" / "0123456789abcdef.h5")
+    assert run_file_problem(path) is None
+    table = collect(tmp_path)
+    row = table.iloc[0]
+    assert row["status"] == "done" and row["preparation"] == "cast"
+    assert all(math.isnan(row[k]) for k in WALL_COLUMNS)

@@ -219,3 +219,28 @@ def test_an_older_run_file_without_the_wall_layer_is_complete_and_cast(tmp_path)
     row = table.iloc[0]
     assert row["status"] == "done" and row["preparation"] == "cast"
     assert all(math.isnan(row[k]) for k in WALL_COLUMNS)
+
+
+def test_pack_makes_and_caches_a_cored_packing(tmp_path, monkeypatch):
+    from dem_size.specimen import generate
+    from dem_size.specimen.packing import read_packing_csv
+
+    # the short growth of QUICK (a full packing of this narrow mould takes minutes)
+    full = generate.pack_cylinder
+    monkeypatch.setattr(generate, "pack_cylinder",
+                        lambda *a, **kw: full(*a, **{**kw, **QUICK}))
+
+    small = ["--set", "grading.aggregate_diameters_mm=[3.0, 5.0]",
+             "--set", "grading.mortar_diameters_mm=[1.6, 2.4]"]
+    args = ["pack", "--diameter-mm", "12", "--aspect-ratio", "1", "--seed", "2",
+            "--cache-dir", str(tmp_path / "cache"), *small]
+    cast = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "cast.csv")])
+    cored = CliRunner().invoke(main, [*args, "--preparation", "cored",
+                                      "--out", str(tmp_path / "cored.csv")])
+    assert cast.exit_code == 0 and cored.exit_code == 0, cast.output + cored.output
+    assert len(list((tmp_path / "cache").glob("*.json"))) == 2  # one entry each
+    packing = read_packing_csv(tmp_path / "cored.csv")
+    x, r = packing.x, packing.radius
+    assert np.all(np.hypot(x[:, 0], x[:, 1]) < 6e-3 * (1 + 1e-8))
+    assert np.all(x[:, 2] - r >= -1e-11) and np.all(x[:, 2] + r <= 12e-3 + 1e-11)
+    assert not np.array_equal(packing.x, read_packing_csv(tmp_path / "cast.csv").x)

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 from click.testing import CliRunner
 
 from dem_size.cli import main

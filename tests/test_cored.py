@@ -84,10 +84,11 @@ def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
 
 def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
     study = load_study(ROOT / "studies" / "quick.yaml")
-    # the ids of studies/quick.yaml computed on commit aa1c0d3, before this change
+    # the ids of studies/quick.yaml at model version 4 (the gauge modulus), pinned
+    # before the preparation was merged in: a cast run's id must not move with it
     assert [r.run_id(study.material) for r in study.runs] == [
-        "b15aef3c6d255e8b", "860a6a3389677962", "c233b7343042e74c", "e97d12c88b0070c7",
-        "55eb2e757dc6f98d", "de3e43b21fd10c8f", "6ea6e431cf3573b5", "b2b20d0ba11bdbc1"]
+        "ceef9034923c1712", "314ffb168c571148", "d37fbde8f732b3fb", "e939c43b98ab3b86",
+        "0fb51658deea4a0c", "ec6e8bbc25d6d0e6", "5362427772af232c", "723ac21f8a721efe"]
     run = study.runs[0]
     assert run.preparation == "cast"
     assert "preparation" not in run.resolved(study.material)["specimen"]

@@ -481,9 +481,6 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
-@click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
-              show_default=True, help="cast: packed in its mould; cored: cut from a larger "
-                                      "packing, its sawn ends capped (docs/model.md)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")

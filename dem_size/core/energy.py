@@ -59,7 +59,7 @@ def platen_work(sim: Simulation) -> float:
     particles, `Simulation.hold`) included: the kick books a grip's work on the
     specimen, negated, in its ``damping_work`` entry."""
     grips = float(sim.damping_work[sim.inv_mass == 0.0].sum())
-    return float(sim.platen[kernels.PLATEN_WORK]) - grips
+    return float(sim.platen_slots[kernels.PLATEN_WORK]) - grips
 
 
 def energy_budget(sim: Simulation) -> dict[str, float]:
@@ -73,7 +73,7 @@ def energy_budget(sim: Simulation) -> dict[str, float]:
     ``balance_error`` = |supplied - accounted| / supplied (0 when nothing was
     supplied)."""
     d = sim.dissipation.sum(axis=0)
-    platen_friction = sim.platen[kernels.PLATEN_FRICTION_WORK]
+    platen_friction = sim.platen_slots[kernels.PLATEN_FRICTION_WORK]
     out = {
         "platen_work_j": platen_work(sim),
         "initial_j": float(sim.initial_energy),

@@ -162,10 +162,10 @@ class Simulation:
 
         p = platens or Platens(z_bottom=-math.inf, z_top=math.inf)
         self.platens = p
-        self.platen = np.zeros(kernels.N_PLATEN_SLOTS)
-        self.platen[kernels.PLATEN_Z_BOTTOM] = p.z_bottom
-        self.platen[kernels.PLATEN_Z_TOP] = p.z_top
-        self.platen[kernels.PLATEN_WALL_RADIUS] = p.wall_radius
+        self.platen_slots = np.zeros(kernels.N_PLATEN_SLOTS)
+        self.platen_slots[kernels.PLATEN_Z_BOTTOM] = p.z_bottom
+        self.platen_slots[kernels.PLATEN_Z_TOP] = p.z_top
+        self.platen_slots[kernels.PLATEN_WALL_RADIUS] = p.wall_radius
         self.end_friction = float(p.end_friction)
         self.platen_speed = float(p.speed)
 
@@ -292,8 +292,8 @@ class Simulation:
         """Take the energy now as the start of the energy budget (and of the
         stability check): the platen work and the dissipated energies restart
         from zero."""
-        self.platen[kernels.PLATEN_WORK] = 0.0
-        self.platen[kernels.PLATEN_FRICTION_WORK] = 0.0
+        self.platen_slots[kernels.PLATEN_WORK] = 0.0
+        self.platen_slots[kernels.PLATEN_FRICTION_WORK] = 0.0
         self.damping_work[:] = 0.0
         self.dissipation[:] = 0.0
         self.ejected_energy = 0.0
@@ -346,16 +346,16 @@ class Simulation:
         self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
         self._build_chunks()
         self.x_ref[:] = self.x
-        zb = self.platen[kernels.PLATEN_Z_BOTTOM]
-        zt = self.platen[kernels.PLATEN_Z_TOP]
-        self.platen[kernels.PLATEN_Z_BOTTOM_AT_BUILD] = zb
-        self.platen[kernels.PLATEN_Z_TOP_AT_BUILD] = zt
+        zb = self.platen_slots[kernels.PLATEN_Z_BOTTOM]
+        zt = self.platen_slots[kernels.PLATEN_Z_TOP]
+        self.platen_slots[kernels.PLATEN_Z_BOTTOM_AT_BUILD] = zb
+        self.platen_slots[kernels.PLATEN_Z_TOP_AT_BUILD] = zt
         z = self.x[:, 2]
         self.bottom_candidates = np.flatnonzero(z - self.radius < zb + self.skin)
         self.top_candidates = np.flatnonzero(z + self.radius > zt - self.skin)
         rho = np.hypot(self.x[:, 0], self.x[:, 1])
         self.wall_candidates = np.flatnonzero(
-            rho + self.radius > self.platen[kernels.PLATEN_WALL_RADIUS] - self.skin)
+            rho + self.radius > self.platen_slots[kernels.PLATEN_WALL_RADIUS] - self.skin)
         self.n_rebuilds += 1
 
     # ------------------------------------------------------------------
@@ -474,7 +474,7 @@ class Simulation:
                               self.chunk_offset, self.chunk_buffer, self.dissipation)
 
     def _platen_state(self) -> kernels.PlatenState:
-        return kernels.PlatenState(self.platen, self.platen_us, self.bottom_candidates,
+        return kernels.PlatenState(self.platen_slots, self.platen_us, self.bottom_candidates,
                                    self.top_candidates, self.wall_candidates)
 
     def _law(self) -> kernels.Law:
@@ -622,28 +622,28 @@ class Simulation:
     @property
     def platen_z_bottom(self) -> float:
         """Height of the bottom platen now [m]."""
-        return float(self.platen[kernels.PLATEN_Z_BOTTOM])
+        return float(self.platen_slots[kernels.PLATEN_Z_BOTTOM])
 
     @property
     def platen_z_top(self) -> float:
         """Height of the top platen now [m]."""
-        return float(self.platen[kernels.PLATEN_Z_TOP])
+        return float(self.platen_slots[kernels.PLATEN_Z_TOP])
 
     @property
     def wall_radius(self) -> float:
         """Radius of the rigid cylindrical wall about z [m] (inf: none)."""
-        return float(self.platen[kernels.PLATEN_WALL_RADIUS])
+        return float(self.platen_slots[kernels.PLATEN_WALL_RADIUS])
 
     @property
     def platen_reactions(self) -> tuple[float, float]:
         """(bottom, top) compressive reactions of the last step [N]."""
-        return (float(self.platen[kernels.PLATEN_FORCE_BOTTOM]),
-                float(self.platen[kernels.PLATEN_FORCE_TOP]))
+        return (float(self.platen_slots[kernels.PLATEN_FORCE_BOTTOM]),
+                float(self.platen_slots[kernels.PLATEN_FORCE_TOP]))
 
     @property
     def platen_gap(self) -> float:
         """Distance between the platens now [m]."""
-        return float(self.platen[kernels.PLATEN_Z_TOP] - self.platen[kernels.PLATEN_Z_BOTTOM])
+        return float(self.platen_slots[kernels.PLATEN_Z_TOP] - self.platen_slots[kernels.PLATEN_Z_BOTTOM])
 
     def broken_count(self) -> dict[str, int]:
         """Broken bonds so far, per family and mode ('mm_tension', ...)."""

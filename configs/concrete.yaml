@@ -38,6 +38,7 @@ bonds:
     friction_angle_deg: 15.0              # phi
     softening_ratio: 1.0                  # opening at full damage / onset opening - 1 (0 = brittle)
     moment_factor: 0.0                    # beta in [0, 1]: weight of the moments in sigma and tau
+    strength_weibull_modulus: 0           # m of each bond's strength factor (mean 1); 0 = uniform, else > 1
   itz:                                    # mortar-aggregate bonds (interfacial transition zone)
     modulus_gpa: 21.49
     shear_ratio: 0.15
@@ -46,6 +47,7 @@ bonds:
     friction_angle_deg: 15.0
     softening_ratio: 1.0
     moment_factor: 0.0
+    strength_weibull_modulus: 0
 
 contacts:
   shear_ratio: 0.3                        # k_t / k_n of particle and platen contacts

@@ -653,13 +653,14 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
         if test == "tension":
             loading = tension_loading(transits_to_peak=transits,
                                       gauge_length_ratio=gauge_length_ratio)
-            result = run_tension(packing, prm, loading, threads=threads, diameter=diameter)
+            result = run_tension(packing, prm, loading, threads=threads, diameter=diameter,
+                                 seed=seed)
         else:
             loading = Loading(end_friction=mu, transits_to_peak=transits,
                               elastic_rate_factor=elastic_rate_factor,
                               gauge_length_ratio=gauge_length_ratio)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
-                                     diameter=diameter)
+                                     diameter=diameter, seed=seed)
     except (InstabilityError, ValueError) as exc:
         fail(str(exc))
     config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,

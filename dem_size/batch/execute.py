@@ -87,7 +87,7 @@ def execute_run(task: RunTask) -> RunOutcome:
                              "packing": record["file"], "seed": spec.seed},
                             loading, run_id=task.run_id)
         result = run_compression(packing, task.material.model_parameters(), loading,
-                                 threads=task.threads, diameter=d)
+                                 threads=task.threads, diameter=d, seed=spec.seed)
     except InstabilityError as exc:
         return RunOutcome(task.run_id, None, config, f"unstable: {exc}",
                           traceback.format_exc(), time.perf_counter() - t0, worker)

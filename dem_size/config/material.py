@@ -67,6 +67,8 @@ def _family_schema():
         "friction_angle_deg": number(lambda v: 0 <= v < 90, "an angle in [0, 90) degrees"),
         "softening_ratio": NON_NEGATIVE,
         "moment_factor": number(lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+        "strength_weibull_modulus": number(lambda v: v == 0 or v > 1,
+                                           "0 (uniform strength) or a number > 1"),
     }
 
 
@@ -255,7 +257,8 @@ class Material:
                                     cohesion=f["cohesion_mpa"] * 1e6,
                                     friction_angle_deg=f["friction_angle_deg"],
                                     softening_ratio=f["softening_ratio"],
-                                    moment_factor=f["moment_factor"])
+                                    moment_factor=f["moment_factor"],
+                                    strength_weibull_modulus=f["strength_weibull_modulus"])
                          for f in (d["bonds"]["mm"], d["bonds"]["itz"]))
         n = d["numerics"]
         return ModelParameters(phases=phases, families=families, gamma=d["bonds"]["gamma"],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,8 @@ class BondSet:
 
     i, j: (B,) int64 particle indices. l0: (B,) initial length |d_ij(0)| [m].
     rb: (B,) bond radius min(r_i, r_j) [m] (Eq. 3). family: (B,) int8,
-    FAMILY_MM or FAMILY_ITZ.
+    FAMILY_MM or FAMILY_ITZ. strength: (B,) each bond's strength factor f
+    (`strength_factors`), None: 1 for every bond.
     """
 
     i: np.ndarray
@@ -24,6 +26,7 @@ class BondSet:
     l0: np.ndarray
     rb: np.ndarray
     family: np.ndarray
+    strength: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.i.shape[0])
@@ -66,6 +69,29 @@ def create_bonds(x: np.ndarray, radius: np.ndarray, phase: np.ndarray, gamma: fl
     keep = (phase[first] == MORTAR) | (phase[partner] == MORTAR)
     assert not np.any((phase[first] == AGGREGATE) & (phase[partner] == AGGREGATE) & keep)
     return BondSet.from_pairs(x, radius, phase, first[keep], partner[keep])
+
+
+# salt of the strength draw, so that its stream is not the packing's own
+STRENGTH_SALT = 0x5EED_B0ED
+
+
+def strength_factors(family: np.ndarray, moduli: tuple[float, ...], seed: int) -> np.ndarray:
+    """(B,) the strength factor f of each bond: f = lambda W, W ~ Weibull(m) of
+    its family's modulus m = moduli[family], lambda = 1 / Gamma(1 + 1/m) so that
+    E[f] = 1; the bond's tensile strength and cohesion are both f times its
+    family's. Deterministic: one uniform number u per bond, in bond order, from a
+    Generator seeded with (seed, STRENGTH_SALT), W = (-ln(1 - u))^(1/m). A family
+    of modulus 0 has f = 1 exactly (and draws nothing when no family scatters)."""
+    family = np.asarray(family)
+    f = np.ones(family.shape[0])
+    if not any(m > 0 for m in moduli):
+        return f
+    u = np.random.default_rng([int(seed), STRENGTH_SALT]).random(family.shape[0])
+    for fam, m in enumerate(moduli):
+        if m > 0:
+            sel = family == fam
+            f[sel] = (-np.log1p(-u[sel])) ** (1.0 / m) / math.gamma(1.0 + 1.0 / m)
+    return f
 
 
 def bond_csr(n: int, bonds: BondSet) -> np.ndarray:

@@ -99,6 +99,7 @@ Bonds = namedtuple("Bonds", [
     "kappa",    # (B,) largest equivalent opening reached [m]
     "state",    # (B,) int8 BOND_*
     "start",    # (N + 1,) int64: the bonds of particle p are start[p]:start[p + 1]
+    "strength",  # (B,) strength factor f: sigma_t (in GEOM_U0) and c are f times the family's
 ])
 Pairs = namedtuple("Pairs", [
     "i", "j",   # (P,) int64 candidate contacts of unbonded particles, i < j, sorted by i
@@ -199,8 +200,8 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor, tin,
-                    tout):
+def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_params,
+                    rotational_factor, tin, tout):
     """The bond law (total formulation) for the bonds start..start+n-1.
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
@@ -216,9 +217,11 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational
     T_j = d_cj x F_j - M, M = M_b + M_t.
     Strength, per unit k_n (so it needs no division): sigma A / k_n =
     u_n + beta f_rot Rb |th_b| is the equivalent opening that drives the damage
-    D (onset u0 = (sigma_t / E_b) L0, full at (1 + softening_ratio) u0);
+    D (onset u0 = f (sigma_t / E_b) L0, full at (1 + softening_ratio) u0);
     tau A / k_n = (1 - D) alpha (|u_s| + beta f_rot Rb |th_t|) breaks the bond
-    when it reaches tau_c A / k_n = max(0, (c / E_b) L0 - (1 - D) u_n tan(phi)).
+    when it reaches tau_c A / k_n = max(0, (c / E_b) f L0 - (1 - D) u_n tan(phi)),
+    f the bond's strength factor (in u0 already; 1 for uniform strength, which
+    leaves every product exact).
     Bonds of state != 0 are evaluated too; the caller ignores their result.
     """
     # two families: their parameters are picked per bond with a select
@@ -281,7 +284,8 @@ def _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational
         g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
         tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
-        tau_c = max((c0 if first else c1) * l0 - g * un * (p0 if first else p1), 0.0)
+        cl0 = l0 * bond_strength[b]  # f L0
+        tau_c = max((c0 if first else c1) * cl0 - g * un * (p0 if first else p1), 0.0)
         sheared = (tau > 0.0) & (tau >= tau_c)
         code = BOND_JUST_BROKEN_TENSION if kappa >= uf else (
             BOND_JUST_BROKEN_SHEAR if sheared else 0)
@@ -687,8 +691,8 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
         _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-        _bond_law_block(start, n, bond_family, bond_kappa, family_params, rotational_factor,
-                        tin, tout)
+        _bond_law_block(start, n, bond_family, bond_kappa, bonds.strength, family_params,
+                        rotational_factor, tin, tout)
         for k in range(n):
             b = start + k
             i = bond_i[b]

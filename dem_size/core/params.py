@@ -55,6 +55,11 @@ class BondFamily:
         strength tau_c = max(0, c - (F_n / A) tan(phi)).
     softening_ratio: opening at full damage / onset opening - 1 (0 = brittle).
     moment_factor: beta in [0, 1], weight of the moments in sigma and tau.
+    strength_weibull_modulus: m of the bonds' strength scatter: each bond's
+        sigma_t and c are both times one factor f = W / Gamma(1 + 1/m), W ~
+        Weibull(m), so E[f] = 1 (`bonds.strength_factors`); 0 (the default):
+        every bond as strong as the family's figures. m in (0, 1] is refused
+        (a scatter wider than the exponential's).
     """
 
     modulus: float
@@ -64,6 +69,7 @@ class BondFamily:
     friction_angle_deg: float
     softening_ratio: float
     moment_factor: float = 1.0
+    strength_weibull_modulus: float = 0.0
 
     def __post_init__(self):
         require(self.modulus > 0, "modulus", self.modulus, "> 0")
@@ -74,6 +80,8 @@ class BondFamily:
                  self.friction_angle_deg, "in [0, 90)")
         require(self.softening_ratio >= 0, "softening_ratio", self.softening_ratio, ">= 0")
         require(0 <= self.moment_factor <= 1, "moment_factor", self.moment_factor, "in [0, 1]")
+        require(self.strength_weibull_modulus == 0 or self.strength_weibull_modulus > 1,
+                "strength_weibull_modulus", self.strength_weibull_modulus, "0 (uniform) or > 1")
 
     def row(self) -> np.ndarray:
         r = np.empty(kernels.N_FAMILY_COLUMNS)

@@ -91,8 +91,11 @@ class Simulation:
         (kernels.FAM_*), indexed by each bond's family id ``bonds.family``.
     bonds: the `BondSet` (i, j sorted; l0 and rb are views of bond_geom).
     bond_geom: (B, 8) each bond's constants (kernels.GEOM_*: d_ij(0), L0, rho_i,
-        k_n, Rb, onset opening); once a bond breaks, its d_ij(0) columns hold the
+        k_n, Rb, onset opening, which is the family's (sigma_t / E_b) L0 times the
+        bond's strength factor); once a bond breaks, its d_ij(0) columns hold the
         tangential history of the contact it has become.
+    bond_strength: (B,) each bond's strength factor f (`BondSet.strength`,
+        `bonds.strength_factors`): its sigma_t and c are f times its family's.
     bond_kappa: (B,) the largest equivalent opening reached [m]; bond_state: (B,)
         int8 (kernels.BOND_*).
     pair_*: the neighbour list (candidate contacts of unbonded pairs), grouped by
@@ -138,10 +141,15 @@ class Simulation:
 
         nb = len(bonds)
         self.family_params = params.family_table()
+        self.bond_strength = (np.ones(nb) if bonds.strength is None else
+                              np.array(bonds.strength, dtype=np.float64))
+        if self.bond_strength.shape != (nb,) or not np.all(self.bond_strength > 0):
+            raise ValueError("bond strength factors must be one number > 0 per bond")
         self.bond_geom = self._bond_geometry(bonds)
         # keep one copy of L0 and Rb: the bond set's arrays become views of the constants
         self.bonds = BondSet(bonds.i, bonds.j, self.bond_geom[:, kernels.GEOM_L0],
-                             self.bond_geom[:, kernels.GEOM_RB], bonds.family)
+                             self.bond_geom[:, kernels.GEOM_RB], bonds.family,
+                             self.bond_strength)
         self.pstate = np.zeros((n, kernels.N_PS))
         self.bond_kappa = np.zeros(nb)
         self.bond_state = np.zeros(nb, dtype=np.int8)
@@ -151,6 +159,7 @@ class Simulation:
         self._live = np.arange(nb, dtype=np.int64)  # index of each live bond in `bonds`
         self._live_i, self._live_j = self.bonds.i, self.bonds.j
         self._live_family = self.bonds.family
+        self._live_strength = self.bond_strength
         self._live_geom, self._live_kappa = self.bond_geom, self.bond_kappa
         self._live_state, self._live_start = self.bond_state, self.bond_start
         self.n_compactions = 0
@@ -269,7 +278,7 @@ class Simulation:
                                  * math.pi * rb ** 2 / l0)
         g[:, kernels.GEOM_RB] = rb
         tensile_strain = self.family_params[:, kernels.FAM_TENSILE_STRAIN]
-        g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0
+        g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0 * self.bond_strength
         return g
 
     def scale_radii(self, factor: float) -> None:
@@ -406,6 +415,7 @@ class Simulation:
         self._live_i = np.ascontiguousarray(self._live_i[keep])
         self._live_j = np.ascontiguousarray(self._live_j[keep])
         self._live_family = np.ascontiguousarray(self._live_family[keep])
+        self._live_strength = np.ascontiguousarray(self._live_strength[keep])
         self._live_geom = np.ascontiguousarray(self._live_geom[keep])
         self._live_kappa = np.ascontiguousarray(self._live_kappa[keep])
         self._live_state = np.ascontiguousarray(self._live_state[keep])
@@ -464,7 +474,8 @@ class Simulation:
 
     def _live_bonds(self) -> kernels.Bonds:
         return kernels.Bonds(self._live_i, self._live_j, self._live_geom, self._live_family,
-                             self._live_kappa, self._live_state, self._live_start)
+                             self._live_kappa, self._live_state, self._live_start,
+                             self._live_strength)
 
     def _pairs(self) -> kernels.Pairs:
         return kernels.Pairs(self.pair_i, self.pair_j, self.pair_us, self.pair_start)

@@ -66,11 +66,12 @@ class Compression(LoadingTest):
 def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
                     threads: int | None = None, progress: bool = False,
                     diameter: float | None = None, observers: Sequence[Observer] = (),
-                    simulation: Callable[..., Simulation] = Simulation) -> TestResult:
+                    simulation: Callable[..., Simulation] = Simulation,
+                    seed: int = 0) -> TestResult:
     """Bond the packing, compress it to failure, return the curve and summary.
     The stress is the mean platen reaction over pi D^2 / 4, with D the nominal
     diameter when given, else the packing's own (twice the largest distance of a
-    particle's surface from the axis). ``observers`` and ``simulation``: see
-    `run_test`."""
+    particle's surface from the axis). ``observers``, ``simulation`` and
+    ``seed``: see `run_test`."""
     return run_test(Compression(loading), packing, params, threads, diameter, progress,
-                    observers, simulation)
+                    observers, simulation, seed)

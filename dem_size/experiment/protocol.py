@@ -33,6 +33,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..core import Platens, Simulation, create_bonds
+from ..core.bonds import strength_factors
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .gauges import Gauges
@@ -179,18 +180,23 @@ class Schedule:
 def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
              threads: int | None = None, diameter: float | None = None,
              progress: bool = False, observers: Sequence[Observer] = (),
-             simulation: Callable[..., Simulation] = Simulation) -> TestResult:
+             simulation: Callable[..., Simulation] = Simulation,
+             seed: int = 0) -> TestResult:
     """Bond the packing and run ``test`` on it to failure; returns the curve,
     break records and summary. The stress is the mean of the two end reactions
     over pi D^2 / 4, with D the nominal diameter when given, else the packing's
     own. ``observers`` see every sample after the protocol's own (curve, stop
     rules, break records; progress when asked); ``simulation`` makes the
-    Simulation (a subclass, for a benchmark that swaps part of it)."""
+    Simulation (a subclass, for a benchmark that swaps part of it); ``seed``
+    (the packing's) draws the bonds' strength factors when a family's
+    strength_weibull_modulus is not 0 (`bonds.strength_factors`)."""
     t0 = time.perf_counter()
     loading = test.loading
     zb, zt = packing.bounds_z()
     specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
     bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
+    bonds.strength = strength_factors(
+        bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed)
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)
     rate = Schedule.of(loading, sim, specimen.height)

@@ -103,11 +103,13 @@ def run_tension(packing: Packing, params: ModelParameters, loading: Loading | No
                 threads: int | None = None, diameter: float | None = None,
                 grip_depth: float | None = None, progress: bool = False,
                 observers: Sequence[Observer] = (),
-                simulation: Callable[..., Simulation] = Simulation) -> TestResult:
+                simulation: Callable[..., Simulation] = Simulation,
+                seed: int = 0) -> TestResult:
     """Bond the packing, pull it apart by its end grips until it fails; return
     the curve (tension positive) and the summary. ``grip_depth`` [m]: how far
     from each end face a particle's surface may reach and still be held
     (default: the mean particle radius, about one layer of particles);
-    ``observers`` and ``simulation``: see `run_test`."""
+    ``observers``, ``simulation`` and ``seed``: see `run_test`."""
     test = Tension(loading or tension_loading(), packing, grip_depth)
-    return run_test(test, packing, params, threads, diameter, progress, observers, simulation)
+    return run_test(test, packing, params, threads, diameter, progress, observers, simulation,
+                    seed)

@@ -45,12 +45,14 @@ TESTS = [
     "tests/test_laws_energy.py",
     "tests/test_bond_law.py",
     "tests/test_contacts_platens.py",
+    "tests/test_strength_scatter.py",
 ]
 
 K = "dem_size/core/kernels.py"
 S = "dem_size/core/simulation.py"
 P = "dem_size/core/params.py"
 T = "dem_size/core/timestep.py"
+B = "dem_size/core/bonds.py"
 
 
 @dataclass(frozen=True)
@@ -111,8 +113,8 @@ MUTATIONS = [
     Mutation("tau_twist_1pct", "tau = |F_s| / A + beta |M_t| Rb / J_b", K,
              "+ beta_rb * abs(rn))", "+ 1.01 * beta_rb * abs(rn))"),
     Mutation("tau_c_without_tan_phi", "tau_c = max(0, c - (F_n / A) tan(phi))", K,
-             "tau_c = max((c0 if first else c1) * l0 - g * un * (p0 if first else p1), 0.0)",
-             "tau_c = max((c0 if first else c1) * l0, 0.0)"),
+             "tau_c = max((c0 if first else c1) * cl0 - g * un * (p0 if first else p1), 0.0)",
+             "tau_c = max((c0 if first else c1) * cl0, 0.0)"),
     Mutation("tau_c_tan_phi_sign", "tau_c = max(0, c - (F_n / A) tan(phi))", K,
              "- g * un * (p0 if first else p1)", "+ g * un * (p0 if first else p1)"),
     Mutation("tau_c_tan_phi_2pct", "tau_c = max(0, c - (F_n / A) tan(phi))", P,
@@ -121,6 +123,14 @@ MUTATIONS = [
     Mutation("cohesion_2pct", "Mohr-Coulomb cohesion c", P,
              "r[kernels.FAM_COHESION_STRAIN] = self.cohesion / self.modulus",
              "r[kernels.FAM_COHESION_STRAIN] = 1.02 * self.cohesion / self.modulus"),
+    # heterogeneous strengths (issue 16): one factor f per bond scales sigma_t and c
+    Mutation("cohesion_without_strength_factor", "tau_c = f c - (F_n / A) tan(phi)", K,
+             "cl0 = l0 * bond_strength[b]  # f L0", "cl0 = l0  # f L0"),
+    Mutation("onset_without_strength_factor", "onset u0 = f (sigma_t / E_b) L0", S,
+             "tensile_strain[bonds.family] * l0 * self.bond_strength",
+             "tensile_strain[bonds.family] * l0"),
+    Mutation("strength_factor_mean_not_one", "f = W / Gamma(1 + 1/m), E[f] = 1", B,
+             "/ math.gamma(1.0 + 1.0 / m)", "/ math.gamma(1.0 + 0.9 / m)"),
     Mutation("tau_without_damage", "tau of a damaged bond, (1 - D) F_s", K,
              "tau = g * alpha * (", "tau = alpha * ("),
     # contacts (MODEL.md 4)

@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
+from dem_size.config.loading import Loading
 from dem_size.config.material import DEFAULT_MATERIAL, ConfigError, load_material
-from dem_size.core import BondSet, Simulation, kernels
+from dem_size.core import BondSet, Simulation, create_bonds, kernels
 from dem_size.core.bonds import strength_factors
+from dem_size.experiment.compression import run_compression
+from dem_size.specimen.packing import Packing
 from helpers import bond_stiffness, family, lattice, params
 
 R_I, R_J = 1e-3, 1.5e-3  # an asymmetric bond: Rb = r_i, L0 = r_i + r_j
@@ -141,7 +144,6 @@ def test_modulus_zero_gives_bit_identical_results():
 
 
 def _pairs(x, radius):
-    from dem_size.core import create_bonds
     b = create_bonds(x, radius, np.zeros(len(x), dtype=np.int8), 0.5)
     return b.i, b.j
 
@@ -170,3 +172,28 @@ def test_bad_weibull_moduli_are_refused(tmp_path, value):
     assert "bonds.mm.strength_weibull_modulus" in str(err.value)
     with pytest.raises(ValueError, match="strength_weibull_modulus"):
         family(strength_weibull_modulus=value)
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_run_bonds_its_packing_with_factors_drawn_from_its_seed():
+    """run_compression hands the Simulation the bonds with the factors of
+    strength_factors(family, moduli, seed) (stopped there: no steps run)."""
+    x, radius, phase = lattice((3, 3, 3), jitter=0.02, seed=4, aggregate_fraction=0.3)
+    prm = params(families=(family(strength_weibull_modulus=5.0), family()))
+    seen = []
+
+    def simulation(x, radius, phase, bonds, params, **kw):
+        seen.append(bonds)
+        raise _Stop
+
+    for seed in (1, 1, 2):
+        with pytest.raises(_Stop):
+            run_compression(Packing(x, radius, phase), prm, Loading(), seed=seed,
+                            simulation=simulation)
+    a, b, c = seen
+    assert np.array_equal(a.strength, strength_factors(a.family, (5.0, 0.0), 1))
+    assert np.array_equal(a.strength, b.strength) and not np.array_equal(a.strength, c.strength)
+    assert np.all(a.strength[a.family == 1] == 1.0) and np.all(a.strength[a.family == 0] != 1.0)

@@ -194,11 +194,12 @@ MUTATIONS = [
 
 
 def make_copy(dest: Path, mutation: Mutation | None) -> str:
-    """Copy the package, the tests and pyproject.toml into dest and apply the
+    """Copy the package, the tests, configs/ and pyproject.toml into dest and apply the
     mutation; returns '' or why it could not be applied."""
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
     shutil.copytree(ROOT / "dem_size", dest / "dem_size", ignore=ignore)
     shutil.copytree(ROOT / "tests", dest / "tests", ignore=ignore)
+    shutil.copytree(ROOT / "configs", dest / "configs", ignore=ignore)  # the default material
     shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
     if mutation is None:
         return ""

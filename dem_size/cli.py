@@ -537,7 +537,8 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
                    f"{v['bonds.mm.moment_factor']:13.4g} {run.wall_s:7.1f}")
 
     try:
-        result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show)
+        result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show,
+                     seed=seed)
     except (ConfigError, InstabilityError) as exc:
         fail(str(exc))
     for note in result.notes:

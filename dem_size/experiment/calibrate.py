@@ -147,10 +147,11 @@ def _distance(targets: Targets, run: CalibrationRun) -> float:
 
 def calibrate(base: Material, targets: Targets, packing, diameter: float, end_friction: float,
               transits_to_peak: float = 240.0, max_runs: int = 8, threads: int | None = None,
-              report=None) -> Calibration:
+              report=None, seed: int = 0) -> Calibration:
     """Fit ``base`` to ``targets`` on one specimen (``packing``, nominal
-    ``diameter`` [m]); see the module's docstring. ``report(run)`` is called
-    after each run."""
+    ``diameter`` [m]; ``seed``, the packing's, draws the bond strength factors
+    when the material scatters them); see the module's docstring. ``report(run)``
+    is called after each run."""
     if max_runs < 1:
         raise ValueError("max_runs must be >= 1")
     if targets.peak_strain is not None and not (
@@ -170,7 +171,7 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
         material = scaled_material(base, s_e, s_s, beta)
         t0 = time.perf_counter()
         out = run_compression(packing, material.model_parameters(), loading, threads=threads,
-                              diameter=diameter)
+                              diameter=diameter, seed=seed)
         a = out.attrs
         values = {key: _get(material.data, key)
                   for key in MODULUS_KEYS + STRENGTH_KEYS + MOMENT_KEYS}

@@ -547,7 +547,8 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
                    f"{v['bonds.mm.moment_factor']:13.4g} {run.wall_s:7.1f}")
 
     try:
-        result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show)
+        result = fit(base, targets, packing, d, mu, transits, max_runs, threads, report=show,
+                     seed=seed)
     except (ConfigError, InstabilityError) as exc:
         fail(str(exc))
     for note in result.notes:
@@ -675,13 +676,14 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
         if test == "tension":
             loading = tension_loading(transits_to_peak=transits,
                                       gauge_length_ratio=gauge_length_ratio)
-            result = run_tension(packing, prm, loading, threads=threads, diameter=diameter)
+            result = run_tension(packing, prm, loading, threads=threads, diameter=diameter,
+                                 seed=seed)
         else:
             loading = Loading(end_friction=mu, transits_to_peak=transits,
                               elastic_rate_factor=elastic_rate_factor,
                               gauge_length_ratio=gauge_length_ratio)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
-                                     diameter=diameter,
+                                     diameter=diameter, seed=seed,
                                      capped=capped(preparation))
     except (InstabilityError, ValueError) as exc:
         fail(str(exc))

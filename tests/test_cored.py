@@ -84,11 +84,12 @@ def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
 
 def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
     study = load_study(ROOT / "studies" / "quick.yaml")
-    # the ids of studies/quick.yaml at model version 4 (the gauge modulus), pinned
-    # before the preparation was merged in: a cast run's id must not move with it
+    # the ids of studies/quick.yaml at model version 4 with the bonds'
+    # strength_weibull_modulus, pinned: a cast run's id has no preparation in it,
+    # so it must not move when preparations are added or changed
     assert [r.run_id(study.material) for r in study.runs] == [
-        "ceef9034923c1712", "314ffb168c571148", "d37fbde8f732b3fb", "e939c43b98ab3b86",
-        "0fb51658deea4a0c", "ec6e8bbc25d6d0e6", "5362427772af232c", "723ac21f8a721efe"]
+        "4eee9cd7f99ced7e", "66aab64c79850435", "d0c7695a91596d6d", "cfa33aaf6b333fc8",
+        "2ed8ba24286b5915", "d026581d35382a32", "f47fd23847956f56", "855635149e94e03a"]
     run = study.runs[0]
     assert run.preparation == "cast"
     assert "preparation" not in run.resolved(study.material)["specimen"]

@@ -107,7 +107,7 @@ def execute_run(task: RunTask) -> RunOutcome:
                              "packing": record["file"], "seed": spec.seed},
                             loading, run_id=task.run_id)
         result = run_compression(packing, task.material.model_parameters(), loading,
-                                 threads=task.threads, diameter=d,
+                                 threads=task.threads, diameter=d, seed=spec.seed,
                                  capped=capped(spec.preparation))
         result.attrs.update(specimen_attrs(packing, d, spec.aspect_ratio * d, task.material,
                                            spec.preparation))

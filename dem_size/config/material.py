@@ -67,6 +67,8 @@ def _family_schema():
         "friction_angle_deg": number(lambda v: 0 <= v < 90, "an angle in [0, 90) degrees"),
         "softening_ratio": NON_NEGATIVE,
         "moment_factor": number(lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+        "strength_weibull_modulus": number(lambda v: v == 0 or v > 1,
+                                           "0 (uniform strength) or a number > 1"),
     }
 
 
@@ -229,8 +231,29 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
         raise ConfigError(f"{source}: '{dotted}' must be {schema.words}, got {quote(value)}")
 
 
+#: keys added after material files were first written, with the value that
+#: keeps the behaviour those files had; a file that leaves one out gets it
+LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
+              ("bonds", "itz", "strength_weibull_modulus"): 0}
+
+
+def fill_later_keys(data: Any) -> Any:
+    """``data`` with every absent LATER_KEYS entry set to its default, where the
+    section above it exists (so a material file written before the key still
+    means what it meant, and resolves to the same run ids as one that says so)."""
+    for path, default in LATER_KEYS.items():
+        node = data
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] not in node:
+            node[path[-1]] = default
+    return data
+
+
 def validate(data: Any, source: str) -> dict:
-    """Check a whole material against the schema; returns it unchanged."""
+    """Check a whole material against the schema (absent LATER_KEYS filled in
+    first); returns it."""
+    fill_later_keys(data)
     _check(data, SCHEMA, "", source, all_keys(SCHEMA))
     return data
 
@@ -255,7 +278,8 @@ class Material:
                                     cohesion=f["cohesion_mpa"] * 1e6,
                                     friction_angle_deg=f["friction_angle_deg"],
                                     softening_ratio=f["softening_ratio"],
-                                    moment_factor=f["moment_factor"])
+                                    moment_factor=f["moment_factor"],
+                                    strength_weibull_modulus=f["strength_weibull_modulus"])
                          for f in (d["bonds"]["mm"], d["bonds"]["itz"]))
         n = d["numerics"]
         return ModelParameters(phases=phases, families=families, gamma=d["bonds"]["gamma"],

@@ -119,12 +119,13 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
                     threads: int | None = None, progress: bool = False,
                     diameter: float | None = None, observers: Sequence[Observer] = (),
                     simulation: Callable[..., Simulation] = Simulation,
-                    capped: bool = False) -> TestResult:
+                    capped: bool = False, seed: int = 0) -> TestResult:
     """Bond the packing, compress it to failure, return the curve and summary.
     The stress is the mean platen reaction over pi D^2 / 4, with D the nominal
     diameter when given, else the packing's own (twice the largest distance of a
-    particle's surface from the axis). ``observers`` and ``simulation``: see
-    `run_test`; ``capped``: the ends are capped (`CappedCompression`) instead
-    of meeting the platens."""
+    particle's surface from the axis). ``observers``, ``simulation`` and
+    ``seed``: see `run_test`; ``capped``: the ends are capped
+    (`CappedCompression`) instead of meeting the platens."""
     test = CappedCompression(loading, packing) if capped else Compression(loading)
-    return run_test(test, packing, params, threads, diameter, progress, observers, simulation)
+    return run_test(test, packing, params, threads, diameter, progress, observers, simulation,
+                    seed)

@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     one, many = sims[1], sims[args.threads]
     identical = all(np.array_equal(getattr(one, k), getattr(many, k))
                     for k in ("x", "v", "theta", "w", "force", "torque", "bond_kappa",
-                              "bond_state", "platen"))
+                              "bond_state", "platen_slots"))
     t1 = statistics.median(times[1])
     tn = statistics.median(times[args.threads])
     ratios = [a / b for a, b in zip(times[1], times[args.threads])]

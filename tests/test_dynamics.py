@@ -176,7 +176,7 @@ def test_one_and_two_threads_give_identical_results():
     assert (one.bond_state != 0).sum() > 20  # bonds broke, broken pairs became contacts
     assert one.n_rebuilds > 1 and one.pair_j.shape[0] > 0
     for name in ("x", "v", "theta", "w", "force", "torque", "bond_kappa", "bond_state",
-                 "pair_us", "platen"):
+                 "pair_us", "platen_slots"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
     np.testing.assert_array_equal(one.break_log().step, two.break_log().step)
 

@@ -15,7 +15,7 @@ import helpers
 from dem_size import threads
 
 STATE = ("x", "v", "theta", "w", "force", "torque", "bond_kappa", "bond_state", "pair_us",
-         "platen")
+         "platen_slots")
 
 
 # free cores ---------------------------------------------------------------------------

@@ -20,7 +20,7 @@ from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .measure import astm_chord, dilation_onset, peak_and_modulus, post_peak_slope
 from .observers import Observer
-from .protocol import LoadingTest, Specimen, TestResult, run_test, speed_factor
+from .protocol import HeldEnds, LoadingTest, Specimen, TestResult, run_test, speed_factor
 
 # the names callers import from here
 __all__ = ["Compression", "Loading", "peak_and_modulus", "post_peak_slope", "run_compression",
@@ -63,7 +63,7 @@ class Compression(LoadingTest):
                 "bond_compactions": sim.n_compactions}
 
 
-class CappedCompression(Compression):
+class CappedCompression(HeldEnds, Compression):
     """Compression of a capped specimen (a cored one's sawn ends, ASTM C617): a
     thin rigid cap, bonded to each end, is the particles whose surfaces reach
     within ``cap_depth`` [m] of the end face (default the mean particle radius,
@@ -74,44 +74,12 @@ class CappedCompression(Compression):
     specimen has settled in the still caps (as in `tension.Tension`)."""
 
     def __init__(self, loading: Loading, packing: Packing, cap_depth: float | None = None):
-        super().__init__(loading)
-        zb, zt = packing.bounds_z()
-        self.cap = float(np.mean(packing.radius)) if cap_depth is None else float(cap_depth)
-        z, r = packing.x[:, 2], packing.radius
-        self.bottom = z - r < zb + self.cap
-        self.top = (z + r > zt - self.cap) & ~self.bottom
-        if not self.bottom.any() or not self.top.any() or (self.bottom | self.top).all():
-            raise ValueError(f"caps of {self.cap:.3g} m leave no particle between them, or "
-                             "hold none: the specimen is too short for its particles")
-
-    def platens(self, specimen: Specimen) -> Platens | None:
-        return None  # the caps load the specimen
-
-    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
-        sim.hold(self.bottom, (0.0, 0.0, 0.0))
-        sim.hold(self.top, (0.0, 0.0, 0.0))
-        sim.run(max(1, int(round(self.loading.ramp_transits * specimen.height / c_p / sim.dt))))
-        self.tare = 0.5 * (float(sim.force[self.top, 2].sum())
-                           - float(sim.force[self.bottom, 2].sum()))
-        self.z_top0 = float(sim.x[self.top, 2][0])
-        self.z_bottom0 = float(sim.x[self.bottom, 2][0])
-
-    def drive(self, sim: Simulation, speed: float) -> None:
-        sim.hold(self.bottom, (0.0, 0.0, speed))
-        sim.hold(self.top, (0.0, 0.0, -speed))
-
-    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
-        shortening = ((self.z_top0 - float(sim.x[self.top, 2][0]))
-                      + (float(sim.x[self.bottom, 2][0]) - self.z_bottom0))
-        # the specimen pushes the top cap up and the bottom one down
-        f_top = float(sim.force[self.top, 2].sum()) - self.tare
-        f_bottom = -float(sim.force[self.bottom, 2].sum()) - self.tare
-        return shortening / specimen.height, f_top, f_bottom
+        super().__init__(loading, packing, cap_depth, "caps")
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:
         return {**super().attrs(sim, curve, specimen), "capped": 1,
-                "n_capped": int(self.bottom.sum() + self.top.sum()), "cap_depth_m": self.cap,
+                "n_capped": int(self.bottom.sum() + self.top.sum()), "cap_depth_m": self.depth,
                 "tare_stress_mpa": self.tare / specimen.area / 1e6}
 
 

@@ -153,6 +153,54 @@ class LoadingTest:
         raise NotImplementedError
 
 
+class HeldEnds:
+    """Ends held by rigid layers instead of platens (a mixin before a
+    `LoadingTest`): the particles within ``depth`` [m] of each end face move
+    rigidly along z at the set speed, apart where `strain_sign` is +1 (the
+    tension test's glued grips) and together where it is -1 (the caps of a
+    cored specimen). They are still while the specimen settles against them,
+    then the reactions are tared, as a testing machine zeroes its load cell
+    (the packing's aggregate-aggregate overlaps, which no bond holds, press on
+    them). Strain: the change of the layers' separation over H."""
+
+    def __init__(self, loading, packing: Packing, depth: float | None, what: str):
+        super().__init__(loading)
+        zb, zt = packing.bounds_z()
+        self.depth = float(np.mean(packing.radius)) if depth is None else float(depth)
+        z, r = packing.x[:, 2], packing.radius
+        self.bottom = z - r < zb + self.depth
+        self.top = (z + r > zt - self.depth) & ~self.bottom
+        if not self.bottom.any() or not self.top.any() or (self.bottom | self.top).all():
+            raise ValueError(f"the {what} of {self.depth:.3g} m leave no particle between "
+                             "them, or hold none: the specimen is too short for its particles")
+
+    def platens(self, specimen: Specimen) -> Platens | None:
+        return None  # the held layers load the specimen
+
+    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, 0.0))
+        sim.hold(self.top, (0.0, 0.0, 0.0))
+        sim.run(max(1, int(round(self.loading.ramp_transits * specimen.height / c_p / sim.dt))))
+        s = self.strain_sign
+        self.tare = 0.5 * (-s * float(sim.force[self.top, 2].sum())
+                           + s * float(sim.force[self.bottom, 2].sum()))
+        self.z_top0 = float(sim.x[self.top, 2][0])
+        self.z_bottom0 = float(sim.x[self.bottom, 2][0])
+
+    def drive(self, sim: Simulation, speed: float) -> None:
+        sim.hold(self.bottom, (0.0, 0.0, -self.strain_sign * speed))
+        sim.hold(self.top, (0.0, 0.0, self.strain_sign * speed))
+
+    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
+        s = self.strain_sign
+        extension = ((float(sim.x[self.top, 2][0]) - self.z_top0)
+                     - (float(sim.x[self.bottom, 2][0]) - self.z_bottom0))
+        # the specimen pulls (tension) or pushes (compression) each layer back
+        f_top = -s * float(sim.force[self.top, 2].sum()) - self.tare
+        f_bottom = s * float(sim.force[self.bottom, 2].sum()) - self.tare
+        return s * extension / specimen.height, f_top, f_bottom
+
+
 @dataclass(frozen=True)
 class Schedule:
     """The loading rate of a test, set in P-wave transits (see the module

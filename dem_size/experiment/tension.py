@@ -25,7 +25,7 @@ from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .measure import secant_modulus
 from .observers import Observer
-from .protocol import LoadingTest, Specimen, TestResult, run_test
+from .protocol import HeldEnds, LoadingTest, Specimen, TestResult, run_test
 
 __all__ = ["TENSION_EXPECTED_PEAK_STRAIN", "Tension", "run_tension", "secant_modulus",
            "tension_loading"]
@@ -42,7 +42,7 @@ def tension_loading(**kw) -> Loading:
     return Loading(**kw)
 
 
-class Tension(LoadingTest):
+class Tension(HeldEnds, LoadingTest):
     """Direct tension by glued grips: the particles within ``grip_depth`` [m] of
     each end face (default: the mean particle radius, about one layer) move
     rigidly apart, each grip at the set speed, from the start of loading on
@@ -53,39 +53,7 @@ class Tension(LoadingTest):
     the dilation onset are compression figures, unmeasured here."""
 
     def __init__(self, loading: Loading, packing: Packing, grip_depth: float | None = None):
-        super().__init__(loading)
-        zb, zt = packing.bounds_z()
-        self.grip = float(np.mean(packing.radius)) if grip_depth is None else float(grip_depth)
-        z, r = packing.x[:, 2], packing.radius
-        self.bottom = z - r < zb + self.grip
-        self.top = (z + r > zt - self.grip) & ~self.bottom
-        if not self.bottom.any() or not self.top.any() or (self.bottom | self.top).all():
-            raise ValueError(f"the grips of {self.grip:.3g} m leave no particle between them, "
-                             "or hold none: the specimen is too short for its particles")
-
-    def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
-        sim.hold(self.bottom, (0.0, 0.0, 0.0))
-        sim.hold(self.top, (0.0, 0.0, 0.0))
-        # the packing's aggregate-aggregate overlaps (no bond holds such a pair)
-        # press on the grips: let that settle with the grips still, then tare the
-        # reactions, as a testing machine zeroes its load cell
-        sim.run(max(1, int(round(self.loading.ramp_transits * specimen.height / c_p / sim.dt))))
-        self.tare = 0.5 * (-float(sim.force[self.top, 2].sum())
-                           + float(sim.force[self.bottom, 2].sum()))
-        self.z_top0 = float(sim.x[self.top, 2][0])
-        self.z_bottom0 = float(sim.x[self.bottom, 2][0])
-
-    def drive(self, sim: Simulation, speed: float) -> None:
-        sim.hold(self.bottom, (0.0, 0.0, -speed))
-        sim.hold(self.top, (0.0, 0.0, speed))
-
-    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
-        elongation = ((float(sim.x[self.top, 2][0]) - self.z_top0)
-                      - (float(sim.x[self.bottom, 2][0]) - self.z_bottom0))
-        # the specimen pulls the top grip down and the bottom one up
-        f_top = -float(sim.force[self.top, 2].sum()) - self.tare
-        f_bottom = float(sim.force[self.bottom, 2].sum()) - self.tare
-        return elongation / specimen.height, f_top, f_bottom
+        super().__init__(loading, packing, grip_depth, "grips")
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:
@@ -95,7 +63,7 @@ class Tension(LoadingTest):
                 "platen_modulus_gpa": secant_modulus(curve["strain"], stress) / 1e3,
                 "modulus_definition": "secant to 40 % of the peak on the gauge strain",
                 "poisson_ratio": math.nan, "dilation_onset_stress_mpa": math.nan,
-                "n_held": int(self.bottom.sum() + self.top.sum()), "grip_depth_m": self.grip,
+                "n_held": int(self.bottom.sum() + self.top.sum()), "grip_depth_m": self.depth,
                 "tare_stress_mpa": self.tare / specimen.area / 1e6}
 
 

@@ -279,9 +279,11 @@ def plan(study_file, no_limits):
 
     study = load_study_or_fail(study_file, no_limits)
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
+    confined = any(run.confinement_mpa for run in study.runs)
     click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
-               f"{'preparation':>11} {'end_friction':>12} {'seed':>4} {'particles':>9} "
-               f"{'steps':>8}")
+               f"{'preparation':>11} {'end_friction':>12} "
+               + (f"{'confinement_mpa':>15} " if confined else "")
+               + f"{'seed':>4} {'particles':>9} {'steps':>8}")
     total = 0
     for run in study.runs:
         n, steps = estimated_cost(run, study.material)
@@ -289,7 +291,8 @@ def plan(study_file, no_limits):
         click.echo(f"{run.run_id(study.material):16}  {run.diameter_mm:11.1f} "
                    f"{run.aspect_ratio:12.2f} {run.height_mm:9.1f} {run.preparation:>11} "
                    f"{str(run.end_friction):>12} "
-                   f"{run.seed:4d} {n:9d} {steps:8d}")
+                   + (f"{run.confinement_mpa:15g} " if confined else "")
+                   + f"{run.seed:4d} {n:9d} {steps:8d}")
     click.echo(f"about {total / 1e9:.2f} G particle-steps in all")
 
 
@@ -597,10 +600,14 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--gauge-length-ratio", type=NUMBER, default=0.5, show_default=True,
               help="the axial strain gauge spans this share of the height, centred on "
                    "mid-height, in (0, 1]")
-@click.option("--loading", "test", type=click.Choice(["compression", "tension"]),
+@click.option("--loading", "test", type=click.Choice(["compression", "tension", "triaxial"]),
               default="compression", show_default=True,
-              help="compression between the platens, or direct tension with the end "
-                   "particles held by them (--end-friction is then unused)")
+              help="compression between the platens; direct tension with the end "
+                   "particles held by them (--end-friction is then unused); or triaxial: "
+                   "compression under the lateral pressure --confinement-mpa")
+@click.option("--confinement-mpa", type=NUMBER, default=None,
+              help="the lateral pressure of --loading triaxial [MPa], > 0 (a membrane on "
+                   "the lateral surface; docs/model.md, The triaxial test)")
 @click.option("--threads", type=int, default=None,
               help="Numba threads (default: one, or the free cores where a start-up "
                    "probe of the run finds them faster; see README, Speed)")
@@ -609,8 +616,8 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--quiet", is_flag=True, help="no progress display")
 @no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, preparation, transits, elastic_rate_factor, gauge_length_ratio, test, threads,
-             out, cache_dir, quiet, no_limits):
+             seed, preparation, transits, elastic_rate_factor, gauge_length_ratio, test,
+             confinement_mpa, threads, out, cache_dir, quiet, no_limits):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -625,6 +632,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     from .core import InstabilityError
     from .experiment.compression import run_compression
     from .experiment.tension import run_tension, tension_loading
+    from .experiment.triaxial import triaxial_loading
     from .specimen.cache import cached_packing
     from .specimen.packing import PackingError, check_specimen, read_packing_csv
     from .store.runfile import ResultError, summary_line, write_run
@@ -646,6 +654,17 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     if not 0 < gauge_length_ratio <= 1:
         fail(f"--gauge-length-ratio must be in (0, 1] (a share of the height), "
              f"got {gauge_length_ratio}")
+    if test == "triaxial":
+        if confinement_mpa is None:
+            fail("--loading triaxial needs --confinement-mpa P (the lateral pressure, MPa)")
+        if not confinement_mpa > 0:
+            fail(f"--confinement-mpa must be > 0 (MPa; 0 is --loading compression), "
+                 f"got {confinement_mpa:g}")
+        if preparation != "cast":
+            fail("--loading triaxial loads the ends by the platens: it needs --preparation "
+                 "cast (the capped ends of a cored specimen are not platens)")
+    elif confinement_mpa is not None:
+        fail("--confinement-mpa is the pressure of --loading triaxial; give that too")
     check_out_file(out)
     mat = load_material_or_fail(material_path, overrides)
     try:
@@ -678,6 +697,13 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                                       gauge_length_ratio=gauge_length_ratio)
             result = run_tension(packing, prm, loading, threads=threads, diameter=diameter,
                                  seed=seed)
+        elif test == "triaxial":
+            loading = triaxial_loading(confinement_mpa, end_friction=mu,
+                                       transits_to_peak=transits,
+                                       elastic_rate_factor=elastic_rate_factor,
+                                       gauge_length_ratio=gauge_length_ratio)
+            result = run_compression(packing, prm, loading, threads=threads, progress=progress,
+                                     diameter=diameter, seed=seed)
         else:
             loading = Loading(end_friction=mu, transits_to_peak=transits,
                               elastic_rate_factor=elastic_rate_factor,

@@ -22,6 +22,7 @@ from ..config.study import RunSpec
 from ..core import InstabilityError
 from ..experiment.compression import run_compression
 from ..experiment.protocol import TestResult
+from ..experiment.triaxial import triaxial_loading
 from ..specimen.cache import cached_packing
 from ..specimen.generate import CAST
 from ..specimen.wall_layer import wall_layer_of
@@ -65,9 +66,21 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
                           "expected_peak_strain": loading.expected_peak_strain,
                           "stop_fraction": loading.stop_fraction,
                           "strain_limit": loading.strain_limit,
-                          "gauge_length_ratio": loading.gauge_length_ratio},
+                          "gauge_length_ratio": loading.gauge_length_ratio,
+                          "confinement_mpa": loading.confinement_mpa},
               **extra}
     return yaml.safe_dump(config, sort_keys=False)
+
+
+def run_loading(spec: RunSpec) -> Loading:
+    """The Loading of a study's run: compression, or the triaxial test where the
+    run has a confinement (with that test's stop rule, `triaxial_loading`)."""
+    kw = {"end_friction": parse_end_friction(spec.end_friction),
+          "transits_to_peak": spec.transits_to_peak,
+          "gauge_length_ratio": spec.gauge_length_ratio}
+    if spec.confinement_mpa > 0:
+        return triaxial_loading(spec.confinement_mpa, **kw)
+    return Loading(**kw)
 
 
 def capped(preparation: str) -> bool:
@@ -92,9 +105,7 @@ def execute_run(task: RunTask) -> RunOutcome:
     t0 = time.perf_counter()
     spec = task.spec
     worker = f"{socket.gethostname()}:{os.getpid()}"
-    loading = Loading(end_friction=parse_end_friction(spec.end_friction),
-                      transits_to_peak=spec.transits_to_peak,
-                      gauge_length_ratio=spec.gauge_length_ratio)
+    loading = run_loading(spec)
     d = spec.diameter_mm * 1e-3
     config = ""
     try:
@@ -123,7 +134,8 @@ def execute_run(task: RunTask) -> RunOutcome:
                          "nominal_diameter_mm": spec.diameter_mm,
                          "nominal_height_mm": spec.height_mm,
                          "transits_to_peak": spec.transits_to_peak,
-                         "gauge_length_ratio": spec.gauge_length_ratio, "worker": worker})
+                         "gauge_length_ratio": spec.gauge_length_ratio,
+                         "confinement_mpa": spec.confinement_mpa, "worker": worker})
     wall = time.perf_counter() - t0
     # wall_s: the whole run as the study sees it, packing included
     result.attrs.update(compression_wall_s=result.attrs["wall_s"], wall_s=wall)

@@ -225,7 +225,9 @@ class _Study:
             self.cost_done += self.cost[spec]
         label = (f"D {spec.diameter_mm:g} mm, H/D {spec.aspect_ratio:g}, "
                  f"friction {spec.end_friction}, seed {spec.seed}"
-                 + ("" if spec.preparation == "cast" else f", {spec.preparation}"))
+                 + ("" if spec.preparation == "cast" else f", {spec.preparation}")
+                 + (f", confinement {spec.confinement_mpa:g} MPa" if spec.confinement_mpa
+                    else ""))
         finished = self.n_done + self.n_failed + 1
         if error:
             self.n_failed += 1

@@ -71,6 +71,8 @@ class Loading:
         set rate over ``ramp_transits`` (benchmarks: BENCHMARKS.md, issue 6).
     gauge_length_ratio: the axial strain gauge spans this share of the height,
         centred on mid-height (`experiment.gauges`; 0.5: the middle half).
+    confinement_mpa: the lateral pressure of the triaxial test (a membrane,
+        `experiment.triaxial`); 0 = uniaxial compression.
     """
 
     end_friction: float = 0.2
@@ -82,6 +84,7 @@ class Loading:
     ramp_transits: float = 3.0
     elastic_rate_factor: float = 4.0
     gauge_length_ratio: float = 0.5
+    confinement_mpa: float = 0.0
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -93,3 +96,5 @@ class Loading:
                 self.elastic_rate_factor, ">= 1")
         require(0 < self.gauge_length_ratio <= 1, "gauge_length_ratio",
                 self.gauge_length_ratio, "in (0, 1] (a share of the height)")
+        require(self.confinement_mpa >= 0 and math.isfinite(self.confinement_mpa),
+                "confinement_mpa", self.confinement_mpa, ">= 0 (MPa)")

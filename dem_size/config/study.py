@@ -33,7 +33,8 @@ STUDY_KEYS = {
     "material": None,
     "overrides": None,
     "specimen": {"diameter_mm": None, "aspect_ratio": None, "preparation": None},
-    "loading": {"end_friction": None, "transits_to_peak": None, "gauge_length_ratio": None},
+    "loading": {"end_friction": None, "transits_to_peak": None, "gauge_length_ratio": None,
+                "confinement_mpa": None},
     "replicates": None,
     "first_seed": None,
 }
@@ -41,6 +42,9 @@ STUDY_KEYS = {
 MIN_SIZE_PER_AGGREGATE = 2
 REQUIRED = ("name", "specimen.diameter_mm", "specimen.aspect_ratio", "loading.end_friction")
 MAX_NAME_LENGTH = 100
+#: the triaxial test's procedure (membrane, confinement phase, stop rule): a new
+#: one is a new run for every confined run
+TRIAXIAL_VERSION = 1
 # seeds are stored as 64-bit integers
 MAX_SEED = 2 ** 63 - 1
 
@@ -56,6 +60,7 @@ class RunSpec:
     transits_to_peak: float
     gauge_length_ratio: float = Loading.gauge_length_ratio
     preparation: str = CAST  # one of PREPARATIONS
+    confinement_mpa: float = 0.0  # > 0: the triaxial test (`experiment.triaxial`)
 
     @property
     def height_mm(self) -> float:
@@ -63,18 +68,24 @@ class RunSpec:
 
     def resolved(self, material: Material) -> dict:
         """The fully resolved configuration of the run, as its id hashes it. A
-        cast run's has no preparation, so that it keeps the id it always had."""
+        cast run's has no preparation and an unconfined one no confinement, so
+        that they keep the ids they always had."""
         coring = ({} if self.preparation == CAST else
                   {"preparation": self.preparation, "coring_version": CORING_VERSION,
                    "coring_margin_d_max": CORING_MARGIN})
+        defaults = dataclasses.asdict(Loading())
+        del defaults["confinement_mpa"]
+        confined = ({} if self.confinement_mpa == 0 else
+                    {"confinement_mpa": self.confinement_mpa,
+                     "triaxial_version": TRIAXIAL_VERSION})
         return {"material": material.data,
                 "specimen": {"diameter_mm": self.diameter_mm, "aspect_ratio": self.aspect_ratio,
                              "seed": self.seed, **coring},
                 # the loading settings a study does not set count too: a new
                 # default is a new run
-                "loading": {**dataclasses.asdict(Loading()), "end_friction": self.end_friction,
+                "loading": {**defaults, "end_friction": self.end_friction,
                             "transits_to_peak": self.transits_to_peak,
-                            "gauge_length_ratio": self.gauge_length_ratio},
+                            "gauge_length_ratio": self.gauge_length_ratio, **confined},
                 "model_version": MODEL_VERSION,
                 # the packing generator makes the specimen: a new one is a new run
                 "packing": {"generator_version": GENERATOR_VERSION,
@@ -202,6 +213,13 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                          "a share of the height in (0, 1]")
     if len(gauge) != 1:
         raise ConfigError(f"{source}: 'loading.gauge_length_ratio' is one number, not a list")
+    confinements = _number_list(data["loading"].get("confinement_mpa", 0.0),
+                                "loading.confinement_mpa", source, lambda v: v >= 0,
+                                "confining pressures >= 0 (MPa; 0 = uniaxial compression)")
+    if any(c > 0 for c in confinements) and any(p != CAST for p in preparations):
+        raise ConfigError(f"{source}: 'loading.confinement_mpa' above 0 (the triaxial test) "
+                          "needs cast specimens: the capped ends of a cored one are not "
+                          "platens (give 'specimen.preparation: cast')")
     replicates = data.get("replicates", 1)
     if not isinstance(replicates, int) or isinstance(replicates, bool) or replicates < 1:
         raise ConfigError(f"{source}: 'replicates' must be a whole number >= 1, "
@@ -212,7 +230,7 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
         raise ConfigError(f"{source}: 'first_seed' must be a whole number >= 0 (and the "
                           f"last seed at most 2^63 - 1), got {quote(first_seed)}")
     check_study_size(len(diameters) * len(ratios) * len(preparations) * len(frictions)
-                     * replicates, source, limits)
+                     * len(confinements) * replicates, source, limits)
     overrides = data.get("overrides") or {}
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: 'overrides' must map material keys to values")
@@ -238,9 +256,10 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                   "specimen is cored from", (f"{source}: 'specimen.diameter_mm'",
                                              f"{source}: 'loading.transits_to_peak'"), limits)
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], gauge_length_ratio=gauge[0],
-                         preparation=p)
-                 for d, a, p, f, r in itertools.product(diameters, ratios, preparations,
-                                                        frictions, range(replicates)))
+                         preparation=p, confinement_mpa=c)
+                 for d, a, p, f, c, r in itertools.product(diameters, ratios, preparations,
+                                                           frictions, confinements,
+                                                           range(replicates)))
     return Study(name.strip(), path, material, runs)
 
 
@@ -250,6 +269,14 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
 #: runs: 88,944-121,856 steps at 240 transits, 6.2-8.5); short cylinders under
 #: restraining platens soften more slowly and take up to 1.5 times as many
 STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
+
+
+#: a confined run goes on longer (its peak strain grows with the pressure): about
+#: this much more per MPa (measured on small cylinders of the default concrete,
+#: 0-8 MPa), after the confinement phase's P-wave transits
+#: (`experiment.triaxial`: 20 to apply the pressure, 10 to hold it)
+CONFINED_STEPS_PER_MPA = 0.15
+CONFINEMENT_TRANSITS = 30.0
 
 
 def estimated_steps(height: float, transits: float, material: Material) -> float:
@@ -269,6 +296,9 @@ def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     d = run.diameter_mm * 1e-3
     n = expected_particles(d, run.aspect_ratio * d, material.grading(), SOLID_FRACTION)
     steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
+    if run.confinement_mpa > 0:
+        steps = steps * (1.0 + CONFINED_STEPS_PER_MPA * run.confinement_mpa) + estimated_steps(
+            run.aspect_ratio * d, CONFINEMENT_TRANSITS, material)
     return _whole(n), _whole(steps)
 
 

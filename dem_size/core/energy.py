@@ -64,8 +64,9 @@ def platen_work(sim: Simulation) -> float:
 
 def energy_budget(sim: Simulation) -> dict[str, float]:
     """Where the energy went since the reference state [J]
-    (`Simulation.reset_energy_reference`): the work of the platens and the
-    energy of the initial state (``supplied_j``) against what is stored
+    (`Simulation.reset_energy_reference`): the work of the platens and of a
+    triaxial test's membrane, and the energy of the initial state
+    (``supplied_j``), against what is stored
     (elastic, kinetic) and what was dissipated by the local damping, by slip
     (particle contacts, broken bonds and platen contacts) and by the bonds
     (softening and breakage), and the kinetic energy of the particles parked
@@ -76,6 +77,7 @@ def energy_budget(sim: Simulation) -> dict[str, float]:
     platen_friction = sim.platen_slots[kernels.PLATEN_FRICTION_WORK]
     out = {
         "platen_work_j": platen_work(sim),
+        "membrane_work_j": sim.membrane_work,
         "initial_j": float(sim.initial_energy),
         "elastic_j": elastic_energy(sim),
         "kinetic_j": kinetic_energy(sim),
@@ -87,7 +89,7 @@ def energy_budget(sim: Simulation) -> dict[str, float]:
         "ejected_j": sim.ejected_energy,
     }
     out["bond_dissipation_j"] = out["bond_softening_j"] + out["bond_breakage_j"]
-    supplied = out["platen_work_j"] + out["initial_j"]
+    supplied = out["platen_work_j"] + out["membrane_work_j"] + out["initial_j"]
     accounted = (out["elastic_j"] + out["kinetic_j"] + out["damping_j"]
                  + out["friction_j"] + out["bond_dissipation_j"] + out["ejected_j"])
     out["supplied_j"] = supplied

@@ -120,6 +120,8 @@ PlatenState = namedtuple("PlatenState", [
     "bottom",  # int64 candidates for the bottom platen
     "top",     # int64 candidates for the top platen
     "wall",    # int64 candidates for the cylindrical wall
+    "membrane",        # (M,) int64 particles a membrane pushes (the triaxial test)
+    "membrane_force",  # (M, 3) the constant force on each of them [N]
 ])
 BreakRecords = namedtuple("BreakRecords", [
     "step",      # (K,) int64 step of each break
@@ -890,6 +892,52 @@ def wall_elastic_energy(x, radius, phase_modulus, phase, candidates, wall_radius
     return energy
 
 
+@njit(cache=True, error_model="numpy")
+def membrane_cells(x, radius, n_theta, z_lo, dz, n_z):
+    """The membrane of the triaxial test on a grid of n_theta x n_z cells of the
+    lateral surface (angle d_theta = 2 pi / n_theta from -pi, height dz from
+    z_lo): for each cell, the particle that the cell's inward ray (from far
+    out, towards the axis at the cell centre's angle and height) meets first,
+    and the distance from the axis where it meets it. Returns (owner, reach),
+    (n_theta n_z,) each, cell a + n_theta b for angle a and height b; owner -1
+    where the ray meets no particle. A sphere of radius r at distance rho from
+    the axis meets a ray at angle offset delta and height offset h when
+    d^2 = (rho sin delta)^2 + h^2 < r^2, at rho cos delta + sqrt(r^2 - d^2)."""
+    n_cells = n_theta * n_z
+    owner = np.full(n_cells, -1, dtype=np.int64)
+    reach = np.full(n_cells, -np.inf)
+    d_theta = 2.0 * math.pi / n_theta
+    for p in range(x.shape[0]):
+        r = radius[p]
+        rho = math.sqrt(x[p, 0] * x[p, 0] + x[p, 1] * x[p, 1])
+        if not rho > r:  # on the axis: inside the specimen, never the outermost
+            continue
+        theta = math.atan2(x[p, 1], x[p, 0])
+        half = math.asin(r / rho)
+        a_lo = int(math.floor((theta - half + math.pi) / d_theta - 0.5))
+        a_hi = int(math.ceil((theta + half + math.pi) / d_theta - 0.5))
+        b_lo = max(0, int(math.floor((x[p, 2] - r - z_lo) / dz - 0.5)))
+        b_hi = min(n_z - 1, int(math.ceil((x[p, 2] + r - z_lo) / dz - 0.5)))
+        for a in range(a_lo, a_hi + 1):
+            delta = (a + 0.5) * d_theta - math.pi - theta
+            s = rho * math.sin(delta)
+            c = rho * math.cos(delta)
+            if c <= 0.0:
+                continue
+            aa = a % n_theta
+            for b in range(b_lo, b_hi + 1):
+                h = z_lo + (b + 0.5) * dz - x[p, 2]
+                d2 = s * s + h * h
+                if d2 >= r * r:
+                    continue
+                hit = c + math.sqrt(r * r - d2)
+                cell = aa + n_theta * b
+                if hit > reach[cell]:
+                    reach[cell] = hit
+                    owner[cell] = p
+    return owner, reach
+
+
 @njit(cache=True)
 def platen_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, candidates, side,
                           z_platen, platen_us):
@@ -1062,6 +1110,11 @@ def all_forces(particles, bonds, pairs, chunks, platens, law, dt):
     platen[PLATEN_FRICTION_WORK] += slip_bottom + slip_top
     wall_forces(x, radius, phase_modulus, phase, platens.wall, platen[PLATEN_WALL_RADIUS],
                 force)
+    membrane, membrane_force = platens.membrane, platens.membrane_force
+    for c in range(membrane.shape[0]):
+        p = membrane[c]
+        for k in range(3):
+            force[p, k] += membrane_force[c, k]
     return n_broken
 
 

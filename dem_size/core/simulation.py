@@ -196,6 +196,11 @@ class Simulation:
         self.bottom_candidates = np.zeros(0, dtype=np.int64)
         self.top_candidates = np.zeros(0, dtype=np.int64)
         self.wall_candidates = np.zeros(0, dtype=np.int64)
+        # the membrane of a triaxial test (`set_membrane`): none
+        self.membrane_particles = np.zeros(0, dtype=np.int64)
+        self.membrane_force = np.zeros((0, 3))
+        self._membrane_x = np.zeros((0, 3))
+        self._membrane_work = 0.0
         self.chunk_first = np.zeros(1, dtype=np.int64)
         self.chunk_end = np.zeros(0, dtype=np.int64)
         self.chunk_cover = np.zeros(0, dtype=np.int64)
@@ -306,6 +311,8 @@ class Simulation:
         self.damping_work[:] = 0.0
         self.dissipation[:] = 0.0
         self.ejected_energy = 0.0
+        self._membrane_x = self.x[self.membrane_particles]
+        self._membrane_work = 0.0
         self.initial_energy = energy.total_energy(self)
 
     def set_velocity(self, v: np.ndarray, w: np.ndarray | None = None) -> None:
@@ -486,7 +493,8 @@ class Simulation:
 
     def _platen_state(self) -> kernels.PlatenState:
         return kernels.PlatenState(self.platen_slots, self.platen_us, self.bottom_candidates,
-                                   self.top_candidates, self.wall_candidates)
+                                   self.top_candidates, self.wall_candidates,
+                                   self.membrane_particles, self.membrane_force)
 
     def _law(self) -> kernels.Law:
         prm = self.params
@@ -598,6 +606,31 @@ class Simulation:
         self.inv_inertia[mask] = 0.0
         self.v[mask] = velocity
         self.w[mask] = 0.0
+
+    # ------------------------------------------------------------------
+    # Membrane (triaxial test)
+    # ------------------------------------------------------------------
+    def set_membrane(self, particles: np.ndarray, force: np.ndarray) -> None:
+        """From now on, push each particle of ``particles`` (M,) with the
+        constant force of its row of ``force`` (M, 3) [N] at every step, on top
+        of the interactions (a membrane's pressure, `experiment.triaxial`); an
+        empty set removes the membrane. The work of the forces counts as
+        supplied energy (`membrane_work`)."""
+        particles = np.ascontiguousarray(particles, dtype=np.int64)
+        force = np.ascontiguousarray(force, dtype=np.float64).reshape(-1, 3)
+        if force.shape[0] != particles.shape[0] or not np.all(np.isfinite(force)):
+            raise ValueError("a membrane needs one finite force per particle")
+        self._membrane_work = self.membrane_work
+        self.membrane_particles, self.membrane_force = particles, force
+        self._membrane_x = self.x[particles]
+
+    @property
+    def membrane_work(self) -> float:
+        """Work done by the membrane forces on the particles so far [J]: each
+        force is constant between two `set_membrane` calls, so its work is the
+        force times the displacement of its particle since then."""
+        moved = self.x[self.membrane_particles] - self._membrane_x
+        return self._membrane_work + float(np.sum(self.membrane_force * moved))
 
     # ------------------------------------------------------------------
     # Read-outs (so that callers need not index the kernels' columns)

@@ -93,7 +93,16 @@ def run_compression(packing: Packing, params: ModelParameters, loading: Loading,
     diameter when given, else the packing's own (twice the largest distance of a
     particle's surface from the axis). ``observers``, ``simulation`` and
     ``seed``: see `run_test`; ``capped``: the ends are capped
-    (`CappedCompression`) instead of meeting the platens."""
-    test = CappedCompression(loading, packing) if capped else Compression(loading)
+    (`CappedCompression`) instead of meeting the platens. A loading with a
+    confinement_mpa > 0 runs the triaxial test (`triaxial.Triaxial`)."""
+    if loading.confinement_mpa > 0:
+        from .triaxial import Triaxial
+
+        if capped:
+            raise ValueError("the triaxial test loads the ends by the platens; a capped "
+                             "(cored) specimen cannot take it yet: use a cast one")
+        test = Triaxial(loading)
+    else:
+        test = CappedCompression(loading, packing) if capped else Compression(loading)
     return run_test(test, packing, params, threads, diameter, progress, observers, simulation,
                     seed)

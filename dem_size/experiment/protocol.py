@@ -135,6 +135,10 @@ class LoadingTest:
         """The platens of the scene (None: the Simulation's default, far away)."""
         return None
 
+    def observers(self) -> Sequence[Observer]:
+        """The test's own observers (after `start`), after the protocol's."""
+        return ()
+
     def start(self, sim: Simulation, specimen: Specimen, c_p: float) -> None:
         """Set up the ends once the scene is made (grips, settling, tare)."""
 
@@ -251,7 +255,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     test.start(sim, specimen, rate.p_wave_speed)
     gauges = Gauges.place(sim.x, sim.radius, zb, zt, loading.gauge_length_ratio)
     watch = [Curve(), PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
-             StrainLimit(loading.strain_limit), BreakRecords(), *observers]
+             StrainLimit(loading.strain_limit), BreakRecords(), *test.observers(), *observers]
     if progress:
         watch.append(Progress(loading.expected_peak_strain, t0))
     for obs in watch:

@@ -22,12 +22,12 @@ from .runfile import read_attrs, read_curve, run_file_problem
 WALL_COLUMNS = ("wall_solid_fraction", "core_solid_fraction", "wall_bonds_per_particle",
                 "core_bonds_per_particle", "wall_aggregate_fraction", "core_aggregate_fraction")
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
-           "end_friction_value", "seed",
+           "end_friction_value", "confinement_mpa", "seed",
            "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
            "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s",
            *WALL_COLUMNS, "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
-                "seed", "transits_to_peak")
+                "confinement_mpa", "seed", "transits_to_peak")
 # modulus_gpa is the gauge strain's chord modulus from model version 4 on, the
 # platen strain's before (whose files leave platen_modulus_gpa and
 # poisson_ratio empty)
@@ -70,6 +70,7 @@ def _row_from_file(path: Path) -> dict:
            "height_mm": attrs.get("nominal_height_mm", attrs.get("height_mm")),
            "preparation": attrs.get("preparation", OLD_PREPARATION),
            "end_friction": attrs.get("end_friction"),
+           "confinement_mpa": attrs.get("confinement_mpa", 0.0),
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
     row.update(result_values(path, attrs))
     row["_attrs"] = tuple(attrs)
@@ -141,12 +142,14 @@ def collect(results: str | Path) -> pd.DataFrame:
             row.update(status="missing", error="")
         row["end_friction"] = end_friction_label(row["end_friction"])
         row["preparation"] = row["preparation"] or OLD_PREPARATION
+        if row["confinement_mpa"] is None:  # planned before there was a triaxial test
+            row["confinement_mpa"] = 0.0
         rows.append(row)
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
               "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
-              "wall_s", "transits_to_peak", *WALL_COLUMNS):
+              "wall_s", "transits_to_peak", "confinement_mpa", *WALL_COLUMNS):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")

@@ -81,10 +81,15 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
     names = ["summary_by_group.csv", "stress_strain_d12mm.png", "stress_strain_d16mm.png",
              "peak_stress_vs_aspect_ratio.png", "peak_stress_vs_diameter.png",
              "peak_strain.png", "post_peak_slope.png", "strength_ratio_to_ar2.png",
-             "volumetric_strain_d12mm.png", "volumetric_strain_d16mm.png", *cracks]
-    for name in names:
+             "volumetric_strain_d12mm.png", "volumetric_strain_d16mm.png",
+             "post_peak_displacement_d12mm.png", "post_peak_displacement_d16mm.png", *cracks]
+    # one crack slice per (H/D, friction) done at the largest diameter, D 16
+    modes = ["failure_mode_d16mm_hd1_mu0.png", "failure_mode_d16mm_hd1_mufixed.png",
+             "failure_mode_d16mm_hd2_mu0.png"]
+    for name in names + modes + ["aspect_ratio_corrections.csv"]:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
+    assert sorted(p.name for p in report.failure_modes) == modes
     page = (res / "report.md").read_text()
     for path in report.figures:  # every figure shown, with its caption
         assert f"](report/{path.name})" in page
@@ -108,6 +113,33 @@ def test_a_run_file_without_the_post_peak_slope_gets_it_from_its_curve(study, tm
     assert _row_from_file(old)["post_peak_slope_gpa"] == slope
     assert _row_from_file(files[0])["post_peak_slope_gpa"] == slope
     assert single_run_row(old)["post_peak_slope_gpa"].iat[0] == slope
+
+
+def test_report_page_has_the_analyses(study, report):
+    res, ids = study["results"], study["ids"]
+    page = (res / "report.md").read_text()
+    corrections = pd.read_csv(res / "report" / "aspect_ratio_corrections.csv",
+                              dtype={"end_friction": str})
+    # the groups with a done H/D 2 reference: D 12 (0, fixed) at 2; D 16 mu 0 at 1 and 2
+    assert sorted(zip(corrections.diameter_mm, corrections.aspect_ratio,
+                      corrections.end_friction)) == [(12, 2, "0"), (12, 2, "fixed"),
+                                                     (16, 1, "0"), (16, 2, "0")]
+    row = corrections[(corrections.diameter_mm == 16) & (corrections.aspect_ratio == 1)].iloc[0]
+    groups = report.groups
+    assert row.strength_ratio == pytest.approx(groups[
+        (groups.diameter_mm == 16) & (groups.aspect_ratio == 1)
+        & (groups.end_friction == "0")].strength_ratio_to_ar2.iloc[0], rel=1e-12)
+    assert row.astm_c39_ratio == pytest.approx(1 / 0.87) and row.bs1881_ratio == 1.25
+    assert "## Aspect-ratio correction factors" in page
+    assert "](report/aspect_ratio_corrections.csv)" in page
+    # two diameters: no size-effect law, and the page says why
+    assert not report.size_fits and len(report.size_fit_notes) == 2
+    assert "μ = 0: 2 diameters" in page and "no size-effect law fitted" in page
+    # the failure modes' table: a row per friction, a column per H/D at D 16
+    assert "## Failure modes at D = 16 mm" in page
+    assert f"run {ids[DONE[3]]}](report/failure_mode_d16mm_hd1_mufixed.png)" in page
+    fixed_row = [line for line in page.splitlines() if line.startswith("| fixed ends |")]
+    assert len(fixed_row) == 1 and fixed_row[0].endswith("| no done run |")
 
 
 def test_partial_results_say_what_is_missing(study, report):

@@ -162,12 +162,28 @@ def peak_vs_aspect_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
     return fig
 
 
-def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
+def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles, fits=()) -> Figure:
     """Mean peak stress against diameter (the size effect), one line per aspect
     ratio (and end friction, by line style and marker), error bars one standard
-    deviation."""
+    deviation; with each meaningful `analyses.SizeLawFit` of ``fits`` drawn
+    thin over the diameters it was fitted on (colour of H/D 2, line style of
+    its friction)."""
     fig, ax = new_figure()
     _by_diameter(groups, ax, "peak_stress_mpa", styles)
+    drawn = []
+    for fit in fits:
+        if not fit.meaningful or fit.end_friction not in styles.linestyle:
+            continue
+        d = np.linspace(min(fit.diameters_mm), max(fit.diameters_mm), 100)
+        colour = styles.ratio_colour.get(REFERENCE_ASPECT_RATIO, "0.3")
+        ax.plot(d, fit.stress_mpa(d), color=colour, linewidth=0.9, alpha=0.8,
+                linestyle=styles.linestyle[fit.end_friction])
+        drawn.append(Line2D([], [], color=colour, linewidth=0.9,
+                            linestyle=styles.linestyle[fit.end_friction],
+                            label=f"Bažant fit, {friction_text(fit.end_friction)}"))
+    if drawn:
+        ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True) + drawn,
+                  fontsize="small")
     ax.set_ylabel("peak stress [MPa]")
     ax.set_title("Peak stress against diameter (size effect)")
     return fig
@@ -213,6 +229,52 @@ def normalised_strength_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
     frictions = sorted(have["end_friction"].unique(), key=friction_order)
     ax.legend(handles=styles.friction_handles(frictions, coloured=True)
               + styles.diameter_handles(sorted(have["diameter_mm"].unique())), fontsize="small")
+    return fig
+
+
+def post_peak_displacement_figure(rows: pd.DataFrame, curves: dict, heights: dict,
+                                  diameter: float, styles: Styles) -> Figure:
+    """Stress against the platen displacement beyond the peak
+    (`analyses.post_peak_displacement`, in mm) of the done runs of one diameter,
+    one panel per end friction, colour by aspect ratio: each replicate thin and
+    the mean of a group on a common displacement grid bold (a group of one run
+    bold only). ``curves`` maps run_id to (strain, stress_mpa), ``heights`` to
+    the specimen height [m] its strain is over."""
+    from .analyses import post_peak_displacement
+
+    done = rows[(rows["status"] == "done") & np.isclose(rows["diameter_mm"], diameter)]
+    frictions = sorted(set(done["end_friction"]), key=friction_order)
+    fig, axes = new_figure(max(4.8 * len(frictions), 6.4), 4.4, ncols=max(len(frictions), 1))
+    axes = np.atleast_1d(axes)
+    for ax, mu in zip(axes, frictions):
+        ratios = []
+        of_mu = done[done["end_friction"] == mu]
+        for a, g in sorted(of_mu.groupby("aspect_ratio"), key=lambda item: item[0]):
+            members = [post_peak_displacement(*curves[r], heights[r]) for r in g["run_id"]
+                       if r in curves and r in heights]
+            if not members:
+                continue
+            ratios.append(a)
+            members = [(1e3 * u, s) for u, s in members]
+            if len(members) > 1:
+                for u, s in members:
+                    ax.plot(u, s, linewidth=0.7, alpha=0.6, color=styles.ratio_colour[a])
+                end = min(float(u[-1]) for u, _ in members)
+                u = np.linspace(0.0, end, MEAN_POINTS)
+                s = np.mean([np.interp(u, x, y) for x, y in members], axis=0)
+            else:
+                u, s = members[0]
+            ax.plot(u, s, linewidth=2.2, color=styles.ratio_colour[a])
+        ax.set_xlabel("platen displacement beyond the peak [mm]")
+        ax.set_ylabel(STRESS_LABEL)
+        ax.set_title(f"D = {diameter:g} mm, {friction_text(mu)}")
+        ax.legend(handles=styles.ratio_handles(ratios)
+                  + [Line2D([], [], color="0.3", linewidth=0.7, label="replicate"),
+                     Line2D([], [], color="0.3", linewidth=2.2, label="mean")],
+                  fontsize="small")
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+    fig.suptitle("Post-peak stress against post-peak displacement")
     return fig
 
 

@@ -17,9 +17,9 @@ import pandas as pd
 
 from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
-from . import figures
-from .table import (REFERENCE_ASPECT_RATIO, group_summary, markdown_table, results_rows,
-                    single_run_row)
+from . import analyses, figures
+from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markdown_table,
+                    results_rows, single_run_row)
 
 
 @dataclass
@@ -34,6 +34,12 @@ class Report:
     figures: dict[Path, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     crack_run: str | None = None
+    corrections: pd.DataFrame | None = None  # analyses.correction_table (studies only)
+    corrections_csv: Path | None = None
+    size_fits: list = field(default_factory=list)  # analyses.SizeLawFit per friction
+    size_fit_notes: list[str] = field(default_factory=list)
+    failure_modes: dict[Path, tuple] = field(default_factory=dict)  # path -> (H/D, friction, run)
+    failure_diameter: float | None = None
 
 
 def build_report(source: str | Path, run_id: str | None = None) -> Report:
@@ -61,12 +67,17 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
     report = Report(page, figure_dir / "summary_by_group.csv", groups, rows)
     write_atomic(report.table_csv, groups.to_csv(index=False))
     report.notes += missing_notes(rows)
-    volumetric: dict = {}
+    volumetric, heights = {}, {}
     curves, crack = load_runs(done, run_id or (done["run_id"].iat[0] if len(done) else None),
-                              report.notes, volumetric)
+                              report.notes, volumetric, heights)
+    if source.is_dir():
+        _analyse(report, figure_dir)
     _draw_all(report, figure_dir, curves, crack, many=source.is_dir())
     _draw_volumetric(report, figure_dir, volumetric)
-    for stale in set(figure_dir.glob("*.png")) - set(report.figures):
+    if source.is_dir():
+        _draw_post_peak(report, figure_dir, curves, heights)
+        _draw_failure_modes(report, figure_dir)
+    for stale in set(figure_dir.glob("*.png")) - set(report.figures) - set(report.failure_modes):
         stale.unlink()  # figures of an earlier report that this one does not show
     write_atomic(page, page_text(title, report, out_dir))
     return report
@@ -74,12 +85,14 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
 
 def load_runs(done: pd.DataFrame, crack_id: str | None,
               notes: list[str] | None = None,
-              volumetric: dict | None = None) -> tuple[dict, dict | None]:
+              volumetric: dict | None = None,
+              heights: dict | None = None) -> tuple[dict, dict | None]:
     """The curves (run_id -> (strain, stress_mpa)) of the done runs, and the
     whole record of the run whose crack pattern is drawn; a run file that cannot
     be read is left out, with a line in ``notes``. ``volumetric``, where given,
     gets run_id -> (volumetric_strain, stress_mpa) of the runs that have one
-    (files from before the gauges have none)."""
+    (files from before the gauges have none); ``heights`` run_id -> the
+    specimen height [m] the strain is over."""
     curves, crack = {}, None
     for rid, path in zip(done["run_id"], done["path"]):
         try:
@@ -91,6 +104,8 @@ def load_runs(done: pd.DataFrame, crack_id: str | None,
         curves[rid] = (np.asarray(run["strain"], float), np.asarray(run["stress_mpa"], float))
         if volumetric is not None and "volumetric_strain" in run:
             volumetric[rid] = (np.asarray(run["volumetric_strain"], float), curves[rid][1])
+        if heights is not None:
+            heights[rid] = 1e-3 * float(run["attrs"]["height_mm"])
         if rid == crack_id:
             crack = run
             crack["run_id"] = rid
@@ -115,9 +130,13 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         put("peak_stress_vs_aspect_ratio.png", figures.peak_vs_aspect_figure(groups, styles),
             "Peak stress against aspect ratio, per end friction (colour) and diameter "
             "(marker); bars: one standard deviation over replicates.")
-        put("peak_stress_vs_diameter.png", figures.peak_vs_diameter_figure(groups, styles),
+        drawn_fits = [f for f in report.size_fits if f.meaningful]
+        put("peak_stress_vs_diameter.png",
+            figures.peak_vs_diameter_figure(groups, styles, drawn_fits),
             "Size effect: peak stress against diameter, per aspect ratio (colour) and end "
-            "friction (line style, marker); bars: one standard deviation.")
+            "friction (line style, marker); bars: one standard deviation"
+            + ("; thin lines: Bažant's size-effect law fitted at H/D 2 (see the size-effect "
+               "law section)." if drawn_fits else "."))
         put("peak_strain.png", figures.peak_strain_figure(groups, styles),
             "Strain at the peak against aspect ratio (left) and diameter (right); bars: one "
             "standard deviation.")
@@ -204,6 +223,60 @@ def _draw_volumetric(report: Report, folder: Path, volumetric: dict) -> None:
                             "gauges): left out of the volumetric strain figures")
 
 
+def _analyse(report: Report, folder: Path) -> None:
+    """The correction factors (and their CSV) and the size-effect law fits of a
+    study (`analyses`)."""
+    report.corrections = analyses.correction_table(report.groups)
+    report.corrections_csv = folder / "aspect_ratio_corrections.csv"
+    write_atomic(report.corrections_csv, report.corrections.to_csv(index=False))
+    report.size_fits, report.size_fit_notes = analyses.size_law_fits(report.rows)
+
+
+def _draw_post_peak(report: Report, folder: Path, curves: dict, heights: dict) -> None:
+    """Stress against post-peak displacement, one figure per diameter with done runs."""
+    rows, styles = report.rows, figures.Styles(report.groups)
+    done = rows[(rows["status"] == "done") & rows["run_id"].isin(list(curves))]
+    for d in sorted(done["diameter_mm"].dropna().unique()):
+        fig = figures.post_peak_displacement_figure(rows, curves, heights, d, styles)
+        report.figures[figures.save(fig, folder / f"post_peak_displacement_d{d:g}mm.png")] = (
+            f"Post-peak stress against the platen displacement beyond the peak, u = (strain - "
+            f"strain at the peak) x specimen height, of the D = {d:g} mm cylinders: one panel "
+            "per end friction, colour by H/D; thin: replicates, bold: their mean on a common "
+            "displacement grid (to the shortest replicate). Where the softening localises "
+            "(low-friction ends, van Mier et al. 1997) the curves of different heights "
+            "nearly coincide.")
+
+
+def _draw_failure_modes(report: Report, folder: Path) -> None:
+    """The crack slice (`cracks.crack_slice`) of one run per (H/D, friction)
+    at the largest diameter with done runs: the run of the lowest seed whose
+    file can be read."""
+    rows = report.rows
+    done = rows[rows["status"] == "done"]
+    if not len(done) or not done["diameter_mm"].notna().any():
+        return
+    d = float(done["diameter_mm"].max())
+    report.failure_diameter = d
+    largest = done[np.isclose(done["diameter_mm"], d)]
+    for (a, mu), g in largest.groupby(["aspect_ratio", "end_friction"], sort=True):
+        g = g.sort_values("seed")
+        for rid, path in zip(g["run_id"], g["path"]):
+            try:
+                run = read_run(path)
+            except (OSError, KeyError):
+                continue  # load_runs has named it
+            run["run_id"] = rid
+            fig = figures.crack_slice_figure(
+                run, f"D {d:g} mm, H/D {a:g}, {figures.friction_text(mu)}\nrun {rid}")
+            if fig is None:
+                report.notes.append(f"run {rid}: its largest particle radius is not recorded: "
+                                    "no crack slice for the failure modes")
+                break
+            name = folder / f"failure_mode_d{d:g}mm_hd{a:g}_mu{mu}.png"
+            report.failure_modes[figures.save(fig, name)] = (a, mu, rid)
+            break
+
+
 def missing_notes(rows: pd.DataFrame) -> list[str]:
     """One line per run that is not done: failed (with its error) or missing."""
     notes = []
@@ -233,10 +306,103 @@ def page_text(title: str, report: Report, base: Path) -> str:
              f"({_rel(report.table_csv, base)}).", "", markdown_table(report.groups), ""]
     if report.notes:
         lines += ["## Missing and failed", ""] + [f"- {t}" for t in report.notes] + [""]
+    lines += analysis_lines(report, base)
     lines += ["## Figures", ""]
     for path, caption in report.figures.items():
         lines += [f"![{caption}]({_rel(path, base)})", "", f"*{caption}*", ""]
     return "\n".join(lines)
+
+
+def analysis_lines(report: Report, base: Path) -> list[str]:
+    """The sections of a study's analyses: correction factors, the size-effect
+    law, the failure modes (nothing for a single run file)."""
+    lines = []
+    if report.corrections is not None:
+        lines += ["## Aspect-ratio correction factors", ""]
+        if len(report.corrections):
+            csv = _rel(report.corrections_csv, base)
+            lines += [
+                "f(H/D) / f(2): the mean peak stress of a group over that of the H/D = 2 group "
+                "of the same diameter and end friction, ± its standard deviation propagated to "
+                "first order from the two groups' sample standard deviations over replicates, "
+                "R sqrt((s_a/m_a)² + (s_2/m_2)²) (none shown where a group has one replicate). "
+                "The standards give factors that multiply a strength to the H/D = 2 one, "
+                "f(2) / f(H/D); their columns here are 1 / factor, to read beside the study's: "
+                "ASTM C39 (1.75: 0.98, 1.50: 0.96, 1.25: 0.93, 1.00: 0.87, interpolated "
+                "linearly between; no correction above H/D 1.75, none given below 1) and "
+                "BS 1881-120 (core factor 2.5 / (1.5 + 1/λ), so f(λ) / f(2) = (1.5 + 1/λ) / 2). "
+                "Both are for specimens loaded between ordinary (dry steel) platens, so they "
+                "compare with the study's high-friction columns (BS 1881-120's is for drilled "
+                "cores, ASTM C39's for cylinders and, through C42, cores). "
+                f"As CSV: [{csv}]({csv}).", "", analyses.correction_markdown(report.corrections),
+                ""]
+        else:
+            lines += ["No group has a done H/D = 2 reference of its diameter and end friction: "
+                      "no correction factors.", ""]
+    if report.corrections is not None:
+        lines += size_law_lines(report)
+    if report.failure_modes:
+        lines += failure_mode_lines(report, base)
+    return lines
+
+
+def size_law_lines(report: Report) -> list[str]:
+    lines = ["## Size-effect law at H/D 2", "",
+             "Bažant's type-1 size-effect law f = f_inf (1 + D_b / D)^(1/2), fitted per end "
+             "friction by least squares to every done replicate at H/D 2 (Gauss-Newton from the "
+             "linear fit of f² against 1/D); ± one standard deviation from the covariance "
+             "s² (JᵀJ)⁻¹, s² the residual sum of squares over (points - 2). The law lets the "
+             "strength only fall with the diameter (D_b >= 0); where the data rise, the fit is "
+             "reported, not drawn.", ""]
+    if report.size_fits:
+        lines += ["| friction | f_inf [MPa] | D_b [mm] | rms residual [MPa] | points | "
+                  "diameters [mm] | reading |", "|---|---:|---:|---:|---:|---|---|"]
+        for fit in report.size_fits:
+            reading = ("fitted, drawn on peak_stress_vs_diameter.png" if fit.meaningful
+                       else fit.message)
+            lines.append(f"| {figures.friction_text(fit.end_friction)} | "
+                         f"{_pm(fit.f_inf_mpa, fit.f_inf_std_mpa)} | "
+                         f"{_pm(fit.d_b_mm, fit.d_b_std_mm)} | {fit.rms_mpa:.3g} | "
+                         f"{fit.n_points} | {', '.join(f'{d:g}' for d in fit.diameters_mm)} | "
+                         f"{reading} |")
+        lines.append("")
+    lines += [f"- {t}" for t in report.size_fit_notes]
+    if report.size_fit_notes:
+        lines.append("")
+    if not report.size_fits and not report.size_fit_notes:
+        lines += ["No done run at H/D 2: no size-effect law fitted.", ""]
+    return lines
+
+
+def _pm(value: float, std: float) -> str:
+    if not np.isfinite(value):
+        return "-"
+    return f"{value:.3g}" + (f" ± {std:.2g}" if np.isfinite(std) else "")
+
+
+def failure_mode_lines(report: Report, base: Path) -> list[str]:
+    """The crack slices of the failure modes as a table: a row per end
+    friction, a column per H/D."""
+    cells = {(a, mu): (path, rid) for path, (a, mu, rid) in report.failure_modes.items()}
+    ratios = sorted({a for a, _ in cells})
+    frictions = sorted({mu for _, mu in cells}, key=friction_order)
+    lines = [f"## Failure modes at D = {report.failure_diameter:g} mm", "",
+             "The crack slice of one run per H/D and end friction (the lowest seed): the bonds "
+             "broken within one r_max of the diametral plane y = 0, coloured by when they "
+             "broke (grey before the peak, orange to 80 % post-peak, purple after).", "",
+             "| friction | " + " | ".join(f"H/D {a:g}" for a in ratios) + " |",
+             "|---|" + "|".join(":---:" for _ in ratios) + "|"]
+    for mu in frictions:
+        row = [figures.friction_text(mu)]
+        for a in ratios:
+            if (a, mu) in cells:
+                path, rid = cells[(a, mu)]
+                row.append(f"![H/D {a:g}, {figures.friction_text(mu)}, run {rid}]"
+                           f"({_rel(path, base)})")
+            else:
+                row.append("no done run")
+        lines.append("| " + " | ".join(row) + " |")
+    return lines + [""]
 
 
 def _rel(path: Path, base: Path) -> str:
@@ -248,5 +414,8 @@ def describe(report: Report) -> str:
     lines = [f"notes: {t}" for t in report.notes]
     lines.append(f"wrote {report.page}")
     lines.append(f"wrote {report.table_csv}")
+    if report.corrections_csv is not None:
+        lines.append(f"wrote {report.corrections_csv}")
     lines += [f"wrote {p}" for p in report.figures]
+    lines += [f"wrote {p}" for p in report.failure_modes]
     return "\n".join(lines)

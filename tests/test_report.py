@@ -86,7 +86,7 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
     # one crack slice per (H/D, friction) done at the largest diameter, D 16
     modes = ["failure_mode_d16mm_hd1_mu0.png", "failure_mode_d16mm_hd1_mufixed.png",
              "failure_mode_d16mm_hd2_mu0.png"]
-    for name in names + modes + ["aspect_ratio_corrections.csv"]:
+    for name in names + modes + ["aspect_ratio_corrections.csv", "size_effect_law.csv"]:
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
     assert sorted(p.name for p in report.failure_modes) == modes
@@ -134,6 +134,7 @@ def test_report_page_has_the_analyses(study, report):
     assert "](report/aspect_ratio_corrections.csv)" in page
     # two diameters: no size-effect law, and the page says why
     assert not report.size_fits and len(report.size_fit_notes) == 2
+    assert pd.read_csv(res / "report" / "size_effect_law.csv").empty
     assert "μ = 0: 2 diameters" in page and "no size-effect law fitted" in page
     # the failure modes' table: a row per friction, a column per H/D at D 16
     assert "## Failure modes at D = 16 mm" in page

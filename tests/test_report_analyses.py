@@ -96,6 +96,24 @@ def test_size_law_refuses_a_strength_rising_with_the_diameter():
     assert "rises with the diameter" in fit.message
 
 
+def test_size_law_refuses_a_strength_falling_faster_than_it_allows():
+    # f^2 = -100 + 1e5 / D: f_inf^2 would be -100
+    d = np.array([50.0, 75.0, 100.0])
+    fit = analyses.fit_size_law(d, np.sqrt(-100.0 + 1e5 / d), "0.2")
+    assert not fit.meaningful and math.isnan(fit.f_inf_mpa) and "faster" in fit.message
+
+
+def test_size_law_table():
+    d = np.array([50.0, 75.0, 100.0])
+    fits = [analyses.fit_size_law(d, 30.0 * np.sqrt(1.0 + 40.0 / d), "0.2"),
+            analyses.fit_size_law(d, 40.0 * np.sqrt(1.0 - 10.0 / d), "0.02")]
+    table = analyses.size_law_table(fits)
+    assert list(table.columns) == list(analyses.SIZE_LAW_COLUMNS)
+    assert list(table.end_friction) == ["0.2", "0.02"] and list(table.meaningful) == [True, False]
+    assert table.d_b_mm.iat[0] == pytest.approx(40.0) and table.diameters_mm.iat[0] == "50;75;100"
+    assert analyses.size_law_table([]).empty
+
+
 def test_size_law_is_skipped_with_two_diameters():
     with pytest.raises(ValueError, match="3 diameters"):
         analyses.fit_size_law([50, 50, 100], [40, 41, 38])

@@ -34,6 +34,8 @@ ASTM_C39_FACTORS = ((1.00, 0.87), (1.25, 0.93), (1.50, 0.96), (1.75, 0.98))
 ASTM_C39_CORRECTED_UP_TO = 1.75  # C39 corrects H/D <= 1.75 only
 MIN_DIAMETERS = 3  # a two-parameter law through fewer diameters says nothing
 
+SIZE_LAW_COLUMNS = ("end_friction", "f_inf_mpa", "f_inf_std_mpa", "d_b_mm", "d_b_std_mm",
+                    "rms_mpa", "n_points", "diameters_mm", "meaningful", "message")
 CORRECTION_COLUMNS = ("aspect_ratio", "end_friction", "diameter_mm", "n_done", "n_done_ar2",
                       "strength_ratio", "strength_ratio_std", "astm_c39_ratio",
                       "bs1881_ratio")
@@ -140,7 +142,8 @@ class SizeLawFit:
     (s^2 = residual sum of squares / (n - 2)); rms_mpa the residuals' root mean
     square; n_points, diameters_mm what was fitted. ``meaningful`` is False
     where the data rise with the diameter (D_b < 0, which the law does not
-    allow) or fall faster than it can (f_inf^2 <= 0); ``message`` says which."""
+    allow), fall faster than it can (f_inf^2 <= 0) or the iteration does not
+    converge; ``message`` says which."""
 
     end_friction: str
     f_inf_mpa: float
@@ -178,12 +181,13 @@ def fit_size_law(diameter_mm, stress_mpa, end_friction: str = "") -> SizeLawFit:
                           len(d), diameters, False,
                           "the strength falls faster with the diameter than the law allows "
                           "(f_inf^2 <= 0 in f^2 = f_inf^2 (1 + D_b / D))")
-    p = np.array([math.sqrt(a), b / a])
+    p, converged = np.array([math.sqrt(a), b / a]), False
     for _ in range(50):
         r, jac = _residuals(p, d, f)
         step, *_ = np.linalg.lstsq(jac, -r, rcond=None)
         p = p + step
         if np.all(np.abs(step) <= 1e-12 * (1.0 + np.abs(p))):
+            converged = True
             break
     r, jac = _residuals(p, d, f)
     dof = len(d) - 2
@@ -191,13 +195,23 @@ def fit_size_law(diameter_mm, stress_mpa, end_friction: str = "") -> SizeLawFit:
     cov = s2 * np.linalg.pinv(jac.T @ jac)
     f_inf, d_b = float(p[0]), float(p[1])
     meaningful, message = True, ""
-    if d_b < 0:
+    if not converged or not np.all(1.0 + d_b / d > 0):
+        meaningful = False
+        message = "the least squares did not converge to a law defined at every diameter"
+    elif d_b < 0:
         meaningful = False
         message = (f"the mean strength rises with the diameter: D_b would be {d_b:.3g} mm < 0, "
                    "which the law (strength falling with size) does not allow; no fit drawn")
     return SizeLawFit(end_friction, f_inf, d_b, math.sqrt(max(cov[0, 0], 0.0)),
                       math.sqrt(max(cov[1, 1], 0.0)), float(math.sqrt(np.mean(r * r))),
                       len(d), diameters, meaningful, message)
+
+
+def size_law_table(fits: list[SizeLawFit]) -> pd.DataFrame:
+    """The fits as a table (`SIZE_LAW_COLUMNS`), the diameters joined by ';'."""
+    return pd.DataFrame([{**{k: getattr(x, k) for k in SIZE_LAW_COLUMNS},
+                          "diameters_mm": ";".join(f"{d:g}" for d in x.diameters_mm)}
+                         for x in fits], columns=list(SIZE_LAW_COLUMNS))
 
 
 def _residuals(p: np.ndarray, d: np.ndarray, f: np.ndarray):

@@ -38,6 +38,7 @@ class Report:
     corrections_csv: Path | None = None
     size_fits: list = field(default_factory=list)  # analyses.SizeLawFit per friction
     size_fit_notes: list[str] = field(default_factory=list)
+    size_fits_csv: Path | None = None
     failure_modes: dict[Path, tuple] = field(default_factory=dict)  # path -> (H/D, friction, run)
     failure_diameter: float | None = None
 
@@ -230,6 +231,9 @@ def _analyse(report: Report, folder: Path) -> None:
     report.corrections_csv = folder / "aspect_ratio_corrections.csv"
     write_atomic(report.corrections_csv, report.corrections.to_csv(index=False))
     report.size_fits, report.size_fit_notes = analyses.size_law_fits(report.rows)
+    report.size_fits_csv = folder / "size_effect_law.csv"
+    write_atomic(report.size_fits_csv,
+                 analyses.size_law_table(report.size_fits).to_csv(index=False))
 
 
 def _draw_post_peak(report: Report, folder: Path, curves: dict, heights: dict) -> None:
@@ -340,20 +344,21 @@ def analysis_lines(report: Report, base: Path) -> list[str]:
             lines += ["No group has a done H/D = 2 reference of its diameter and end friction: "
                       "no correction factors.", ""]
     if report.corrections is not None:
-        lines += size_law_lines(report)
+        lines += size_law_lines(report, base)
     if report.failure_modes:
         lines += failure_mode_lines(report, base)
     return lines
 
 
-def size_law_lines(report: Report) -> list[str]:
+def size_law_lines(report: Report, base: Path) -> list[str]:
+    csv = _rel(report.size_fits_csv, base)
     lines = ["## Size-effect law at H/D 2", "",
              "Bažant's type-1 size-effect law f = f_inf (1 + D_b / D)^(1/2), fitted per end "
              "friction by least squares to every done replicate at H/D 2 (Gauss-Newton from the "
              "linear fit of f² against 1/D); ± one standard deviation from the covariance "
              "s² (JᵀJ)⁻¹, s² the residual sum of squares over (points - 2). The law lets the "
              "strength only fall with the diameter (D_b >= 0); where the data rise, the fit is "
-             "reported, not drawn.", ""]
+             f"reported, not drawn. As CSV: [{csv}]({csv}).", ""]
     if report.size_fits:
         lines += ["| friction | f_inf [MPa] | D_b [mm] | rms residual [MPa] | points | "
                   "diameters [mm] | reading |", "|---|---:|---:|---:|---:|---|---|"]
@@ -414,8 +419,9 @@ def describe(report: Report) -> str:
     lines = [f"notes: {t}" for t in report.notes]
     lines.append(f"wrote {report.page}")
     lines.append(f"wrote {report.table_csv}")
-    if report.corrections_csv is not None:
-        lines.append(f"wrote {report.corrections_csv}")
+    for csv in (report.corrections_csv, report.size_fits_csv):
+        if csv is not None:
+            lines.append(f"wrote {csv}")
     lines += [f"wrote {p}" for p in report.figures]
     lines += [f"wrote {p}" for p in report.failure_modes]
     return "\n".join(lines)

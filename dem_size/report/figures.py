@@ -166,8 +166,8 @@ def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles, fits=()) -> Fi
     """Mean peak stress against diameter (the size effect), one line per aspect
     ratio (and end friction, by line style and marker), error bars one standard
     deviation; with each meaningful `analyses.SizeLawFit` of ``fits`` drawn
-    thin over the diameters it was fitted on (colour of H/D 2, line style of
-    its friction)."""
+    thin and black over the diameters it was fitted on (line style of its
+    friction)."""
     fig, ax = new_figure()
     _by_diameter(groups, ax, "peak_stress_mpa", styles)
     drawn = []
@@ -175,10 +175,10 @@ def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles, fits=()) -> Fi
         if not fit.meaningful or fit.end_friction not in styles.linestyle:
             continue
         d = np.linspace(min(fit.diameters_mm), max(fit.diameters_mm), 100)
-        colour = styles.ratio_colour.get(REFERENCE_ASPECT_RATIO, "0.3")
-        ax.plot(d, fit.stress_mpa(d), color=colour, linewidth=0.9, alpha=0.8,
+        colour = "0.1"  # black: the law, apart from the H/D 2 data it runs through
+        ax.plot(d, fit.stress_mpa(d), color=colour, linewidth=1.0, alpha=0.8,
                 linestyle=styles.linestyle[fit.end_friction])
-        drawn.append(Line2D([], [], color=colour, linewidth=0.9,
+        drawn.append(Line2D([], [], color=colour, linewidth=1.0,
                             linestyle=styles.linestyle[fit.end_friction],
                             label=f"Bažant fit, {friction_text(fit.end_friction)}"))
     if drawn:

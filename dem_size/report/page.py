@@ -136,7 +136,7 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
             figures.peak_vs_diameter_figure(groups, styles, drawn_fits),
             "Size effect: peak stress against diameter, per aspect ratio (colour) and end "
             "friction (line style, marker); bars: one standard deviation"
-            + ("; thin lines: Bažant's size-effect law fitted at H/D 2 (see the size-effect "
+            + ("; thin black lines: Bažant's size-effect law fitted at H/D 2 (see the size-effect "
                "law section)." if drawn_fits else "."))
         put("peak_strain.png", figures.peak_strain_figure(groups, styles),
             "Strain at the peak against aspect ratio (left) and diameter (right); bars: one "
@@ -356,9 +356,9 @@ def size_law_lines(report: Report, base: Path) -> list[str]:
              "Bažant's type-1 size-effect law f = f_inf (1 + D_b / D)^(1/2), fitted per end "
              "friction by least squares to every done replicate at H/D 2 (Gauss-Newton from the "
              "linear fit of f² against 1/D); ± one standard deviation from the covariance "
-             "s² (JᵀJ)⁻¹, s² the residual sum of squares over (points - 2). The law lets the "
-             "strength only fall with the diameter (D_b >= 0); where the data rise, the fit is "
-             f"reported, not drawn. As CSV: [{csv}]({csv}).", ""]
+             "s² (JᵀJ)⁻¹, s² the residual sum of squares over (points - 2). The law lets "
+             "the strength only fall with the diameter (D_b >= 0); where the data rise, the "
+             f"fit is reported, not drawn. As CSV: [{csv}]({csv}).", ""]
     if report.size_fits:
         lines += ["| friction | f_inf [MPa] | D_b [mm] | rms residual [MPa] | points | "
                   "diameters [mm] | reading |", "|---|---:|---:|---:|---:|---|---|"]

@@ -181,3 +181,58 @@ def test_the_size_law_is_drawn_on_the_diameter_figure():
     assert y[-1] == pytest.approx(30.0 * math.sqrt(1.4))
     labels = [t.get_text() for t in fitted.get_legend().get_texts()]
     assert "Bažant fit, μ = 0.2" in labels
+
+
+def synthetic_run(peak_mpa, diameter_mm, seed, n=41):
+    """A run file's content (no DEM): a curve rising linearly to ``peak_mpa`` at
+    strain 2e-3 and falling to half of it at 4e-3, H/D 2, end friction 0.2."""
+    from dem_size.experiment.protocol import TestResult
+
+    e = np.linspace(0.0, 4e-3, n)
+    s = np.where(e <= 2e-3, peak_mpa * e / 2e-3, peak_mpa * (1.0 - 250.0 * (e - 2e-3)))
+    curve = {"step": np.arange(n, dtype=np.int64) * 10, "strain": e, "stress_mpa": s,
+             "top_force_n": s * 1e3, "bottom_force_n": s * 1e3,
+             "broken_bonds": np.zeros((n, 4), dtype=np.int64), "kinetic_energy_j": 0 * e}
+    breaks = {"step": np.zeros(0, np.int64), "position_m": np.zeros((0, 3)),
+              "family": np.zeros(0, np.int8), "mode": np.zeros(0, np.int8)}
+    d = float(diameter_mm)
+    attrs = {"peak_stress_mpa": float(peak_mpa), "peak_strain": 2e-3, "modulus_gpa": 20.0,
+             "n_particles": 100, "n_bonds": 500, "steps": 400, "wall_s": 1.0,
+             "diameter_mm": d, "height_mm": 2 * d, "nominal_diameter_mm": d,
+             "nominal_height_mm": 2 * d, "aspect_ratio": 2.0, "end_friction": 0.2,
+             "run_id": f"d{d:g}s{seed}"}
+    return TestResult(curve, breaks, attrs)
+
+
+def test_report_of_three_diameters_fits_and_draws_the_law(tmp_path):
+    import yaml
+
+    from dem_size.report import build_report
+    from dem_size.store.runfile import write_run
+
+    results = tmp_path / "results"
+    (results / "runs").mkdir(parents=True)
+    config = yaml.safe_dump({"material": {"grading": {"aggregate_diameters_mm": [4, 8],
+                                                      "mortar_diameters_mm": [1, 2]}}})
+    for d in (30.0, 45.0, 60.0):
+        for seed in (0, 1):
+            write_run(results / "runs" / f"d{d:g}s{seed}.h5",
+                      synthetic_run(30.0 * math.sqrt(1.0 + 40.0 / d), d, seed), config, seed)
+    rep = build_report(results)
+    assert [x.end_friction for x in rep.size_fits] == ["0.2"]
+    fit = rep.size_fits[0]
+    assert fit.meaningful and fit.n_points == 6
+    assert (fit.f_inf_mpa, fit.d_b_mm) == (pytest.approx(30.0), pytest.approx(40.0))
+    law = pd.read_csv(results / "report" / "size_effect_law.csv", dtype={"end_friction": str})
+    assert law.d_b_mm.iat[0] == pytest.approx(40.0) and law.diameters_mm.iat[0] == "30;45;60"
+    page = rep.page.read_text()
+    assert "| μ = 0.2 | 30 ± " in page and "fitted, drawn on peak_stress_vs_diameter.png" in page
+    # the failure modes: the run of the lowest seed at the largest diameter
+    assert [v for v in rep.failure_modes.values()] == [(2.0, "0.2", "d60s0")]
+    assert "## Failure modes at D = 60 mm" in page
+    assert "](report/failure_mode_d60mm_hd2_mu0.2.png)" in page
+    names = {p.name for p in rep.figures}
+    assert {f"post_peak_displacement_d{d}mm.png" for d in (30, 45, 60)} <= names
+    # every H/D 2 group is its own reference
+    corrections = pd.read_csv(results / "report" / "aspect_ratio_corrections.csv")
+    assert list(corrections.strength_ratio) == [1.0, 1.0, 1.0]

@@ -5,6 +5,7 @@ confined run whose lateral stress stays at the pressure up to the peak."""
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from click.testing import CliRunner
 
@@ -186,3 +187,53 @@ def test_bad_confinement_on_the_command_line(tmp_path, args, words):
                                   "--out", str(out), *args])
     assert r.exit_code != 0 and words in r.output, r.output
     assert not out.exists()
+
+
+def test_richart_fit_by_hand():
+    from dem_size.report.analyses import fit_richart
+
+    # exact points of f_cc = 38 + 4 P: k = 4, sin(phi) = 3 / 5, phi = 36.87 deg
+    p = np.array([0.0, 0.0, 2.0, 2.0, 4.0, 8.0])
+    fit = fit_richart(p, 38.0 + 4.0 * p, (45.0, 2.0, "cast", "0.2"))
+    assert (fit.f_c_mpa, fit.k) == (pytest.approx(38.0), pytest.approx(4.0))
+    assert fit.friction_angle_deg == pytest.approx(math.degrees(math.asin(0.6)))
+    assert fit.k_std == pytest.approx(0.0, abs=1e-9) and fit.n_points == 6
+    assert fit.max_confinement_over_f_c == pytest.approx(8.0 / 38.0)
+    # scattered points: the slope's deviation s / sqrt(sum (P - mean P)^2)
+    f = 38.0 + 4.0 * p + np.array([1.0, -1.0, 0.5, -0.5, 0.0, 0.0])
+    fit = fit_richart(p, f)
+    s = math.sqrt(np.sum((f - fit.stress_mpa(p)) ** 2) / 4)
+    assert fit.k_std == pytest.approx(s / math.sqrt(np.sum((p - p.mean()) ** 2)), rel=1e-9)
+    # d phi / d k = 1 / ((k + 1) sqrt(k))
+    assert fit.friction_angle_std_deg == pytest.approx(
+        math.degrees(fit.k_std / ((fit.k + 1) * math.sqrt(fit.k))), rel=1e-9)
+
+
+def test_report_of_a_confinement_study_fits_richart(tmp_path):
+    import yaml
+
+    from dem_size.report import build_report
+    from dem_size.store.runfile import write_run
+    from test_report_analyses import synthetic_run
+
+    results = tmp_path / "results"
+    (results / "runs").mkdir(parents=True)
+    config = yaml.safe_dump({"material": {"grading": {"aggregate_diameters_mm": [4, 8],
+                                                      "mortar_diameters_mm": [1, 2]}}})
+    for p in (0.0, 2.0, 4.0):
+        for seed in (0, 1):
+            run = synthetic_run(35.0 + 4.5 * p + seed, 45.0, seed)
+            run.attrs.update(run_id=f"p{p:g}s{seed}", confinement_mpa=p)
+            write_run(results / "runs" / f"p{p:g}s{seed}.h5", run, config, seed)
+    rep = build_report(results)
+    (fit,) = rep.richart
+    assert fit.k == pytest.approx(4.5) and fit.f_c_mpa == pytest.approx(35.5)
+    page = rep.page.read_text()
+    assert "## Confined strength (Richart)" in page and "| 45 | 2 | cast | μ = 0.2 |" in page
+    names = {f.name for f in rep.figures}
+    assert {"richart_fit.png", "confined_stress_strain_d45mm_hd2_cast_mu0.2.png"} <= names
+    # the group table keeps the confinements apart; the compression analyses see P = 0 only
+    assert sorted(rep.all_groups["confinement_mpa"]) == [0.0, 2.0, 4.0]
+    assert list(rep.groups["confinement_mpa"]) == [0.0]
+    table = pd.read_csv(results / "report" / "richart_fit.csv")
+    assert table.k.iat[0] == pytest.approx(4.5)

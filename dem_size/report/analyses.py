@@ -254,3 +254,86 @@ def post_peak_displacement(strain: np.ndarray, stress_mpa: np.ndarray,
     strain, stress = np.asarray(strain, float), np.asarray(stress_mpa, float)
     k = int(np.argmax(stress))
     return (strain[k:] - strain[k]) * float(height_m), stress[k:]
+
+
+# ---------------------------------------------------------------- confined strength
+
+RICHART_COLUMNS = ("diameter_mm", "aspect_ratio", "preparation", "end_friction", "f_c_mpa",
+                   "f_c_std_mpa", "k", "k_std", "friction_angle_deg", "friction_angle_std_deg",
+                   "max_confinement_over_f_c", "n_points", "confinements_mpa")
+
+
+@dataclass(frozen=True)
+class RichartFit:
+    """Richart's f_cc = f_c + k P fitted to the peak axial stresses of a group's
+    confined and unconfined runs: f_c and k with their standard deviations
+    (from the covariance s^2 (X^T X)^-1, s^2 the residual sum of squares over
+    n - 2; NaN with 2 points), and the Mohr-Coulomb friction angle phi of k =
+    (1 + sin phi) / (1 - sin phi), its deviation d phi / d k = 1 / ((k + 1)
+    sqrt(k)) times k's."""
+
+    diameter_mm: float
+    aspect_ratio: float
+    preparation: str
+    end_friction: str
+    f_c_mpa: float
+    f_c_std_mpa: float
+    k: float
+    k_std: float
+    friction_angle_deg: float
+    friction_angle_std_deg: float
+    max_confinement_over_f_c: float
+    n_points: int
+    confinements_mpa: tuple
+
+    def stress_mpa(self, confinement_mpa) -> np.ndarray:
+        return self.f_c_mpa + self.k * np.asarray(confinement_mpa, float)
+
+
+def fit_richart(p_mpa, f_mpa, key: tuple = (math.nan, math.nan, "", "")) -> RichartFit:
+    """`RichartFit` of the points (P [MPa], f [MPa]); ``key`` the group's
+    (diameter, aspect ratio, preparation, end friction)."""
+    p, f = np.asarray(p_mpa, float), np.asarray(f_mpa, float)
+    ok = np.isfinite(p) & np.isfinite(f)
+    p, f = p[ok], f[ok]
+    x = np.stack([np.ones_like(p), p], axis=1)
+    (f_c, k), *_ = np.linalg.lstsq(x, f, rcond=None)
+    n = len(p)
+    if n > 2:
+        s2 = float(np.sum((f - x @ np.array([f_c, k])) ** 2)) / (n - 2)
+        cov = s2 * np.linalg.inv(x.T @ x)
+        f_c_std, k_std = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
+    else:
+        f_c_std = k_std = math.nan
+    if k > 1:
+        phi = math.degrees(math.asin((k - 1) / (k + 1)))
+        phi_std = math.degrees(k_std / ((k + 1) * math.sqrt(k)))
+    else:
+        phi = phi_std = math.nan
+    return RichartFit(float(key[0]), float(key[1]), str(key[2]), str(key[3]), float(f_c),
+                      f_c_std, float(k), k_std, phi, phi_std,
+                      float(p.max() / f_c) if f_c > 0 else math.nan, n,
+                      tuple(float(v) for v in np.unique(p)))
+
+
+def richart_fits(rows: pd.DataFrame) -> list[RichartFit]:
+    """A `RichartFit` per (diameter, aspect ratio, preparation, end friction)
+    whose done runs hold at least two confinements (0, the uniaxial test,
+    counts as one)."""
+    done = rows[rows["status"] == "done"].assign(
+        confinement_mpa=lambda t: pd.to_numeric(t["confinement_mpa"], errors="coerce").fillna(0.0),
+        preparation=lambda t: t["preparation"].fillna("cast"))
+    fits = []
+    keys = ["diameter_mm", "aspect_ratio", "preparation", "end_friction"]
+    for key, g in done.groupby(keys, sort=True):
+        p = g["confinement_mpa"].to_numpy(float)
+        if len(np.unique(p)) < 2:
+            continue
+        fits.append(fit_richart(p, pd.to_numeric(g["peak_stress_mpa"], errors="coerce"), key))
+    return fits
+
+
+def richart_table(fits: list[RichartFit]) -> pd.DataFrame:
+    return pd.DataFrame([{c: getattr(f, c) if c != "confinements_mpa" else
+                          " ".join(f"{v:g}" for v in f.confinements_mpa)
+                          for c in RICHART_COLUMNS} for f in fits], columns=list(RICHART_COLUMNS))

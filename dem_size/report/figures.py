@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -413,4 +414,59 @@ def volumetric_figure(rows: pd.DataFrame, volumetric: dict, diameter: float,
                          label="onset of dilation")])
     ax.legend(handles=handles, fontsize="small")
     ax.set_ylim(bottom=0)
+    return fig
+
+
+def confined_stress_strain_figure(rows: pd.DataFrame, curves: dict, key: tuple) -> Figure:
+    """Axial stress against axial strain (from the confined state) of one
+    group's runs at every confinement: colour by the confinement, each
+    replicate thin and the mean bold. ``key`` is (diameter, aspect ratio,
+    preparation, end friction)."""
+    fig, ax = new_figure()
+    d, a, prep, mu = key
+    done = rows[(rows["status"] == "done") & np.isclose(rows["diameter_mm"], d)
+                & np.isclose(rows["aspect_ratio"], a) & (rows["preparation"] == prep)
+                & (rows["end_friction"] == mu)]
+    levels = sorted(done["confinement_mpa"].unique())
+    cmap = matplotlib.colormaps["viridis"]
+    for n, p in enumerate(levels):
+        members = [curves[r] for r in done[done["confinement_mpa"] == p]["run_id"] if r in curves]
+        if not members:
+            continue
+        colour = cmap(n / max(1, len(levels) - 1) * 0.85)
+        for e, s in members:
+            ax.plot(1e3 * e, s, linewidth=0.7, alpha=0.6, color=colour)
+        e, s = mean_curve(members) if len(members) > 1 else members[0]
+        ax.plot(1e3 * e, s, linewidth=2.2, color=colour, label=f"P = {p:g} MPa")
+    ax.set_xlabel("axial strain from the confined state [1e-3]")
+    ax.set_ylabel("axial stress sigma_1 [MPa]")
+    ax.set_title(f"Confined compression, D = {d:g} mm, H/D {a:g}, {prep}, "
+                 f"{friction_text(mu)}")
+    ax.legend(fontsize="small")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    return fig
+
+
+def richart_figure(rows: pd.DataFrame, fits: list) -> Figure:
+    """Peak axial stress against the confining pressure: every replicate, and
+    each group's fitted line f_cc = f_c + k P (`analyses.RichartFit`) with k."""
+    fig, ax = new_figure()
+    done = rows[rows["status"] == "done"]
+    for n, fit in enumerate(fits):
+        g = done[np.isclose(done["diameter_mm"], fit.diameter_mm)
+                 & np.isclose(done["aspect_ratio"], fit.aspect_ratio)
+                 & (done["preparation"] == fit.preparation)
+                 & (done["end_friction"] == fit.end_friction)]
+        colour = f"C{n % 10}"
+        ax.plot(g["confinement_mpa"], g["peak_stress_mpa"], "o", color=colour, alpha=0.7)
+        p = np.linspace(0.0, max(fit.confinements_mpa), 50)
+        ax.plot(p, fit.stress_mpa(p), color=colour,
+                label=f"D {fit.diameter_mm:g} mm, H/D {fit.aspect_ratio:g}, "
+                      f"{friction_text(fit.end_friction)}: k = {fit.k:.2f}")
+    ax.set_xlabel("confining pressure P [MPa]")
+    ax.set_ylabel("peak axial stress f_cc [MPa]")
+    ax.set_title("Confined strength: f_cc = f_c + k P (Richart)")
+    ax.legend(fontsize="small")
+    ax.set_xlim(left=0)
     return fig

@@ -19,7 +19,7 @@ from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
 from . import analyses, figures
 from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markdown_table,
-                    results_rows, single_run_row)
+                    results_rows, single_run_row, with_defaults)
 
 
 @dataclass
@@ -41,6 +41,9 @@ class Report:
     size_fits_csv: Path | None = None
     failure_modes: dict[Path, tuple] = field(default_factory=dict)  # path -> (H/D, friction, run)
     failure_diameter: float | None = None
+    all_groups: pd.DataFrame | None = None  # every group, the confined ones too (the table)
+    richart: list = field(default_factory=list)  # analyses.RichartFit per confined group
+    richart_csv: Path | None = None
 
 
 def build_report(source: str | Path, run_id: str | None = None) -> Report:
@@ -64,13 +67,21 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
         raise ResultsError(f"{source}: no done run '{run_id}' (done: "
                            f"{', '.join(done['run_id']) or 'none'})")
     figure_dir.mkdir(parents=True, exist_ok=True)
+    rows = with_defaults(rows)
     groups = group_summary(rows)
-    report = Report(page, figure_dir / "summary_by_group.csv", groups, rows)
+    confined = rows["confinement_mpa"] > 0
+    # the figures and analyses of compression are of the unconfined runs; the
+    # confined ones have their own (`_draw_confined`)
+    report = Report(page, figure_dir / "summary_by_group.csv",
+                    groups[groups["confinement_mpa"] == 0].reset_index(drop=True),
+                    rows[~confined], all_groups=groups)
     write_atomic(report.table_csv, groups.to_csv(index=False))
     report.notes += missing_notes(rows)
     volumetric, heights = {}, {}
     curves, crack = load_runs(done, run_id or (done["run_id"].iat[0] if len(done) else None),
                               report.notes, volumetric, heights)
+    if confined.any():
+        _draw_confined(report, figure_dir, rows, curves)
     if source.is_dir():
         _analyse(report, figure_dir)
     _draw_all(report, figure_dir, curves, crack, many=source.is_dir())
@@ -236,6 +247,58 @@ def _analyse(report: Report, folder: Path) -> None:
                  analyses.size_law_table(report.size_fits).to_csv(index=False))
 
 
+def _draw_confined(report: Report, folder: Path, rows: pd.DataFrame, curves: dict) -> None:
+    """The triaxial runs: Richart's fit per group (and its CSV), the confined
+    stress-strain curves and f_cc against P."""
+    report.richart = analyses.richart_fits(rows)
+    report.richart_csv = folder / "richart_fit.csv"
+    write_atomic(report.richart_csv, analyses.richart_table(report.richart).to_csv(index=False))
+    done = rows[rows["status"] == "done"]
+    keys = sorted({(d, a, p, f) for d, a, p, f, c in zip(
+        done["diameter_mm"], done["aspect_ratio"], done["preparation"], done["end_friction"],
+        done["confinement_mpa"]) if c > 0})
+    for d, a, p, f in keys:
+        name = f"confined_stress_strain_d{d:g}mm_hd{a:g}_{p}_mu{f}.png"
+        fig = figures.confined_stress_strain_figure(rows, curves, (d, a, p, f))
+        report.figures[figures.save(fig, folder / name)] = (
+            f"Axial stress sigma_1 against the axial (platen) strain from the confined state, "
+            f"D = {d:g} mm, H/D {a:g}, {p}, {figures.friction_text(f)}: colour by the "
+            "confining pressure P (0: uniaxial compression); thin: replicates, bold: their "
+            "mean.")
+    if report.richart:
+        fig = figures.richart_figure(rows, report.richart)
+        report.figures[figures.save(fig, folder / "richart_fit.png")] = (
+            "Peak axial stress f_cc against the confining pressure P: every replicate (dots) "
+            "and Richart's line f_cc = f_c + k P fitted to them per group.")
+
+
+def richart_lines(report: Report, base: Path) -> list[str]:
+    """The section of the confined strength (nothing without confined runs)."""
+    if report.richart_csv is None:
+        return []
+    csv = _rel(report.richart_csv, base)
+    lines = ["## Confined strength (Richart)", "",
+             "Richart's f_cc = f_c + k P fitted by least squares to the peak axial stresses of "
+             "every done replicate of a group against its confining pressure P (0: the "
+             "uniaxial test); ± one standard deviation from the covariance s² (XᵀX)⁻¹. The "
+             "Mohr-Coulomb friction angle is that of k = (1 + sin φ) / (1 - sin φ). Normal-"
+             "strength concrete gives k about 4 (Richart et al. 1928: 4.1) for P up to about "
+             f"0.2 f_c. As CSV: [{csv}]({csv}).", ""]
+    if not report.richart:
+        return lines + ["No group has done runs at two confinements or more: no fit.", ""]
+    lines += ["| D [mm] | H/D | preparation | friction | f_c [MPa] | k | φ [deg] | "
+              "largest P / f_c | points | P [MPa] |", "|---:|---:|---|---|---:|---:|---:|---:|"
+              "---:|---|"]
+    for f in report.richart:
+        lines.append(f"| {f.diameter_mm:g} | {f.aspect_ratio:g} | {f.preparation} | "
+                     f"{figures.friction_text(f.end_friction)} | "
+                     f"{_pm(f.f_c_mpa, f.f_c_std_mpa)} | {_pm(f.k, f.k_std)} | "
+                     f"{_pm(f.friction_angle_deg, f.friction_angle_std_deg)} | "
+                     f"{f.max_confinement_over_f_c:.2f} | {f.n_points} | "
+                     f"{', '.join(f'{p:g}' for p in f.confinements_mpa)} |")
+    return lines + [""]
+
+
 def _draw_post_peak(report: Report, folder: Path, curves: dict, heights: dict) -> None:
     """Stress against post-peak displacement, one figure per diameter with done runs."""
     rows, styles = report.rows, figures.Styles(report.groups)
@@ -307,10 +370,13 @@ def page_text(title: str, report: Report, base: Path) -> str:
              "platen strain (run files from before model version 4 have the platen one as "
              "their modulus, and no platen modulus or Poisson's ratio). "
              f"As CSV: [{_rel(report.table_csv, base)}]"
-             f"({_rel(report.table_csv, base)}).", "", markdown_table(report.groups), ""]
+             f"({_rel(report.table_csv, base)}).", "",
+             markdown_table(report.groups if report.all_groups is None else report.all_groups),
+             ""]
     if report.notes:
         lines += ["## Missing and failed", ""] + [f"- {t}" for t in report.notes] + [""]
     lines += analysis_lines(report, base)
+    lines += richart_lines(report, base)
     lines += ["## Figures", ""]
     for path, caption in report.figures.items():
         lines += [f"![{caption}]({_rel(path, base)})", "", f"*{caption}*", ""]
@@ -419,7 +485,7 @@ def describe(report: Report) -> str:
     lines = [f"notes: {t}" for t in report.notes]
     lines.append(f"wrote {report.page}")
     lines.append(f"wrote {report.table_csv}")
-    for csv in (report.corrections_csv, report.size_fits_csv):
+    for csv in (report.corrections_csv, report.size_fits_csv, report.richart_csv):
         if csv is not None:
             lines.append(f"wrote {csv}")
     lines += [f"wrote {p}" for p in report.figures]

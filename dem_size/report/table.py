@@ -1,7 +1,7 @@
 """The rows a report is made of, and the summary table per group.
 
-A *group* is one (diameter, aspect ratio, end friction) of a study; its runs are
-the replicates (packing seeds). The rows come from `store.summary.collect` for a
+A *group* is one (diameter, aspect ratio, preparation, end friction,
+confinement) of a study; its runs are the replicates (packing seeds). The rows come from `store.summary.collect` for a
 results folder, or from the file itself for a single run file.
 """
 
@@ -18,7 +18,7 @@ from ..config.loading import end_friction_label
 from ..store.summary import COLUMNS, collect, result_values
 from ..store.runfile import check_run_file, read_attrs
 
-GROUP_KEYS = ("diameter_mm", "aspect_ratio", "end_friction")
+GROUP_KEYS = ("diameter_mm", "aspect_ratio", "preparation", "end_friction", "confinement_mpa")
 MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
             "poisson_ratio", "post_peak_slope_gpa")
 REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
@@ -62,10 +62,22 @@ def single_run_row(path: str | Path) -> pd.DataFrame:
                 "aspect_ratio": float(ratio), "height_mm": float(height),
                 "end_friction": end_friction_label(a.get("end_friction",
                                                      loading.get("end_friction"))),
+                "preparation": a.get("preparation", "cast"),
+                "confinement_mpa": float(a.get("confinement_mpa", 0.0)),
                 "seed": a.get("seed"), "status": "done", "error": "", "file": path.name,
                 **result_values(path, a)})
     row["path"] = str(path.resolve())
     return pd.DataFrame([row])
+
+
+def with_defaults(rows: pd.DataFrame) -> pd.DataFrame:
+    """The rows with a preparation ('cast' where none is given) and a
+    confinement (0 where none is given) in every row."""
+    prep = rows["preparation"] if "preparation" in rows else pd.Series(None, index=rows.index)
+    conf = (rows["confinement_mpa"] if "confinement_mpa" in rows
+            else pd.Series(None, index=rows.index, dtype=float))
+    return rows.assign(preparation=prep.fillna("cast"),
+                       confinement_mpa=pd.to_numeric(conf, errors="coerce").fillna(0.0))
 
 
 def group_summary(rows: pd.DataFrame) -> pd.DataFrame:
@@ -76,6 +88,7 @@ def group_summary(rows: pd.DataFrame) -> pd.DataFrame:
     out), and `strength_ratio_to_ar2`, the mean peak stress over that of the
     group with aspect ratio 2 of the same diameter and friction (NaN without one)."""
     out = []
+    rows = with_defaults(rows)
     for key, g in rows.groupby(list(GROUP_KEYS), sort=False, dropna=False):
         done = g[g["status"] == "done"]
         rec = dict(zip(GROUP_KEYS, key))
@@ -94,20 +107,22 @@ def group_summary(rows: pd.DataFrame) -> pd.DataFrame:
 
     order = sorted(range(len(table)), key=lambda i: (
         nan_last(table["diameter_mm"].iat[i]), nan_last(table["aspect_ratio"].iat[i]),
-        friction_order(table["end_friction"].iat[i])))
+        str(table["preparation"].iat[i]), friction_order(table["end_friction"].iat[i]),
+        nan_last(table["confinement_mpa"].iat[i])))
     return table.iloc[order].reset_index(drop=True)
 
 
 def strength_ratios(table: pd.DataFrame) -> np.ndarray:
     """Mean peak stress of each group over that of the aspect-ratio-2 group with
-    the same diameter and end friction (the correction factor to the reference
-    cylinder); NaN where that group has no done run."""
-    ref = {(d, f): s for d, a, f, s in zip(table["diameter_mm"], table["aspect_ratio"],
-                                           table["end_friction"], table["peak_stress_mpa_mean"])
+    the same diameter, preparation, end friction and confinement (the
+    correction factor to the reference cylinder); NaN where that group has no
+    done run."""
+    keys = list(zip(table["diameter_mm"], table["preparation"], table["end_friction"],
+                    table["confinement_mpa"]))
+    ref = {k: s for k, a, s in zip(keys, table["aspect_ratio"], table["peak_stress_mpa_mean"])
            if np.isclose(a, REFERENCE_ASPECT_RATIO) and np.isfinite(s)}
-    return np.array([s / ref[(d, f)] if (d, f) in ref else math.nan
-                     for d, f, s in zip(table["diameter_mm"], table["end_friction"],
-                                        table["peak_stress_mpa_mean"])], dtype=float)
+    return np.array([s / ref[k] if k in ref else math.nan
+                     for k, s in zip(keys, table["peak_stress_mpa_mean"])], dtype=float)
 
 
 def format_table(table: pd.DataFrame) -> str:
@@ -119,7 +134,7 @@ def markdown_table(table: pd.DataFrame) -> str:
     return _text_rows(table, markdown=True)
 
 
-HEADERS = ("D [mm]", "H/D", "friction", "runs", "done", "failed", "missing",
+HEADERS = ("D [mm]", "H/D", "preparation", "friction", "confinement [MPa]", "runs", "done", "failed", "missing",
            "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]",
            "platen modulus [GPa]", "Poisson's ratio", "post-peak slope [GPa]", "f / f(H/D=2)")
 
@@ -133,7 +148,8 @@ def _pm(mean: float, std: float, scale: float = 1.0, digits: int = 2) -> str:
 
 def _cells(r) -> list[str]:
     ratio = r["strength_ratio_to_ar2"]
-    return [f"{r['diameter_mm']:g}", f"{r['aspect_ratio']:g}", str(r["end_friction"]),
+    return [f"{r['diameter_mm']:g}", f"{r['aspect_ratio']:g}", str(r["preparation"]),
+            str(r["end_friction"]), f"{r['confinement_mpa']:g}",
             str(r["n_runs"]), str(r["n_done"]), str(r["n_failed"]), str(r["n_missing"]),
             _pm(r["peak_stress_mpa_mean"], r["peak_stress_mpa_std"]),
             _pm(r["peak_strain_mean"], r["peak_strain_std"], 1e3, 3),

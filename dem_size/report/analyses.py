@@ -20,6 +20,7 @@ those notes and are not used):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -34,9 +35,9 @@ ASTM_C39_FACTORS = ((1.00, 0.87), (1.25, 0.93), (1.50, 0.96), (1.75, 0.98))
 ASTM_C39_CORRECTED_UP_TO = 1.75  # C39 corrects H/D <= 1.75 only
 MIN_DIAMETERS = 3  # a two-parameter law through fewer diameters says nothing
 
-SIZE_LAW_COLUMNS = ("end_friction", "f_inf_mpa", "f_inf_std_mpa", "d_b_mm", "d_b_std_mm",
+SIZE_LAW_COLUMNS = ("end_friction", "preparation", "f_inf_mpa", "f_inf_std_mpa", "d_b_mm", "d_b_std_mm",
                     "rms_mpa", "n_points", "diameters_mm", "meaningful", "message")
-CORRECTION_COLUMNS = ("aspect_ratio", "end_friction", "diameter_mm", "n_done", "n_done_ar2",
+CORRECTION_COLUMNS = ("aspect_ratio", "end_friction", "preparation", "diameter_mm", "n_done", "n_done_ar2",
                       "strength_ratio", "strength_ratio_std", "astm_c39_ratio",
                       "bs1881_ratio")
 
@@ -67,8 +68,9 @@ def bs1881_ratio(aspect_ratio: float) -> float:
 
 def correction_table(groups: pd.DataFrame) -> pd.DataFrame:
     """The aspect-ratio correction factors of a study (`CORRECTION_COLUMNS`),
-    one row per (H/D, friction, diameter) group with done runs whose H/D = 2
-    group has done runs too, in the order H/D, friction, diameter.
+    one row per (H/D, friction, preparation, diameter) group with done runs
+    whose H/D = 2 group (same diameter, friction and preparation) has done runs
+    too, in the order H/D, friction, preparation, diameter.
 
     ``strength_ratio`` is the ratio of the means m_a / m_2 of the groups'
     peak stresses; ``strength_ratio_std`` its standard deviation propagated to
@@ -77,12 +79,16 @@ def correction_table(groups: pd.DataFrame) -> pd.DataFrame:
     itself, NaN where a group has a single replicate). ``groups`` is
     `table.group_summary`'s table."""
     ref = {}
+
+    def key(g):
+        return g["diameter_mm"], g["end_friction"], g.get("preparation", "cast") or "cast"
+
     for _, g in groups.iterrows():
         if np.isclose(g["aspect_ratio"], REFERENCE_ASPECT_RATIO) and g["n_done"] > 0:
-            ref[(g["diameter_mm"], g["end_friction"])] = g
+            ref[key(g)] = g
     out = []
     for _, g in groups.iterrows():
-        r = ref.get((g["diameter_mm"], g["end_friction"]))
+        r = ref.get(key(g))
         if r is None or g["n_done"] == 0 or not np.isfinite(g["peak_stress_mpa_mean"]):
             continue
         ratio = g["peak_stress_mpa_mean"] / r["peak_stress_mpa_mean"]
@@ -92,7 +98,8 @@ def correction_table(groups: pd.DataFrame) -> pd.DataFrame:
             spread = ratio * math.hypot(g["peak_stress_mpa_std"] / g["peak_stress_mpa_mean"],
                                         r["peak_stress_mpa_std"] / r["peak_stress_mpa_mean"])
         out.append({"aspect_ratio": float(g["aspect_ratio"]),
-                    "end_friction": g["end_friction"], "diameter_mm": float(g["diameter_mm"]),
+                    "end_friction": g["end_friction"], "preparation": key(g)[2],
+                    "diameter_mm": float(g["diameter_mm"]),
                     "n_done": int(g["n_done"]), "n_done_ar2": int(r["n_done"]),
                     "strength_ratio": float(ratio), "strength_ratio_std": float(spread),
                     "astm_c39_ratio": astm_c39_ratio(g["aspect_ratio"]),
@@ -100,7 +107,7 @@ def correction_table(groups: pd.DataFrame) -> pd.DataFrame:
     table = pd.DataFrame(out, columns=list(CORRECTION_COLUMNS))
     order = sorted(range(len(table)), key=lambda i: (
         table["aspect_ratio"].iat[i], friction_order(table["end_friction"].iat[i]),
-        table["diameter_mm"].iat[i]))
+        table["preparation"].iat[i], table["diameter_mm"].iat[i]))
     return table.iloc[order].reset_index(drop=True)
 
 
@@ -108,16 +115,20 @@ def correction_markdown(table: pd.DataFrame) -> str:
     """The correction table in the form of ASTM C39's: one row per H/D, one
     column per (friction, diameter) with the study's f(H/D) / f(2) ± its
     propagated standard deviation, then the standards' f(H/D) / f(2)."""
-    columns = sorted({(f, d) for f, d in zip(table["end_friction"], table["diameter_mm"])},
-                     key=lambda k: (friction_order(k[0]), k[1]))
-    head = (["H/D"] + [f"{friction_text(f)}, D {d:g} mm" for f, d in columns]
+    columns = sorted({(f, p, d) for f, p, d in zip(table["end_friction"], table["preparation"],
+                                                   table["diameter_mm"])},
+                     key=lambda k: (friction_order(k[0]), k[1], k[2]))
+    several = len(set(table["preparation"])) > 1
+    head = (["H/D"] + [f"{friction_text(f)}, D {d:g} mm" + (f", {p}" if several else "")
+                       for f, p, d in columns]
             + ["ASTM C39 (1 / factor)", "BS 1881-120"])
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
     for a in sorted(table["aspect_ratio"].unique()):
         at = table[np.isclose(table["aspect_ratio"], a)]
         cells = [f"{a:g}"]
-        for f, d in columns:
-            hit = at[(at["end_friction"] == f) & np.isclose(at["diameter_mm"], d)]
+        for f, p, d in columns:
+            hit = at[(at["end_friction"] == f) & (at["preparation"] == p)
+                     & np.isclose(at["diameter_mm"], d)]
             if not len(hit):
                 cells.append("-")
                 continue
@@ -155,6 +166,7 @@ class SizeLawFit:
     diameters_mm: tuple
     meaningful: bool
     message: str = ""
+    preparation: str = "cast"
 
     def stress_mpa(self, diameter_mm) -> np.ndarray:
         d = np.asarray(diameter_mm, float)
@@ -229,17 +241,23 @@ def size_law_fits(rows: pd.DataFrame) -> tuple[list[SizeLawFit], list[str]]:
                 & np.isclose(pd.to_numeric(rows["aspect_ratio"], errors="coerce"),
                              REFERENCE_ASPECT_RATIO)]
     fits, skipped = [], []
-    for mu in sorted(done["end_friction"].unique(), key=friction_order):
-        g = done[done["end_friction"] == mu]
+    prep = (done["preparation"].fillna("cast") if "preparation" in done
+            else pd.Series("cast", index=done.index))
+    several = len(set(prep)) > 1
+    pairs = sorted({(mu, p) for mu, p in zip(done["end_friction"], prep)},
+                   key=lambda k: (friction_order(k[0]), k[1]))
+    for mu, p in pairs:
+        g = done[(done["end_friction"] == mu) & (prep == p)]
         d = pd.to_numeric(g["diameter_mm"], errors="coerce").to_numpy(float)
         f = pd.to_numeric(g["peak_stress_mpa"], errors="coerce").to_numpy(float)
         n = len(np.unique(d[np.isfinite(d) & np.isfinite(f)]))
         if n < MIN_DIAMETERS:
-            skipped.append(f"{friction_text(mu)}: {n} diameter{'' if n == 1 else 's'} with done "
+            skipped.append(f"{friction_text(mu)}{f', {p}' if several else ''}: {n} "
+                           f"diameter{'' if n == 1 else 's'} with done "
                            f"H/D {REFERENCE_ASPECT_RATIO:g} runs, fewer than the "
                            f"{MIN_DIAMETERS} a fit needs: no size-effect law fitted")
             continue
-        fits.append(fit_size_law(d, f, mu))
+        fits.append(dataclasses.replace(fit_size_law(d, f, mu), preparation=p))
     return fits, skipped
 
 

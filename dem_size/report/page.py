@@ -431,7 +431,9 @@ def size_law_lines(report: Report, base: Path) -> list[str]:
         for fit in report.size_fits:
             reading = ("fitted, drawn on peak_stress_vs_diameter.png" if fit.meaningful
                        else fit.message)
-            lines.append(f"| {figures.friction_text(fit.end_friction)} | "
+            several = len({x.preparation for x in report.size_fits}) > 1
+            lines.append(f"| {figures.friction_text(fit.end_friction)}"
+                         f"{f', {fit.preparation}' if several else ''} | "
                          f"{_pm(fit.f_inf_mpa, fit.f_inf_std_mpa)} | "
                          f"{_pm(fit.d_b_mm, fit.d_b_std_mm)} | {fit.rms_mpa:.3g} | "
                          f"{fit.n_points} | {', '.join(f'{d:g}' for d in fit.diameters_mm)} | "

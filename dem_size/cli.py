@@ -267,30 +267,63 @@ def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides,
 
 @main.command()
 @click.argument("study_file", type=click.Path(dir_okay=False))
+@click.option("--workers", type=int, help="runs at a time (default: the cores, as `run`)")
+@click.option("--remeasure", is_flag=True,
+              help="measure this machine's throughput again (it is measured once and cached)")
+@click.option("--cache-dir", type=click.Path(file_okay=False),
+              help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
 @no_limits_option
-def plan(study_file, no_limits):
-    """List the runs a study expands into, with their estimated cost.
+def plan(study_file, workers, remeasure, cache_dir, no_limits):
+    """List the runs a study expands into, with their estimated cost and the
+    wall time on this machine (from its throughput, measured once in a few
+    seconds and cached; see README, Speed).
 
     \b
     Example:
       dem-size plan studies/quick.yaml
     """
-    from .config.study import estimated_cost
+    from .batch.estimate import machine_throughput, makespan, run_estimates
+    from .batch.runner import cores
 
+    if workers is not None and workers < 1:
+        fail(f"--workers must be >= 1, got {workers}")
     study = load_study_or_fail(study_file, no_limits)
+    try:
+        throughput, fresh = machine_throughput(
+            remeasure, measure=_measure_with_note)
+    except ValueError as exc:
+        fail(str(exc))
+    estimates = {e.spec: e for e in run_estimates(study, throughput, cache_dir)}
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
     click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
                f"{'preparation':>11} {'end_friction':>12} {'seed':>4} {'particles':>9} "
-               f"{'steps':>8}")
+               f"{'steps':>8} {'est_min':>7}")
     total = 0
     for run in study.runs:
-        n, steps = estimated_cost(run, study.material)
-        total += n * steps
+        e = estimates[run]
+        total += e.particles * e.steps
         click.echo(f"{run.run_id(study.material):16}  {run.diameter_mm:11.1f} "
                    f"{run.aspect_ratio:12.2f} {run.height_mm:9.1f} {run.preparation:>11} "
                    f"{str(run.end_friction):>12} "
-                   f"{run.seed:4d} {n:9d} {steps:8d}")
-    click.echo(f"about {total / 1e9:.2f} G particle-steps in all")
+                   f"{run.seed:4d} {e.particles:9d} {e.steps:8d} {e.seconds / 60:7.1f}")
+    k = max(1, min(workers or cores(), len(study.runs)))
+    hours = makespan([e.seconds for e in estimates.values()], k) / 3600
+    packing = sum(e.packing_s for e in estimates.values()) / 3600
+    click.echo(f"about {total / 1e9:.2f} G particle-steps in all: about {hours:.1f} h on {k} "
+               f"core{'s' if k > 1 else ''}" + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
+    click.echo(f"  (from {throughput.particle_steps_per_s / 1e6:.2f} M particle-steps/s on one "
+               f"thread, {'measured now' if fresh else throughput.source}"
+               + (f" {throughput.measured_utc}" if throughput.measured_utc and not fresh else "")
+               + f"; packings not yet cached add {packing:.2f} h of work; "
+               "--remeasure to measure again)")
+
+
+def _measure_with_note():
+    """`batch.estimate.measure_throughput`, saying so on stderr (it takes seconds)."""
+    from .batch.estimate import measure_throughput
+
+    click.echo("measuring this machine's throughput once (a few seconds)...", err=True)
+    return measure_throughput()
 
 
 @main.command()

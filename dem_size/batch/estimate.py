@@ -1,0 +1,271 @@
+"""How long a study takes on this machine: the estimate `dem-size plan` prints.
+
+- **Throughput** (`machine_throughput`): particle-steps per second of one
+  thread on a bonded specimen, and seconds of packing generation per particle,
+  measured once by `measure_throughput` (a few seconds: a small packing made
+  and timed, then stacked into a specimen of about `BENCH_PARTICLES` particles
+  and run under slowly closing platens, as `scripts/bench_throughput.py` does)
+  and cached in ``throughput.json`` of the cache folder ($DEM_SIZE_CACHE or
+  ~/.cache/dem-size), keyed by the host name, the CPU model, MODEL_VERSION and
+  a hash of the kernels' source: another machine, model or kernel measures
+  anew. ``--remeasure`` measures again; $DEM_SIZE_THROUGHPUT (particle-steps/s)
+  replaces the measurement (the test suite sets it, so that no test times
+  anything).
+- **A run's cost** (`run_estimates`): its estimated particles x steps
+  (`config.study.estimated_cost`) over the throughput, times `size_factor`
+  (the cost per particle-step grows by a third from the bench's size to
+  67,000 particles, BENCHMARKS.md, Scaling with size) over
+  `IN_STUDY_EFFICIENCY` (a study's runs are slower per process than the
+  bench); plus, where its packing is not in the cache yet, the packing's
+  particles (the mould's for a cored run) times the measured seconds per
+  packing particle (the generator's steps are about the same at every size:
+  24 growth stages of 300 steps and a relaxation), charged to the first run
+  of the study (in the runner's order) that needs it.
+- **The makespan** (`makespan`): the runs in the runner's order (the longest
+  first, `longest_first`), each started on the first worker that is free, as
+  the local process pool does.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import heapq
+import json
+import math
+import os
+import platform
+import socket
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .. import MODEL_VERSION
+from ..config.study import RunSpec, Study, estimated_cost, packing_particles
+from ..specimen.cache import cache_paths, packing_key
+
+#: the throughput file in the cache folder
+THROUGHPUT_FILE = "throughput.json"
+#: replaces the measured throughput [particle-steps/s of one thread]
+THROUGHPUT_ENV = "DEM_SIZE_THROUGHPUT"
+#: the bench's packing: a cylinder of this diameter and height [m], default grading
+BENCH_PACKING_M = (0.025, 0.025)
+#: the bench's specimen: the packing stacked along z to about this many particles
+BENCH_PARTICLES = 6000
+#: timed steps per repeat, and repeats (the best counts: another job's burst
+#: of load is not the study's)
+BENCH_STEPS, BENCH_REPEATS = 300, 3
+#: a study's run per process over the bench at the same size: its loading
+#: alone ran at about 3.5-3.85 M particle-steps/s against 4.9 M for the bench at
+#: 17,000 particles on one thread (docs/results/size_effect, D 60 H/D 2, the
+#: runs that found their packing made; two processes on two cores: sampling,
+#: the break log, the broken contacts and the shared memory system)
+IN_STUDY_EFFICIENCY = 0.75
+#: the cost per particle-step over the bench's (about 6,000 particles), at
+#: 6,711, 20,133 and 67,110 particles (BENCHMARKS.md, Scaling with size:
+#: 166, 212, 221 ns); interpolated in log n, flat outside
+SIZE_COST = ((6711, 1.0), (20133, 1.28), (67110, 1.33))
+
+
+@dataclass(frozen=True)
+class Throughput:
+    """What `measure_throughput` measures: the particle-steps per second of one
+    thread on a bonded specimen of ``bench_particles`` particles, and the
+    seconds the packing generator takes per particle it packs."""
+
+    particle_steps_per_s: float
+    packing_s_per_particle: float
+    bench_particles: int = 0
+    measured_utc: str = ""
+    source: str = "measured"
+
+
+def cache_root() -> Path:
+    """$DEM_SIZE_CACHE, or ~/.cache/dem-size (the packings are in its packings/)."""
+    return Path(os.environ.get("DEM_SIZE_CACHE", Path.home() / ".cache" / "dem-size"))
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), or the platform's word for it."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown CPU"
+
+
+def kernel_hash() -> str:
+    """The first 16 hex digits of the SHA-256 of the kernels' source."""
+    from ..core import kernels
+
+    return hashlib.sha256(Path(kernels.__file__).read_bytes()).hexdigest()[:16]
+
+
+def machine_key() -> str:
+    """What a cached throughput holds for: this host, its CPU, the model and the kernels."""
+    return (f"{socket.gethostname()} | {cpu_model()} | model {MODEL_VERSION} | "
+            f"kernels {kernel_hash()}")
+
+
+def _stacked(packing, copies: int):
+    """The packing stacked ``copies`` times along z (copies touch, none
+    overlap), ordered spatially (as `scripts/bench_throughput.py --tile`)."""
+    import numpy as np
+
+    from ..specimen.packing import Packing
+
+    zb, zt = packing.bounds_z()
+    shift = np.zeros((copies, 1, 3))
+    shift[:, 0, 2] = np.arange(copies) * (zt - zb)
+    return Packing(np.ascontiguousarray((packing.x[None] + shift).reshape(-1, 3)),
+                   np.tile(packing.radius, copies), np.tile(packing.phase, copies)
+                   ).sorted_spatially()
+
+
+def measure_throughput() -> Throughput:
+    """Measure this machine's `Throughput` on one thread, in a few seconds (the
+    kernels compiled, or loaded from Numba's cache, first and not timed)."""
+    from ..config.material import load_material
+    from ..core import Platens, Simulation, create_bonds
+    from ..specimen.generate import pack_cylinder
+    from ..threads import set_threads
+    from .execute import warm_kernels
+
+    set_threads(1)
+    warm_kernels()
+    material = load_material()
+    t0 = time.perf_counter()
+    packing, _ = pack_cylinder(*BENCH_PACKING_M, material.grading(), seed=0, threads=1)
+    packing_s = (time.perf_counter() - t0) / len(packing)
+    specimen = _stacked(packing, max(1, round(BENCH_PARTICLES / len(packing))))
+    params = material.model_parameters()
+    zb, zt = specimen.bounds_z()
+    bonds = create_bonds(specimen.x, specimen.radius, specimen.phase, params.gamma)
+    sim = Simulation(specimen.x, specimen.radius, specimen.phase, bonds, params,
+                     platens=Platens(zb, zt, speed=0.0, end_friction=0.2), threads=1)
+    # 2e-5 strain over all the steps: far below the first break
+    sim.platen_speed = 0.5 * 2e-5 * (zt - zb) / ((BENCH_REPEATS + 1) * BENCH_STEPS * sim.dt)
+    sim.run(BENCH_STEPS)  # the first neighbour list, the caches
+    best = math.inf
+    for _ in range(BENCH_REPEATS):
+        t0 = time.perf_counter()
+        sim.run(BENCH_STEPS)
+        best = min(best, time.perf_counter() - t0)
+    return Throughput(sim.n * BENCH_STEPS / best, packing_s, sim.n,
+                      time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()))
+
+
+def throughput_from_env(text: str) -> Throughput:
+    """The throughput $DEM_SIZE_THROUGHPUT gives [particle-steps/s]; packing is
+    taken at 10,000 steps per packing particle at the same rate (a rough figure:
+    the generator's 7,200 growth steps and its relaxation)."""
+    try:
+        rate = float(text)
+    except ValueError:
+        rate = math.nan
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"${THROUGHPUT_ENV} must be a number of particle-steps per second "
+                         f"> 0, got {text!r}")
+    return Throughput(rate, 1e4 / rate, source=f"${THROUGHPUT_ENV}")
+
+
+def machine_throughput(remeasure: bool = False, measure=measure_throughput,
+                       root: Path | None = None) -> tuple[Throughput, bool]:
+    """This machine's throughput and whether it was measured now: from
+    $DEM_SIZE_THROUGHPUT, else from the cache file (`THROUGHPUT_FILE` in
+    ``root``, default `cache_root`) unless ``remeasure``, else measured
+    (``measure``) and stored there for the next time."""
+    if os.environ.get(THROUGHPUT_ENV):
+        return throughput_from_env(os.environ[THROUGHPUT_ENV]), False
+    path = (cache_root() if root is None else Path(root)) / THROUGHPUT_FILE
+    key = machine_key()
+    try:
+        entries = json.loads(path.read_text())
+        if not isinstance(entries, dict):
+            entries = {}
+    except (OSError, ValueError):
+        entries = {}
+    if not remeasure and isinstance(entries.get(key), dict):
+        try:
+            return Throughput(**entries[key]), False
+        except TypeError:  # written by another version: measure again
+            pass
+    found = measure()
+    entries[key] = asdict(found)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        tmp.write_text(json.dumps(entries, indent=1))
+        tmp.replace(path)
+    except OSError:
+        pass  # a read-only cache: measure again next time
+    return found, True
+
+
+def size_factor(n: float) -> float:
+    """The cost of a particle-step at ``n`` particles over the bench's (`SIZE_COST`)."""
+    (n0, f0) = SIZE_COST[0]
+    if n <= n0:
+        return f0
+    for (n1, f1) in SIZE_COST[1:]:
+        if n <= n1:
+            return f0 + (f1 - f0) * math.log(n / n0) / math.log(n1 / n0)
+        n0, f0 = n1, f1
+    return f0
+
+
+def longest_first(specs: list[RunSpec], study: Study) -> list[RunSpec]:
+    """The runs in the order the runner starts them: the largest estimated
+    particle-steps first (a stable sort: ties keep the study's order)."""
+    cost = {s: (lambda n, k: n * k)(*estimated_cost(s, study.material)) for s in specs}
+    return sorted(specs, key=lambda s: -cost[s])
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    """A run's estimated seconds: the loading (and the rest of the test) and
+    the packing it has to make first (0 where the cache or an earlier run of
+    the study has it)."""
+
+    spec: RunSpec
+    particles: int
+    steps: int
+    loading_s: float
+    packing_s: float
+
+    @property
+    def seconds(self) -> float:
+        return self.loading_s + self.packing_s
+
+
+def run_estimates(study: Study, throughput: Throughput, packings: Path | None = None
+                  ) -> list[RunEstimate]:
+    """Every run's `RunEstimate`, in the runner's order (`longest_first`);
+    ``packings``: the packing cache (default: the cache folder's packings/)."""
+    grading = study.material.grading()
+    made: set[str] = set()
+    out = []
+    for spec in longest_first(list(study.runs), study):
+        n, steps = estimated_cost(spec, study.material)
+        loading = n * steps * size_factor(n) / (throughput.particle_steps_per_s
+                                               * IN_STUDY_EFFICIENCY)
+        d = spec.diameter_mm * 1e-3
+        csv, _ = cache_paths(packing_key(d, spec.aspect_ratio * d, grading, spec.seed,
+                                         spec.preparation), packings)
+        packing = 0.0
+        if str(csv) not in made and not csv.exists():
+            packing = packing_particles(spec, study.material) * throughput.packing_s_per_particle
+        made.add(str(csv))
+        out.append(RunEstimate(spec, n, steps, loading, packing))
+    return out
+
+
+def makespan(seconds: list[float], workers: int) -> float:
+    """The wall time of runs taking ``seconds``, started in this order, each on
+    the first of ``workers`` workers to be free."""
+    free = [0.0] * max(1, int(workers))
+    for s in seconds:
+        heapq.heappush(free, heapq.heappop(free) + s)
+    return max(free)

@@ -1,0 +1,149 @@
+"""The wall-time estimate of `dem-size plan`: the scheduling arithmetic on hand-computed
+cases, the cost model, and the throughput measured once and cached. Nothing here
+times anything: the throughput is injected (a fake measurement or
+$DEM_SIZE_THROUGHPUT)."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from dem_size.batch import estimate
+from dem_size.batch.estimate import (IN_STUDY_EFFICIENCY, Throughput, longest_first,
+                                     machine_key, machine_throughput, makespan, run_estimates,
+                                     size_factor)
+from dem_size.cli import main
+from dem_size.config.study import estimated_cost, load_study, packing_particles
+from dem_size.specimen.cache import cache_paths, packing_key
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def study_file(tmp_path, diameters=(20, 30), ratios=(1.0,), frictions=(0.2,), replicates=1):
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump({
+        "name": "t", "material": str(ROOT / "configs" / "concrete.yaml"),
+        "specimen": {"diameter_mm": list(diameters), "aspect_ratio": list(ratios)},
+        "loading": {"end_friction": list(frictions), "transits_to_peak": 40},
+        "replicates": replicates}))
+    return p
+
+
+def test_makespan_of_a_hand_scheduled_case():
+    # longest first on 2 workers: A 5 -> w1 (0-5), B 4 -> w2 (0-4), C 3 -> w2 (4-7),
+    # D 3 -> w1 (5-8), E 2 -> w2 (7-9): the last ends at 9
+    assert makespan([5, 4, 3, 3, 2], 2) == 9
+    assert makespan([5, 4, 3, 3, 2], 1) == 17  # one worker: the sum
+    assert makespan([5, 4, 3], 5) == 5  # more workers than runs: the longest
+    # the order counts: the long run last starts at 1 and ends at 7
+    assert makespan([1, 1, 6], 2) == 7 and makespan([6, 1, 1], 2) == 6
+
+
+def test_size_factor_follows_the_benchmark_scaling():
+    assert size_factor(1000) == 1.0 and size_factor(6711) == 1.0
+    assert size_factor(20133) == pytest.approx(1.28)
+    assert size_factor(math.sqrt(6711 * 20133)) == pytest.approx(1.14)  # half-way in log n
+    assert size_factor(67110) == pytest.approx(1.33) and size_factor(1e7) == pytest.approx(1.33)
+
+
+def test_run_estimates_by_hand_with_a_fake_throughput(tmp_path):
+    study = load_study(study_file(tmp_path, diameters=(20, 30), frictions=(0.0, 0.2)))
+    rate, per_particle = 2e6, 0.01
+    fake = Throughput(rate, per_particle)
+    runs = run_estimates(study, fake, tmp_path / "packings")
+    # the runner's order: the two D 30 runs first (larger), each pair in the study's order
+    assert [r.spec for r in runs] == longest_first(list(study.runs), study)
+    assert [r.spec.diameter_mm for r in runs] == [30, 30, 20, 20]
+    for r in runs:
+        n, steps = estimated_cost(r.spec, study.material)
+        assert n < 6711  # size factor 1
+        assert r.loading_s == pytest.approx(n * steps / (rate * IN_STUDY_EFFICIENCY))
+    # the packing is made once per geometry and seed: by the first run that needs it
+    p30 = packing_particles(runs[0].spec, study.material) * per_particle
+    p20 = packing_particles(runs[2].spec, study.material) * per_particle
+    assert [r.packing_s for r in runs] == pytest.approx([p30, 0.0, p20, 0.0])
+    # on 2 workers: D30a (with the packing) -> w1, D30b -> w2; w2 is free first
+    # (b < a), so D20a follows on it; D20b on whichever is free first then
+    a, b, c, d = (r.seconds for r in runs)
+    assert b < a
+    w1, w2 = a, b + c
+    by_hand = max(w1, w2, min(w1, w2) + d)
+    assert makespan([r.seconds for r in runs], 2) == pytest.approx(by_hand)
+    # a cached packing costs nothing
+    csv, _ = cache_paths(packing_key(0.03, 0.03, study.material.grading(), 0),
+                         tmp_path / "packings")
+    csv.parent.mkdir(parents=True)
+    csv.write_text("x")
+    again = run_estimates(study, fake, tmp_path / "packings")
+    assert [r.packing_s for r in again] == pytest.approx([0.0, 0.0, p20, 0.0])
+
+
+def test_the_throughput_is_measured_once_and_the_cache_file_reused(tmp_path, monkeypatch):
+    monkeypatch.delenv("DEM_SIZE_THROUGHPUT", raising=False)
+    calls = []
+
+    def fake():
+        calls.append(1)
+        return Throughput(3e6 + len(calls), 0.02, 6000, "then")
+
+    first, fresh = machine_throughput(measure=fake, root=tmp_path)
+    assert fresh and calls == [1] and first.particle_steps_per_s == 3e6 + 1
+    stored = json.loads((tmp_path / "throughput.json").read_text())
+    assert stored[machine_key()]["particle_steps_per_s"] == 3e6 + 1
+    again, fresh = machine_throughput(measure=fake, root=tmp_path)
+    assert not fresh and calls == [1] and again == first  # read back, not measured
+    new, fresh = machine_throughput(remeasure=True, measure=fake, root=tmp_path)
+    assert fresh and calls == [1, 1] and new.particle_steps_per_s == 3e6 + 2
+    # another machine or kernel source: its own entry, measured for it
+    here = machine_key()
+    monkeypatch.setattr(estimate, "machine_key", lambda: "another host")
+    other, fresh = machine_throughput(measure=fake, root=tmp_path)
+    assert fresh and len(calls) == 3
+    assert set(json.loads((tmp_path / "throughput.json").read_text())) == {here, "another host"}
+    # a damaged file is measured over, not a crash
+    (tmp_path / "throughput.json").write_text("{not json")
+    machine_throughput(measure=fake, root=tmp_path)
+    assert len(calls) == 4
+
+
+def test_the_machine_key_names_the_host_cpu_model_and_kernels():
+    from dem_size import MODEL_VERSION
+
+    key = machine_key()
+    assert f"model {MODEL_VERSION}" in key and f"kernels {estimate.kernel_hash()}" in key
+    assert len(estimate.kernel_hash()) == 16
+
+
+def test_plan_prints_the_wall_time_from_the_cached_throughput(tmp_path, monkeypatch):
+    monkeypatch.delenv("DEM_SIZE_THROUGHPUT", raising=False)
+    monkeypatch.setenv("DEM_SIZE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(estimate, "measure_throughput",
+                        lambda: pytest.fail("measured although cached"))
+    path = study_file(tmp_path, diameters=(20,), frictions=(0.0, 0.2))
+    study = load_study(path)
+    (tmp_path / "cache").mkdir()
+    (tmp_path / "cache" / "throughput.json").write_text(json.dumps(
+        {machine_key(): {"particle_steps_per_s": 1e3, "packing_s_per_particle": 10.0,
+                         "bench_particles": 6000, "measured_utc": "2026-12-15 20:00:00 UTC"}}))
+    res = CliRunner().invoke(main, ["plan", str(path), "--workers", "2"])
+    assert res.exit_code == 0, res.output
+    # two runs of one packing on 2 workers: the first also makes the packing, and
+    # that one ends last
+    n, steps = estimated_cost(study.runs[0], study.material)
+    seconds = n * steps / (1e3 * IN_STUDY_EFFICIENCY) + packing_particles(
+        study.runs[0], study.material) * 10.0
+    assert f"about {seconds / 3600:.1f} h on 2 cores" in res.output
+    assert "measured 2026-12-15 20:00:00 UTC" in res.output
+    one = CliRunner().invoke(main, ["plan", str(path), "--workers", "1"])
+    both = seconds + n * steps / (1e3 * IN_STUDY_EFFICIENCY)
+    assert round(both / 3600, 1) != round(seconds / 3600, 1)
+    assert f"about {both / 3600:.1f} h on 1 core" in one.output
+
+
+def test_a_bad_throughput_in_the_environment_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setenv("DEM_SIZE_THROUGHPUT", "fast")
+    res = CliRunner().invoke(main, ["plan", str(study_file(tmp_path))])
+    assert res.exit_code == 2 and "$DEM_SIZE_THROUGHPUT" in res.output and "'fast'" in res.output

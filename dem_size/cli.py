@@ -282,7 +282,7 @@ def plan(study_file, workers, remeasure, cache_dir, no_limits):
     Example:
       dem-size plan studies/quick.yaml
     """
-    from .batch.estimate import machine_throughput, makespan, run_estimates
+    from .batch.estimate import machine_throughput, run_estimates, study_makespan
     from .batch.runner import cores
 
     if workers is not None and workers < 1:
@@ -293,7 +293,8 @@ def plan(study_file, workers, remeasure, cache_dir, no_limits):
             remeasure, measure=_measure_with_note)
     except ValueError as exc:
         fail(str(exc))
-    estimates = {e.spec: e for e in run_estimates(study, throughput, cache_dir)}
+    ordered = run_estimates(study, throughput, cache_dir)
+    estimates = {e.spec: e for e in ordered}
     click.echo(f"study '{study.name}': {len(study.runs)} runs, material {study.material.source}")
     click.echo(f"{'run_id':16}  {'diameter_mm':>11} {'aspect_ratio':>12} {'height_mm':>9} "
                f"{'preparation':>11} {'end_friction':>12} {'seed':>4} {'particles':>9} "
@@ -307,7 +308,7 @@ def plan(study_file, workers, remeasure, cache_dir, no_limits):
                    f"{str(run.end_friction):>12} "
                    f"{run.seed:4d} {e.particles:9d} {e.steps:8d} {e.seconds / 60:7.1f}")
     k = max(1, min(workers or cores(), len(study.runs)))
-    hours = makespan([e.seconds for e in estimates.values()], k) / 3600
+    hours = study_makespan(ordered, k) / 3600
     packing = sum(e.packing_s for e in estimates.values()) / 3600
     click.echo(f"about {total / 1e9:.2f} G particle-steps in all: about {hours:.1f} h on {k} "
                f"core{'s' if k > 1 else ''}" + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
@@ -684,6 +685,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     try:
         prm = mat.model_parameters()
         packing_report = {}
+        t_packing = time.perf_counter()
         if packing_path:
             packing = read_packing_csv(packing_path)
             check_specimen(packing, str(packing_path))
@@ -701,6 +703,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                                              threads=threads, preparation=preparation)
             source = record["file"]
             packing_report = {f"packing_{k}": v for k, v in record["report"].items()}
+        packing_report["time_packing_s"] = time.perf_counter() - t_packing
     except (ConfigError, PackingError) as exc:
         fail(str(exc))
     progress = not quiet and sys.stderr.isatty()

@@ -12,9 +12,9 @@ import yaml
 from click.testing import CliRunner
 
 from dem_size.batch import estimate
-from dem_size.batch.estimate import (IN_STUDY_EFFICIENCY, Throughput, longest_first,
+from dem_size.batch.estimate import (IN_STUDY_EFFICIENCY, RunEstimate, Throughput, longest_first,
                                      machine_key, machine_throughput, makespan, run_estimates,
-                                     size_factor)
+                                     size_factor, study_makespan)
 from dem_size.cli import main
 from dem_size.config.study import estimated_cost, load_study, packing_particles
 from dem_size.specimen.cache import cache_paths, packing_key
@@ -42,6 +42,24 @@ def test_makespan_of_a_hand_scheduled_case():
     assert makespan([1, 1, 6], 2) == 7 and makespan([6, 1, 1], 2) == 6
 
 
+def test_study_makespan_lets_a_run_that_would_wait_for_its_packing_go_later():
+    def run(loading, packing_s, packing):
+        return RunEstimate(None, 0, 0, loading, packing_s, packing)
+
+    # A1 makes packing a (10 s) and loads 20 s; A2 shares it; B1 makes b (2 s), loads 5
+    runs = [run(20, 10, "a"), run(20, 0, "a"), run(5, 2, "b"), run(5, 0, "b")]
+    # 2 workers: t 0: w1 A1 (a ready at 10, ends 30); w2: A2 would wait for a,
+    # B1 goes first (b ready at 2, ends 7); t 7: A2 would still wait (10 > 7),
+    # B2 (b ready) 7-12; t 12: A2 12-32; w1 ends at 30: all done at 32
+    assert study_makespan(runs, 2) == 32
+    # (had A2 waited on w2, as the runner of before let it: A2 0-30 idle to 10, then
+    # B1 30-37, B2 32-37: 37)
+    # one worker: one after the other, each packing once
+    assert study_makespan(runs, 1) == 10 + 20 + 20 + 2 + 5 + 5
+    # only twins left: the second waits for the packing on its worker
+    assert study_makespan(runs[:2], 2) == 30
+
+
 def test_size_factor_follows_the_benchmark_scaling():
     assert size_factor(1000) == 1.0 and size_factor(6711) == 1.0
     assert size_factor(20133) == pytest.approx(1.28)
@@ -65,13 +83,6 @@ def test_run_estimates_by_hand_with_a_fake_throughput(tmp_path):
     p30 = packing_particles(runs[0].spec, study.material) * per_particle
     p20 = packing_particles(runs[2].spec, study.material) * per_particle
     assert [r.packing_s for r in runs] == pytest.approx([p30, 0.0, p20, 0.0])
-    # on 2 workers: D30a (with the packing) -> w1, D30b -> w2; w2 is free first
-    # (b < a), so D20a follows on it; D20b on whichever is free first then
-    a, b, c, d = (r.seconds for r in runs)
-    assert b < a
-    w1, w2 = a, b + c
-    by_hand = max(w1, w2, min(w1, w2) + d)
-    assert makespan([r.seconds for r in runs], 2) == pytest.approx(by_hand)
     # a cached packing costs nothing
     csv, _ = cache_paths(packing_key(0.03, 0.03, study.material.grading(), 0),
                          tmp_path / "packings")

@@ -18,13 +18,16 @@ import pytest
 import yaml
 
 from dem_size.store.folder import read_plan
-from dem_size.store.summary import COLUMNS, collect
+from dem_size.store.summary import COLUMNS, TIME_COLUMNS, collect
 from dem_size.batch.lock import FolderLocked, StudyLock
-from dem_size.batch.runner import EXIT_FAILED, EXIT_OK, RunOptions, run_study
+from dem_size.batch.runner import (EXIT_FAILED, EXIT_OK, RunOptions, next_run, run_study,
+                                   run_threads)
+from dem_size.experiment.protocol import PHASES as TEST_PHASES
 from dem_size.config.study import load_study
 from dem_size.specimen.cache import cache_paths, packing_key
 from dem_size.store.runfile import read_run
 
+PHASES = ("packing", *TEST_PHASES, "writing")
 MATERIAL = Path(__file__).resolve().parents[1] / "configs" / "concrete.yaml"
 # small aggregates, so that a 20 mm cylinder is a specimen of about 600 particles
 # a small grading, and bonds whose moments count in full: a brittle material whose
@@ -77,6 +80,17 @@ def test_runs_once_then_skips_then_runs_only_new_values(tmp_path, cache, capsys)
                   "steps"):
             assert row[k] == pytest.approx(attrs[k], rel=1e-12)
         assert row["diameter_mm"] == 20.0 and row["height_mm"] == 20.0
+        # where the time went: every phase recorded, in the run file and the summary
+        phases = {p: attrs[f"time_{p}_s"] for p in PHASES}
+        assert all(v >= 0 for v in phases.values()) and phases["loading"] > 0
+        assert phases["writing"] > 0 and attrs["threads"] == 1
+        inside = phases["bonding"] + phases["loading"] + phases["sampling"]
+        # the phases are parts of the run, and between them the most of it
+        assert 0.5 * attrs["wall_s"] <= inside + phases["packing"] <= attrs["wall_s"] + 1e-6
+        assert attrs["time_end_unix_s"] - attrs["time_start_unix_s"] == pytest.approx(
+            attrs["wall_s"])
+        for k in TIME_COLUMNS:
+            assert row[k] == pytest.approx(attrs[k], rel=1e-12)
     assert pd.read_parquet(out / "summary.parquet")["run_id"].tolist() == table["run_id"].tolist()
     assert "done" in (out / "run.log").read_text()
 
@@ -105,6 +119,59 @@ def test_runs_once_then_skips_then_runs_only_new_values(tmp_path, cache, capsys)
     assert result.returncode == 0, result.stderr
     assert "3 done, 0 failed, 0 missing" in result.stdout
     assert (out / "summary.csv").read_text() == before
+
+
+def test_an_older_run_file_leaves_the_time_columns_empty(tmp_path, cache):
+    import h5py
+
+    out = tmp_path / "results"
+    run_study(load_study(write_study(tmp_path, frictions=(0.2,))), options(out, cache))
+    (path,) = (out / "runs").glob("*.h5")
+    with h5py.File(path, "r+") as f:  # as written before the phases were recorded
+        for k in TIME_COLUMNS:
+            del f.attrs[k]
+    row = collect(out).iloc[0]
+    assert row["status"] == "done" and all(pd.isna(row[k]) for k in TIME_COLUMNS)
+
+
+def test_the_last_runs_get_the_idle_cores():
+    # 2 cores, 1 thread per run: 2 runs left -> 1 each; the last one alone -> 2
+    assert run_threads(free=2, left=2, per_run=1, limit=2) == 1
+    assert run_threads(free=2, left=1, per_run=1, limit=2) == 2
+    # 4 cores, 3 runs left: the first (the longest) gets the spare core
+    assert [run_threads(4, 3, 1, 4), run_threads(2, 2, 1, 4), run_threads(1, 1, 1, 4)] == [2, 1, 1]
+    # never beyond the machine, never below --threads-per-run
+    assert run_threads(free=8, left=1, per_run=1, limit=2) == 2
+    assert run_threads(free=4, left=3, per_run=2, limit=4) == 2
+
+
+def test_a_run_whose_packing_is_being_made_lets_the_next_go_first(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    q = ["A1", "A2", "B1"]
+    packing = {"A1": a, "A2": a, "B1": b}
+    assert next_run(q[1:], packing, making={a}) == 1  # A2 would wait for A1's packing
+    assert next_run(q[1:], packing, making=set()) == 0
+    a.write_text("made")  # A1 made it and loads: A2 may start
+    assert next_run(q[1:], packing, making={a}) == 0
+    assert next_run(["A2"], {"A2": b}, making={b}) == 0  # nothing else: it waits
+
+
+def test_a_lone_last_run_uses_the_idle_core_and_gives_the_same_numbers(tmp_path, cache):
+    path = write_study(tmp_path, frictions=(0.2,))
+    one = run_study(load_study(path), options(tmp_path / "one", cache, workers=1))
+    two = run_study(load_study(path), options(tmp_path / "two", cache, workers=2))
+    assert one.exit_code == two.exit_code == EXIT_OK
+    (fa,), (fb,) = (list((tmp_path / w / "runs").glob("*.h5")) for w in ("one", "two"))
+    a, b = read_run(fa), read_run(fb)
+    assert a["attrs"]["threads"] == 1 and b["attrs"]["threads"] == 2
+    assert "(2 thread(s))" in (tmp_path / "two" / "run.log").read_text()
+    for k, v in a.items():
+        if k == "attrs":
+            continue
+        items = v.items() if isinstance(v, dict) else [(k, v)]
+        for name, arr in items:
+            other = b[k][name] if isinstance(v, dict) else b[k]
+            assert np.array_equal(arr, other), name  # bit for bit
 
 
 def poison_packing(cache: str, diameter_mm: float) -> None:

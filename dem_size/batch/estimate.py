@@ -21,9 +21,10 @@
   packing particle (the generator's steps are about the same at every size:
   24 growth stages of 300 steps and a relaxation), charged to the first run
   of the study (in the runner's order) that needs it.
-- **The makespan** (`makespan`): the runs in the runner's order (the longest
-  first, `longest_first`), each started on the first worker that is free, as
-  the local process pool does.
+- **The makespan** (`study_makespan`): the runs in the runner's order (the
+  longest first, `longest_first`), each started on the first worker that is
+  free, as the local process pool does; a run that shares its packing with a
+  run still making it waits for it (the cache's lock), as in the runner.
 """
 
 from __future__ import annotations
@@ -234,32 +235,62 @@ class RunEstimate:
     steps: int
     loading_s: float
     packing_s: float
+    packing: str = ""  # the packing's file in the cache
 
     @property
     def seconds(self) -> float:
         return self.loading_s + self.packing_s
 
 
+def packing_file(spec: RunSpec, material, packings: Path | str | None = None) -> Path:
+    """The file a run's packing has in the cache (``packings``: the packing
+    cache, default the cache folder's packings/), as `execute_run` keys it."""
+    d = spec.diameter_mm * 1e-3
+    return cache_paths(packing_key(d, spec.aspect_ratio * d, material.grading(), spec.seed,
+                                   spec.preparation), packings)[0]
+
+
 def run_estimates(study: Study, throughput: Throughput, packings: Path | None = None
                   ) -> list[RunEstimate]:
     """Every run's `RunEstimate`, in the runner's order (`longest_first`);
     ``packings``: the packing cache (default: the cache folder's packings/)."""
-    grading = study.material.grading()
     made: set[str] = set()
     out = []
     for spec in longest_first(list(study.runs), study):
         n, steps = estimated_cost(spec, study.material)
         loading = n * steps * size_factor(n) / (throughput.particle_steps_per_s
                                                * IN_STUDY_EFFICIENCY)
-        d = spec.diameter_mm * 1e-3
-        csv, _ = cache_paths(packing_key(d, spec.aspect_ratio * d, grading, spec.seed,
-                                         spec.preparation), packings)
+        csv = packing_file(spec, study.material, packings)
         packing = 0.0
         if str(csv) not in made and not csv.exists():
             packing = packing_particles(spec, study.material) * throughput.packing_s_per_particle
         made.add(str(csv))
-        out.append(RunEstimate(spec, n, steps, loading, packing))
+        out.append(RunEstimate(spec, n, steps, loading, packing, str(csv)))
     return out
+
+
+def study_makespan(runs: list[RunEstimate], workers: int) -> float:
+    """The wall time of ``runs`` in this order on ``workers`` workers, as the
+    runner schedules them (`runner.next_run`): a worker that is free starts the
+    first run whose packing no run in flight is still making, else the first
+    (which then waits for that packing: the cache's lock). A packing not in the
+    cache is made by the first of its runs to start."""
+    cost: dict[str, float] = {}
+    for r in runs:
+        cost[r.packing] = max(cost.get(r.packing, 0.0), r.packing_s)
+    free = [0.0] * max(1, int(workers))
+    cached: dict[str, float] = {}  # packing -> when it is in the cache
+    queue = list(runs)
+    while queue:
+        start = heapq.heappop(free)
+        k = next((i for i, r in enumerate(queue)
+                  if cached.get(r.packing, -math.inf) <= start), 0)
+        r = queue.pop(k)
+        if r.packing not in cached:
+            cached[r.packing] = start + cost[r.packing]
+        begin = max(start, cached[r.packing])
+        heapq.heappush(free, begin + r.loading_s)
+    return max(free)
 
 
 def makespan(seconds: list[float], workers: int) -> float:

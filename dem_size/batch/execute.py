@@ -90,6 +90,7 @@ def execute_run(task: RunTask) -> RunOutcome:
     """Make (or reuse) the packing and compress it. Never raises for a failed run:
     the error comes back in the outcome, so one bad run cannot stop a study."""
     t0 = time.perf_counter()
+    started = time.time()
     spec = task.spec
     worker = f"{socket.gethostname()}:{os.getpid()}"
     loading = Loading(end_friction=parse_end_friction(spec.end_friction),
@@ -101,6 +102,7 @@ def execute_run(task: RunTask) -> RunOutcome:
         packing, record = cached_packing(d, spec.aspect_ratio * d, task.material.grading(),
                                          spec.seed, task.cache_dir, threads=task.threads,
                                          preparation=spec.preparation)
+        packing_s = time.perf_counter() - t0
         config = run_config(task.material,
                             {"diameter_mm": spec.diameter_mm, "aspect_ratio": spec.aspect_ratio,
                              "preparation": spec.preparation,
@@ -123,10 +125,15 @@ def execute_run(task: RunTask) -> RunOutcome:
                          "nominal_diameter_mm": spec.diameter_mm,
                          "nominal_height_mm": spec.height_mm,
                          "transits_to_peak": spec.transits_to_peak,
-                         "gauge_length_ratio": spec.gauge_length_ratio, "worker": worker})
+                         "gauge_length_ratio": spec.gauge_length_ratio, "worker": worker,
+                         "threads": task.threads})
     wall = time.perf_counter() - t0
-    # wall_s: the whole run as the study sees it, packing included
-    result.attrs.update(compression_wall_s=result.attrs["wall_s"], wall_s=wall)
+    # wall_s: the whole run as the study sees it, packing included; the phases
+    # (run_test's, the packing here, the writing in store.runfile) and when the
+    # run started and ended (seconds since the epoch, for a study's wall time)
+    result.attrs.update(compression_wall_s=result.attrs["wall_s"], wall_s=wall,
+                        time_packing_s=packing_s, time_start_unix_s=started,
+                        time_end_unix_s=started + wall)
     return RunOutcome(task.run_id, result, config, wall_s=wall, worker=worker)
 
 

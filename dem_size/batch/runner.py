@@ -29,6 +29,7 @@ from ..store.folder import (failed_path, run_path, runs_dir, stale_temporaries, 
                             write_plan)
 from ..store.runfile import ResultError, write_run
 from ..store.summary import counts, run_file_readable, stray_runs, write_summary
+from .estimate import packing_file
 from .execute import RunOutcome, RunTask, execute_run, warm_kernels
 from .lock import StudyLock
 
@@ -240,7 +241,8 @@ class _Study:
             text = (f"peak {a['peak_stress_mpa']:.2f} MPa at strain {a['peak_strain']:.5f}, "
                     f"modulus {a['modulus_gpa']:.1f} GPa, {a['n_particles']} particles, "
                     f"{outcome.wall_s:.1f} s")
-            log.info("run %s (%s) done on %s: %s", run_id, label, outcome.worker, text)
+            log.info("run %s (%s) done on %s (%s thread(s)): %s", run_id, label, outcome.worker,
+                     a.get("threads", "?"), text)
             self.say(f"[{finished}/{self.total}] done {run_id} ({label}): {text}")
         self.update_bar()
 
@@ -305,13 +307,46 @@ def _terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
             p.join(timeout=5)
 
 
-def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) -> None:
-    """A spawn-started process pool, kept ``workers`` runs in flight. When a
-    worker process dies (killed, out of memory, a crash in native code), the
-    pool breaks and every run in flight with it comes back unfinished; those
-    runs are then run again one at a time, so that the run that kills its
-    worker is recorded as failed and the others are not."""
+def next_run(queue: list[RunSpec], packing: dict[RunSpec, Path], making: set[Path]) -> int:
+    """The index in ``queue`` of the run to start next: the first whose packing
+    (``packing``: its file in the cache) no run in flight is still making
+    (``making``; a packing is made once its file exists), else the first. A
+    run that shares a packing with a run that makes it would wait on the
+    cache's lock, its core idle: the runs after it go first."""
+    for k, spec in enumerate(queue):
+        if packing[spec] not in making or packing[spec].exists():
+            return k
+    return 0
+
+
+def run_threads(free: int, left: int, per_run: int, limit: int) -> int:
+    """The threads of a run about to start: ``per_run`` (--threads-per-run), or,
+    when the ``left`` runs still to start (this one included) leave some of the
+    ``free`` cores idle, an even share of them, the remainder going to the
+    first (the longest: the runs start longest first); at most ``limit``
+    (the machine's cores, Numba's limit). Results are the same bit for bit
+    on any number of threads (`dem_size.threads`), only the time changes."""
+    if left * per_run >= free:
+        return per_run
+    return max(per_run, min(limit, -(-free // left)))
+
+
+def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int,
+               budget: int | None = None) -> None:
+    """A spawn-started process pool, kept ``workers`` runs in flight on at most
+    ``budget`` cores (default workers x threads per run): when fewer runs are
+    left to start than cores idle, the last runs get more threads
+    (`run_threads`). When a worker process dies (killed, out of memory, a crash
+    in native code), the pool breaks and every run in flight with it comes back
+    unfinished; those runs are then run again one at a time, so that the run
+    that kills its worker is recorded as failed and the others are not."""
+    import numba
+
+    per_run = max(1, int(state.options.threads_per_run))
+    budget = workers * per_run if budget is None else max(budget, per_run)
+    limit = max(per_run, min(cores(), numba.config.NUMBA_NUM_THREADS))
     context = multiprocessing.get_context("spawn")
+    packing = {s: packing_file(s, state.study.material, state.options.cache_dir) for s in todo}
     queue = list(todo)
     suspects: list[RunSpec] = []
     while queue or suspects:
@@ -321,19 +356,28 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) ->
                                       initializer=_worker_init,
                                       initargs=(state.options.threads_per_run,))
         flying: dict[cf.Future, RunSpec] = {}
+        threads: dict[cf.Future, int] = {}
         broken = False
         try:
             while (suspects if alone else queue) or flying:
                 source = suspects if alone else queue
-                while source and len(flying) < size and not broken:
-                    spec = source.pop(0)
+                while (source and len(flying) < size and not broken
+                       and budget - sum(threads.values()) >= per_run):
+                    free = budget - sum(threads.values())
+                    k = 0 if alone else next_run(source, packing,
+                                                 {packing[s] for s in flying.values()})
+                    task = dataclasses.replace(
+                        tasks[source[k]], threads=per_run if alone else
+                        run_threads(free, len(source), per_run, limit))
+                    spec = source.pop(k)
                     try:
-                        future = pool.submit(execute_run, tasks[spec])
+                        future = pool.submit(execute_run, task)
                     except cf.process.BrokenProcessPool:
-                        source.insert(0, spec)
+                        source.insert(k, spec)
                         broken = True
                         break
                     flying[future] = spec
+                    threads[future] = task.threads
                     state.running.add(spec)
                 if not flying:
                     break
@@ -341,6 +385,7 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int) ->
                 finished, _ = cf.wait(flying, timeout=2.0, return_when=cf.FIRST_COMPLETED)
                 for future in finished:
                     spec = flying.pop(future)
+                    threads.pop(future)
                     try:
                         outcome = future.result()
                     except cf.process.BrokenProcessPool:
@@ -480,6 +525,7 @@ def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
     skipped = done_before + failed_before
     state.todo_cost = float(sum(state.cost[s] for s in todo))
     workers = options.workers or max(1, cores() // threads)
+    budget = workers * threads  # cores the study may keep busy
     workers = max(1, min(workers, len(todo) or 1))
     where = options.scheduler or f"local pool of {workers} process(es)"
     before = f"{done_before} done before" + (
@@ -504,7 +550,7 @@ def _run_locked(study: Study, results: Path, options: RunOptions, threads: int,
             if options.scheduler:
                 _run_dask(state, todo, tasks, workers)
             else:
-                _run_local(state, todo, tasks, workers)
+                _run_local(state, todo, tasks, workers, budget)
         finally:
             state.close_bar()
             with signals.critical():

@@ -56,6 +56,31 @@ class TestResult:
     particles: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+#: the phases of a test that `PhaseClock` times: making the bonds and the
+#: Simulation (and the gauges, the observers), the steps (the settling of held
+#: ends included), the samples (measurements, observers, the summary)
+PHASES = ("bonding", "loading", "sampling")
+
+
+class PhaseClock:
+    """Seconds spent per phase (`PHASES`): `lap` books the time since the last
+    mark to a phase; one time.perf_counter per call, taken per output interval,
+    not per step."""
+
+    def __init__(self):
+        self.seconds = dict.fromkeys(PHASES, 0.0)
+        self.last = time.perf_counter()
+
+    def lap(self, phase: str) -> None:
+        now = time.perf_counter()
+        self.seconds[phase] += now - self.last
+        self.last = now
+
+    def attrs(self) -> dict[str, float]:
+        """The run-file attributes: time_<phase>_s."""
+        return {f"time_{k}_s": v for k, v in self.seconds.items()}
+
+
 def speed_factor(t: float, t_ramp: float, elastic_factor: float, t_first_break: float
                  ) -> float:
     """The platen speed at time t over the set speed: the start ramp (0 to 1 over
@@ -239,6 +264,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     (the packing's) draws the bonds' strength factors when a family's
     strength_weibull_modulus is not 0 (`bonds.strength_factors`)."""
     t0 = time.perf_counter()
+    clock = PhaseClock()
     loading = test.loading
     zb, zt = packing.bounds_z()
     specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
@@ -248,7 +274,9 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)
     rate = Schedule.of(loading, sim, specimen.height)
+    clock.lap("bonding")
     test.start(sim, specimen, rate.p_wave_speed)
+    clock.lap("loading")
     gauges = Gauges.place(sim.x, sim.radius, zb, zt, loading.gauge_length_ratio)
     watch = [Curve(), PostPeakStop(loading.stop_fraction, 0.25 * loading.expected_peak_strain),
              StrainLimit(loading.strain_limit), BreakRecords(), *observers]
@@ -256,6 +284,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
         watch.append(Progress(loading.expected_peak_strain, t0))
     for obs in watch:
         obs.start(sim)
+    clock.lap("bonding")
     step0 = sim.step_count
     t_first_break = math.inf
     stop = None
@@ -264,6 +293,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
         test.drive(sim, rate.speed * speed_factor(t, rate.t_ramp, test.elastic_rate_factor,
                                                   t_first_break))
         sim.run(rate.interval)
+        clock.lap("loading")
         strain, top, bottom = test.measure(sim, specimen)
         broken = sim.broken_count()
         sample = Sample(sim.step_count, strain, 0.5 * (bottom + top) / specimen.area / 1e6,
@@ -274,6 +304,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
             t_first_break = (sim.step_count - step0) * sim.dt
         reasons = [obs.observe(sim, sample) for obs in watch]
         stop = next((r for r in reasons if r), None)
+        clock.lap("sampling")
     result = TestResult({}, {}, {})
     for obs in watch:
         obs.finish(sim, result)
@@ -281,6 +312,8 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
                     "stop_reason": stop,
                     **test.attrs(sim, result.curve, specimen),
                     "wall_s": time.perf_counter() - t0, **energy_attrs(sim.energy_budget())}
+    clock.lap("sampling")
+    result.attrs.update(clock.attrs())
     return result
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import time
 from pathlib import Path
 
 import h5py
@@ -106,7 +107,17 @@ def write_run(path: str | Path, result: TestResult, config_yaml: str, seed: int)
     for name, arr in result.curve.items():
         if not np.all(np.isfinite(arr)):
             raise ResultError(f"{path}: dataset '{name}' has non-finite values; nothing written")
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    t0 = time.perf_counter()
+    with atomic_path(path) as tmp:
+        _write(tmp, result, config_yaml, seed)
+        # the seconds the writing took, added once the file is whole
+        with h5py.File(tmp, "r+") as f:
+            f.attrs["time_writing_s"] = time.perf_counter() - t0
+    return path
+
+
+def _write(tmp: Path, result: TestResult, config_yaml: str, seed: int) -> None:
+    with h5py.File(tmp, "w") as f:
         for name, arr in result.curve.items():
             f.create_dataset(name, data=arr)
         f["broken_bonds"].attrs["columns"] = ",".join(BROKEN_COLUMNS)
@@ -130,7 +141,6 @@ def write_run(path: str | Path, result: TestResult, config_yaml: str, seed: int)
         f.attrs["seed"] = int(seed)
         f.attrs["version"] = __version__
         f.attrs["model_version"] = MODEL_VERSION
-    return path
 
 
 def read_run(path: str | Path) -> dict:

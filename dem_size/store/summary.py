@@ -21,11 +21,16 @@ from .runfile import read_attrs, read_curve, run_file_problem
 # the wall-layer figures of a run (`specimen.wall_layer`; empty for older files)
 WALL_COLUMNS = ("wall_solid_fraction", "core_solid_fraction", "wall_bonds_per_particle",
                 "core_bonds_per_particle", "wall_aggregate_fraction", "core_aggregate_fraction")
+# where a run's time went (`experiment.protocol.PHASES`, the packing and the
+# writing), its threads, and when it started and ended (seconds since the
+# epoch); empty for older files
+TIME_COLUMNS = ("time_packing_s", "time_bonding_s", "time_loading_s", "time_sampling_s",
+                "time_writing_s", "threads", "time_start_unix_s", "time_end_unix_s")
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
            "end_friction_value", "seed",
            "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
            "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s",
-           *WALL_COLUMNS, "error", "file")
+           *WALL_COLUMNS, *TIME_COLUMNS, "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
                 "seed", "transits_to_peak")
 # modulus_gpa is the gauge strain's chord modulus from model version 4 on, the
@@ -33,7 +38,7 @@ SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_
 # poisson_ratio empty)
 RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
                   "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps",
-                  "wall_s", *WALL_COLUMNS)
+                  "wall_s", *WALL_COLUMNS, *TIME_COLUMNS)
 # the preparation of a run planned or made before there was a choice
 OLD_PREPARATION = "cast"
 
@@ -146,7 +151,7 @@ def collect(results: str | Path) -> pd.DataFrame:
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
               "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
-              "wall_s", "transits_to_peak", *WALL_COLUMNS):
+              "wall_s", "transits_to_peak", *WALL_COLUMNS, *TIME_COLUMNS):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):
         table[k] = pd.to_numeric(table[k], errors="coerce").astype("Int64")

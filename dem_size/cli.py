@@ -313,10 +313,8 @@ def plan(study_file, workers, remeasure, cache_dir, no_limits):
     click.echo(f"about {total / 1e9:.2f} G particle-steps in all: about {hours:.1f} h on {k} "
                f"core{'s' if k > 1 else ''}" + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
     click.echo(f"  (from {throughput.particle_steps_per_s / 1e6:.2f} M particle-steps/s on one "
-               f"thread, {'measured now' if fresh else throughput.source}"
-               + (f" {throughput.measured_utc}" if throughput.measured_utc and not fresh else "")
-               + f"; packings not yet cached add {packing:.2f} h of work; "
-               "--remeasure to measure again)")
+               f"thread, {throughput.note()}{', now' if fresh else ''}; packings not yet cached "
+               f"add {packing:.2f} h of work; --remeasure to measure again)")
 
 
 def _measure_with_note():

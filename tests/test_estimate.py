@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from dem_size.batch import estimate
 from dem_size.batch.estimate import (IN_STUDY_EFFICIENCY, RunEstimate, Throughput, longest_first,
                                      machine_key, machine_throughput, makespan, run_estimates,
-                                     size_factor, study_makespan)
+                                     packing_steps, size_factor, study_makespan)
 from dem_size.cli import main
 from dem_size.config.study import estimated_cost, load_study, packing_particles
 from dem_size.specimen.cache import cache_paths, packing_key
@@ -60,6 +60,14 @@ def test_study_makespan_lets_a_run_that_would_wait_for_its_packing_go_later():
     assert study_makespan(runs[:2], 2) == 30
 
 
+def test_packing_steps_follow_the_generator_records():
+    assert packing_steps(500) == 7200 + 31000  # small packings: the longest relaxation
+    # 10 times the particles: the relaxation 10^-0.72 = 0.1905 times as long
+    assert packing_steps(10000) == pytest.approx(7200 + 31000 * 0.19055, rel=1e-4)
+    for n, recorded in ((1211, 34200), (3366, 20700), (7202, 15700), (7213, 13700)):
+        assert packing_steps(n) == pytest.approx(recorded, rel=0.1)
+
+
 def test_size_factor_follows_the_benchmark_scaling():
     assert size_factor(1000) == 1.0 and size_factor(6711) == 1.0
     assert size_factor(20133) == pytest.approx(1.28)
@@ -69,8 +77,8 @@ def test_size_factor_follows_the_benchmark_scaling():
 
 def test_run_estimates_by_hand_with_a_fake_throughput(tmp_path):
     study = load_study(study_file(tmp_path, diameters=(20, 30), frictions=(0.0, 0.2)))
-    rate, per_particle = 2e6, 0.01
-    fake = Throughput(rate, per_particle)
+    rate, packing_rate = 2e6, 3e6
+    fake = Throughput(rate, packing_rate)
     runs = run_estimates(study, fake, tmp_path / "packings")
     # the runner's order: the two D 30 runs first (larger), each pair in the study's order
     assert [r.spec for r in runs] == longest_first(list(study.runs), study)
@@ -80,8 +88,9 @@ def test_run_estimates_by_hand_with_a_fake_throughput(tmp_path):
         assert n < 6711  # size factor 1
         assert r.loading_s == pytest.approx(n * steps / (rate * IN_STUDY_EFFICIENCY))
     # the packing is made once per geometry and seed: by the first run that needs it
-    p30 = packing_particles(runs[0].spec, study.material) * per_particle
-    p20 = packing_particles(runs[2].spec, study.material) * per_particle
+    n30, n20 = (packing_particles(runs[k].spec, study.material) for k in (0, 2))
+    p30 = n30 * packing_steps(n30) / (packing_rate * IN_STUDY_EFFICIENCY)
+    p20 = n20 * packing_steps(n20) / (packing_rate * IN_STUDY_EFFICIENCY)
     assert [r.packing_s for r in runs] == pytest.approx([p30, 0.0, p20, 0.0])
     # a cached packing costs nothing
     csv, _ = cache_paths(packing_key(0.03, 0.03, study.material.grading(), 0),
@@ -98,7 +107,7 @@ def test_the_throughput_is_measured_once_and_the_cache_file_reused(tmp_path, mon
 
     def fake():
         calls.append(1)
-        return Throughput(3e6 + len(calls), 0.02, 6000, "then")
+        return Throughput(3e6 + len(calls), 4e6, 6000, "then")
 
     first, fresh = machine_throughput(measure=fake, root=tmp_path)
     assert fresh and calls == [1] and first.particle_steps_per_s == 3e6 + 1
@@ -137,21 +146,30 @@ def test_plan_prints_the_wall_time_from_the_cached_throughput(tmp_path, monkeypa
     study = load_study(path)
     (tmp_path / "cache").mkdir()
     (tmp_path / "cache" / "throughput.json").write_text(json.dumps(
-        {machine_key(): {"particle_steps_per_s": 1e3, "packing_s_per_particle": 10.0,
+        {machine_key(): {"particle_steps_per_s": 1e3, "packing_particle_steps_per_s": 2e3,
                          "bench_particles": 6000, "measured_utc": "2026-12-15 20:00:00 UTC"}}))
     res = CliRunner().invoke(main, ["plan", str(path), "--workers", "2"])
     assert res.exit_code == 0, res.output
     # two runs of one packing on 2 workers: the first also makes the packing, and
     # that one ends last
     n, steps = estimated_cost(study.runs[0], study.material)
-    seconds = n * steps / (1e3 * IN_STUDY_EFFICIENCY) + packing_particles(
-        study.runs[0], study.material) * 10.0
+    n_pack = packing_particles(study.runs[0], study.material)
+    seconds = (n * steps / 1e3 + n_pack * packing_steps(n_pack) / 2e3) / IN_STUDY_EFFICIENCY
     assert f"about {seconds / 3600:.1f} h on 2 cores" in res.output
-    assert "measured 2026-12-15 20:00:00 UTC" in res.output
+    assert "measured 2026-12-15 20:00:00 UTC" in res.output and "busy" not in res.output
     one = CliRunner().invoke(main, ["plan", str(path), "--workers", "1"])
     both = seconds + n * steps / (1e3 * IN_STUDY_EFFICIENCY)
     assert round(both / 3600, 1) != round(seconds / 3600, 1)
     assert f"about {both / 3600:.1f} h on 1 core" in one.output
+
+
+def test_a_throughput_measured_on_a_busy_machine_says_so():
+    busy = Throughput(2e6, 2e6, 6000, "2026-12-15 21:41:01 UTC", load_average=6.4, cores=2)
+    assert busy.note() == ("measured 2026-12-15 21:41:01 UTC at a load of 6.4 on 2 cores "
+                           "(a busy machine: --remeasure when it is idle)")
+    idle = Throughput(5e6, 5e6, 6000, "then", load_average=0.3, cores=2)
+    assert idle.note() == "measured then at a load of 0.3 on 2 cores"
+    assert Throughput(5e6, 5e6, source="$DEM_SIZE_THROUGHPUT").note() == "$DEM_SIZE_THROUGHPUT"
 
 
 def test_a_bad_throughput_in_the_environment_is_refused(tmp_path, monkeypatch):

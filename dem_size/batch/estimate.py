@@ -1,8 +1,7 @@
 """How long a study takes on this machine: the estimate `dem-size plan` prints.
 
 - **Throughput** (`machine_throughput`): particle-steps per second of one
-  thread on a bonded specimen, and seconds of packing generation per particle,
-  measured once by `measure_throughput` (a few seconds: a small packing made
+  thread on a bonded specimen and in the packing generator, measured once by `measure_throughput` (a few seconds: a small packing made
   and timed, then stacked into a specimen of about `BENCH_PARTICLES` particles
   and run under slowly closing platens, as `scripts/bench_throughput.py` does)
   and cached in ``throughput.json`` of the cache folder ($DEM_SIZE_CACHE or
@@ -17,10 +16,10 @@
   67,000 particles, BENCHMARKS.md, Scaling with size) over
   `IN_STUDY_EFFICIENCY` (a study's runs are slower per process than the
   bench); plus, where its packing is not in the cache yet, the packing's
-  particles (the mould's for a cored run) times the measured seconds per
-  packing particle (the generator's steps are about the same at every size:
-  24 growth stages of 300 steps and a relaxation), charged to the first run
-  of the study (in the runner's order) that needs it.
+  particles (the mould's for a cored run) times the generator's steps
+  (`packing_steps`, a fit: a rough figure) over the generator's measured
+  throughput and the same efficiency, charged to the first of the study's
+  runs that needs it.
 - **The makespan** (`study_makespan`): the runs in the runner's order (the
   longest first, `longest_first`), each started on the first worker that is
   free, as the local process pool does; a run that shares its packing with a
@@ -65,19 +64,39 @@ IN_STUDY_EFFICIENCY = 0.75
 #: 6,711, 20,133 and 67,110 particles (BENCHMARKS.md, Scaling with size:
 #: 166, 212, 221 ns); interpolated in log n, flat outside
 SIZE_COST = ((6711, 1.0), (20133, 1.28), (67110, 1.33))
+#: the packing generator's steps: its 24 x 300 growth steps, and a relaxation
+#: that shortens with the size: RELAX_STEPS up to 1,000 particles, then as
+#: (n / 1,000)^RELAX_EXPONENT (fitted to the cache's records of cast packings
+#: of the default grading: 33,700-38,700 steps up to 1,211 particles, 28,000-
+#: 30,700 at 1,700-2,100, 20,700 at 3,366, 13,700-16,200 at 7,200; beyond that
+#: an extrapolation)
+GROWTH_STEPS, RELAX_STEPS, RELAX_EXPONENT = 24 * 300, 31000.0, -0.72
 
 
 @dataclass(frozen=True)
 class Throughput:
     """What `measure_throughput` measures: the particle-steps per second of one
-    thread on a bonded specimen of ``bench_particles`` particles, and the
-    seconds the packing generator takes per particle it packs."""
+    thread on a bonded specimen of ``bench_particles`` particles, and in the
+    packing generator."""
 
     particle_steps_per_s: float
-    packing_s_per_particle: float
+    packing_particle_steps_per_s: float
     bench_particles: int = 0
     measured_utc: str = ""
     source: str = "measured"
+    load_average: float | None = None  # the 1-minute load when measured
+    cores: int = 0  # the cores this process could use then
+
+    def note(self) -> str:
+        """When and under which load it was measured, for `dem-size plan`."""
+        if self.source != "measured":
+            return self.source
+        text = f"measured {self.measured_utc}".rstrip()
+        if self.load_average is not None and self.cores:
+            text += f" at a load of {self.load_average:.1f} on {self.cores} cores"
+            if self.load_average > self.cores - 0.5:
+                text += " (a busy machine: --remeasure when it is idle)"
+        return text
 
 
 def cache_root() -> Path:
@@ -131,15 +150,15 @@ def measure_throughput() -> Throughput:
     from ..config.material import load_material
     from ..core import Platens, Simulation, create_bonds
     from ..specimen.generate import pack_cylinder
-    from ..threads import set_threads
+    from ..threads import allowed_cores, set_threads
     from .execute import warm_kernels
 
     set_threads(1)
     warm_kernels()
     material = load_material()
     t0 = time.perf_counter()
-    packing, _ = pack_cylinder(*BENCH_PACKING_M, material.grading(), seed=0, threads=1)
-    packing_s = (time.perf_counter() - t0) / len(packing)
+    packing, report = pack_cylinder(*BENCH_PACKING_M, material.grading(), seed=0, threads=1)
+    packing_rate = len(packing) * report.steps / (time.perf_counter() - t0)
     specimen = _stacked(packing, max(1, round(BENCH_PARTICLES / len(packing))))
     params = material.model_parameters()
     zb, zt = specimen.bounds_z()
@@ -154,14 +173,18 @@ def measure_throughput() -> Throughput:
         t0 = time.perf_counter()
         sim.run(BENCH_STEPS)
         best = min(best, time.perf_counter() - t0)
-    return Throughput(sim.n * BENCH_STEPS / best, packing_s, sim.n,
-                      time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()))
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = None
+    return Throughput(sim.n * BENCH_STEPS / best, packing_rate, sim.n,
+                      time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+                      load_average=load, cores=allowed_cores())
 
 
 def throughput_from_env(text: str) -> Throughput:
-    """The throughput $DEM_SIZE_THROUGHPUT gives [particle-steps/s]; packing is
-    taken at 10,000 steps per packing particle at the same rate (a rough figure:
-    the generator's 7,200 growth steps and its relaxation)."""
+    """The throughput $DEM_SIZE_THROUGHPUT gives [particle-steps/s], for the
+    packing generator too."""
     try:
         rate = float(text)
     except ValueError:
@@ -169,7 +192,7 @@ def throughput_from_env(text: str) -> Throughput:
     if not (math.isfinite(rate) and rate > 0):
         raise ValueError(f"${THROUGHPUT_ENV} must be a number of particle-steps per second "
                          f"> 0, got {text!r}")
-    return Throughput(rate, 1e4 / rate, source=f"${THROUGHPUT_ENV}")
+    return Throughput(rate, rate, source=f"${THROUGHPUT_ENV}")
 
 
 def machine_throughput(remeasure: bool = False, measure=measure_throughput,
@@ -215,6 +238,12 @@ def size_factor(n: float) -> float:
             return f0 + (f1 - f0) * math.log(n / n0) / math.log(n1 / n0)
         n0, f0 = n1, f1
     return f0
+
+
+def packing_steps(n: float) -> float:
+    """The packing generator's steps for a packing of ``n`` particles, roughly
+    (`GROWTH_STEPS`, `RELAX_STEPS`)."""
+    return GROWTH_STEPS + RELAX_STEPS * min(1.0, (max(n, 1.0) / 1000.0) ** RELAX_EXPONENT)
 
 
 def longest_first(specs: list[RunSpec], study: Study) -> list[RunSpec]:
@@ -263,7 +292,9 @@ def run_estimates(study: Study, throughput: Throughput, packings: Path | None = 
         csv = packing_file(spec, study.material, packings)
         packing = 0.0
         if str(csv) not in made and not csv.exists():
-            packing = packing_particles(spec, study.material) * throughput.packing_s_per_particle
+            n_pack = packing_particles(spec, study.material)
+            packing = n_pack * packing_steps(n_pack) / (throughput.packing_particle_steps_per_s
+                                                        * IN_STUDY_EFFICIENCY)
         made.add(str(csv))
         out.append(RunEstimate(spec, n, steps, loading, packing, str(csv)))
     return out

@@ -166,8 +166,11 @@ def main(argv=None) -> int:
     if done["time_start_unix_s"].notna().any():
         spans = [(a, b) for a, b in zip(done["time_start_unix_s"], done["time_end_unix_s"])
                  if math.isfinite(a) and math.isfinite(b)]
-        walls.append(("the runs' intervals (union)", union_seconds(spans),
-                      float(done.loc[done["time_start_unix_s"].notna(), "work"].sum())))
+        work = float(done.loc[done["time_start_unix_s"].notna(), "work"].sum())
+        walls.append(("the runs' intervals (union)", union_seconds(spans), work))
+        span = max(b for _, b in spans) - min(a for a, _ in spans)
+        if span > union_seconds(spans) + 1.0:  # the study stopped and ran again
+            walls.append(("the first start to the last end", span, work))
     if invocations:
         walls.append((f"run.log ({len(invocations)} invocation(s), warm-up included)",
                       sum(i["end"] - i["start"] for i in invocations), total_work))

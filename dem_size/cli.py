@@ -276,7 +276,7 @@ def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides,
 def plan(study_file, workers, remeasure, cache_dir, no_limits):
     """List the runs a study expands into, with their estimated cost and the
     wall time on this machine (from its throughput, measured once in a few
-    seconds and cached; see README, Speed).
+    seconds and cached; README, Running a study: How long it takes).
 
     \b
     Example:

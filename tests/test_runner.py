@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -244,11 +245,20 @@ def test_a_second_run_on_the_same_folder_refuses_or_waits(tmp_path, cache):
         waiting = subprocess.Popen([sys.executable, "-m", "dem_size.cli", "run", str(path),
                                     "--out", str(out), "--cache-dir", cache, "--wait"],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(2.0)
-        assert waiting.poll() is None  # it waits while the lock is held
-    _, err = waiting.communicate(timeout=120)
-    assert waiting.returncode == 0, err
-    assert "waiting" in err
+        # (a loaded machine can take seconds to start it: wait for its word)
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.extend(waiting.stderr), daemon=True)
+        reader.start()
+        t0 = time.time()
+        while not any("waiting" in line for line in lines):
+            assert waiting.poll() is None, lines  # it waits while the lock is held
+            assert time.time() - t0 < 120, "it never said it was waiting"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        assert waiting.poll() is None
+    waiting.wait(timeout=120)
+    reader.join(timeout=10)
+    assert waiting.returncode == 0, lines
 
 
 def test_bad_study_writes_nothing(tmp_path):

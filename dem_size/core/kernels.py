@@ -1169,6 +1169,61 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
 
 
 # --------------------------------------------------------------------------
+# Timing probe of the step's kernels (scripts/roofline.py)
+# --------------------------------------------------------------------------
+PROBE_INTERACTIONS = 0  # interaction_forces: bonds, contacts, the chunk sums
+PROBE_PLATENS = 1  # platen_forces of both platens
+PROBE_KICK_DRIFT = 2  # kick_drift, kick and drift
+PROBE_BOND_GATHER = 3  # _gather_bond_block over every live bond
+PROBE_BOND_LAW = 4  # _gather_bond_block and _bond_law_block over every live bond
+
+
+@njit(cache=True)
+def roofline_probe(part, n_repeats, particles, bonds, pairs, chunks, platens, law, dt,
+                   damping):
+    """Run one part of the step (PROBE_*) ``n_repeats`` times on the given
+    state, so that its time can be taken without the cost of a call from
+    Python. It changes the state as the parts do (the histories advance, the
+    kick-drift moves the particles): for timing only. Returns a number computed
+    from the results, so that none of the work can be left out."""
+    check = 0.0
+    tin = np.zeros(N_IN * BLOCK)
+    tout = np.zeros(N_OUT * BLOCK)
+    n_bonds = bonds.i.shape[0]
+    x, v, w, radius, phase = (particles.x, particles.v, particles.w, particles.radius,
+                              particles.phase)
+    platen = platens.slots
+    for _ in range(n_repeats):
+        if part == PROBE_INTERACTIONS:
+            check += interaction_forces(particles, bonds, pairs, chunks, law, dt)
+            check += particles.force[0, 0]
+        elif part == PROBE_PLATENS:
+            r0, s0 = platen_forces(x, v, w, radius, law.phase_modulus, phase,
+                                   law.contact_shear_ratio, law.end_friction, dt, platens.bottom,
+                                   1, platen[PLATEN_Z_BOTTOM], platens.us, particles.force,
+                                   particles.torque)
+            r1, s1 = platen_forces(x, v, w, radius, law.phase_modulus, phase,
+                                   law.contact_shear_ratio, law.end_friction, dt, platens.top,
+                                   -1, platen[PLATEN_Z_TOP], platens.us, particles.force,
+                                   particles.torque)
+            check += r0 + r1 + s0 + s1
+        elif part == PROBE_KICK_DRIFT:
+            check += kick_drift(particles, damping, dt, math.inf, True, True)
+        else:
+            for start in range(0, n_bonds, BLOCK):
+                n = min(BLOCK, n_bonds - start)
+                _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, bonds.geom,
+                                   tin)
+                if part == PROBE_BOND_LAW:
+                    _bond_law_block(start, n, bonds.family, bonds.kappa, bonds.strength,
+                                    law.family_params, law.rotational_factor, tin, tout)
+                    check += tout[(OUT_FJ + 2) * BLOCK]
+                else:
+                    check += tin[IN_DX * BLOCK]
+    return check
+
+
+# --------------------------------------------------------------------------
 # Neighbour search: cell lists (MODEL.md section 4)
 # --------------------------------------------------------------------------
 @njit(cache=True)

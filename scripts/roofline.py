@@ -239,9 +239,9 @@ def dispatch_each_kernel(sim):
     tin = np.zeros(kernels.N_IN * kernels.BLOCK)
     tout = np.zeros(kernels.N_OUT * kernels.BLOCK)
     n = min(kernels.BLOCK, b.i.shape[0])
-    kernels._gather_bond_block(0, n, p.pstate, b.i, b.j, b.geom, tin)
-    kernels._bond_law_block(0, n, b.family, b.kappa.copy(), b.strength, law.family_params,
-                            law.rotational_factor, tin, tout)
+    kernels._gather_bond_block(0, n, p.pstate, b.i, b.j, tin)
+    kernels._bond_law_block(0, n, b.geom.T, b.family, b.kappa.copy(), b.strength,
+                            law.family_params, law.rotational_factor, tin, tout)
     us = np.zeros((1, 3))
     kernels._contact_law(0, 1, p.x, p.v, p.w, p.radius, law.phase_modulus, law.phase_friction,
                          p.phase, law.contact_shear_ratio, sim.dt, us, 0)
@@ -262,7 +262,7 @@ def empty_bonds(sim):
     from dem_size.core import kernels
     n = sim.n
     z = np.zeros(0, dtype=np.int64)
-    return kernels.Bonds(z, z.copy(), np.zeros((0, kernels.N_GEOM)), np.zeros(0, np.int8),
+    return kernels.Bonds(z, z.copy(), np.zeros((0, kernels.N_GEOM), order="F"), np.zeros(0, np.int8),
                          np.zeros(0), np.zeros(0, np.int8), np.zeros(n + 1, np.int64),
                          np.zeros(0))
 

@@ -93,8 +93,9 @@ Particles = namedtuple("Particles", [
 ])
 Bonds = namedtuple("Bonds", [
     "i", "j",   # (B,) int64, i < j, sorted by i
-    "geom",     # (B, N_GEOM) constants (GEOM_*); once broken, d_ij(0) holds the contact's
-                # tangential history
+    "geom",     # (B, N_GEOM) constants (GEOM_*), column-major (Fortran order): each
+                # constant contiguous over the bonds, which the bond law reads as rows of
+                # ``geom.T``; once broken, d_ij(0) holds the contact's tangential history
     "family",   # (B,) int8 family id: row of ``Law.family_params``
     "kappa",    # (B,) largest equivalent opening reached [m]
     "state",    # (B,) int8 BOND_*
@@ -146,15 +147,17 @@ Law = namedtuple("Law", [
 # evaluates the law over the block (branch-free, so the compiler vectorises it),
 # and a final pass applies the results. The scratch is flat, each quantity a
 # row of BLOCK numbers, so that the compiler sees every access as a fixed
-# offset from one pointer.
+# offset from one pointer. The bond constants need no copy: ``bond_geom`` is
+# stored column by column, so the law reads each constant of the block as
+# contiguous numbers (scripts/roofline.py measured the copy at a third of the
+# gather's time).
 BLOCK = 64
 # rows of the gather scratch ``tin``
 IN_DX = 0  # d_ij = x_j - x_i, 3 rows
 IN_THI = 3  # theta_i, 3 rows
 IN_THJ = 6  # theta_j, 3 rows
-IN_GEOM = 9  # the bond's constants (GEOM_*), N_GEOM rows
-N_IN = 17
-# columns of ``bond_geom`` (B, 8), the constants of each bond, one 64-byte row:
+N_IN = 9
+# columns of ``bond_geom`` (B, 8), the constants of each bond (column-major):
 GEOM_D0 = 0  # d_ij(0) at creation, 3 columns
 GEOM_L0 = 3  # L0 = |d_ij(0)|
 GEOM_RHO = 4  # r_i / (r_i + r_j)
@@ -188,7 +191,7 @@ def _normal_and_arms(dx, dy, dz, dist, rho_i):
 
 
 @njit(cache=True, error_model="numpy")
-def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
+def _gather_bond_block(start, n, pstate, bond_i, bond_j, tin):
     for k in range(n):
         b = start + k
         i = bond_i[b]
@@ -197,14 +200,13 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
             tin[(IN_DX + c) * BLOCK + k] = pstate[j, PS_X + c] - pstate[i, PS_X + c]
             tin[(IN_THI + c) * BLOCK + k] = pstate[i, PS_THETA + c]
             tin[(IN_THJ + c) * BLOCK + k] = pstate[j, PS_THETA + c]
-        for c in range(N_GEOM):
-            tin[(IN_GEOM + c) * BLOCK + k] = bond_geom[b, c]
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_params,
-                    rotational_factor, tin, tout):
-    """The bond law (total formulation) for the bonds start..start+n-1.
+def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
+                    family_params, rotational_factor, tin, tout):
+    """The bond law (total formulation) for the bonds start..start+n-1, whose
+    constants are the columns start..start+n-1 of ``geom_rows`` (N_GEOM, B).
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
     d_cj = -rho_j d with rho_i = r_i / (r_i + r_j); a rotation dtheta moves a
@@ -245,7 +247,7 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         dz = tin[(IN_DX + 2) * BLOCK + k]
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(
-            dx, dy, dz, dist, tin[(IN_GEOM + GEOM_RHO) * BLOCK + k])
+            dx, dy, dz, dist, geom_rows[GEOM_RHO, b])
         tix = tin[(IN_THI + 0) * BLOCK + k]
         tiy = tin[(IN_THI + 1) * BLOCK + k]
         tiz = tin[(IN_THI + 2) * BLOCK + k]
@@ -253,14 +255,14 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         tjy = tin[(IN_THJ + 1) * BLOCK + k]
         tjz = tin[(IN_THJ + 2) * BLOCK + k]
         # dx_j - dx_i = d - d(0)
-        dux = (dx - tin[(IN_GEOM + GEOM_D0) * BLOCK + k]) + (tjy * ajz - tjz * ajy) - (
+        dux = (dx - geom_rows[GEOM_D0, b]) + (tjy * ajz - tjz * ajy) - (
             tiy * aiz - tiz * aiy)
-        duy = (dy - tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k]) + (tjz * ajx - tjx * ajz) - (
+        duy = (dy - geom_rows[GEOM_D0 + 1, b]) + (tjz * ajx - tjx * ajz) - (
             tiz * aix - tix * aiz)
-        duz = (dz - tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k]) + (tjx * ajy - tjy * ajx) - (
+        duz = (dz - geom_rows[GEOM_D0 + 2, b]) + (tjx * ajy - tjy * ajx) - (
             tix * aiy - tiy * aix)
-        l0 = tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
-        rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+        l0 = geom_rows[GEOM_L0, b]
+        rb = geom_rows[GEOM_RB, b]
         un = dist - l0
         dun = dux * nx + duy * ny + duz * nz
         usx = dux - dun * nx
@@ -276,12 +278,12 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         tbx = rx - ttx
         tby = ry - tty
         tbz = rz - ttz
-        kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
+        kn = geom_rows[GEOM_KN, b]
         alpha = a0 if first else a1
         beta_rb = (m0 if first else m1) * rb
         # tension softening, irreversible through kappa
         kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
-        u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+        u0 = geom_rows[GEOM_U0, b]
         uf = (s0 if first else s1) * u0
         g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
@@ -407,21 +409,20 @@ def bond_elastic_energy(x, theta, bond_i, bond_j, bond_geom, bond_family, bond_k
 
 
 @njit(cache=True, error_model="numpy")
-def _block_bond_energy(k, tin, alpha, rotational_factor):
+def _block_bond_energy(k, b, tin, bond_geom, alpha, rotational_factor):
     """Undamaged elastic energy (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 +
     k_t th_t^2) / 2 of bond k of a gathered block (`_bond_deformation`). Serial
     and scalar: it runs only for the few bonds that soften or break in a step
     (energy bookkeeping)."""
     un, us2, rn, tb2 = _bond_deformation(
         tin[(IN_DX + 0) * BLOCK + k], tin[(IN_DX + 1) * BLOCK + k], tin[(IN_DX + 2) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_D0) * BLOCK + k], tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k], tin[(IN_GEOM + GEOM_RHO) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_L0) * BLOCK + k],
+        bond_geom[b, GEOM_D0], bond_geom[b, GEOM_D0 + 1], bond_geom[b, GEOM_D0 + 2],
+        bond_geom[b, GEOM_RHO], bond_geom[b, GEOM_L0],
         tin[(IN_THI + 0) * BLOCK + k], tin[(IN_THI + 1) * BLOCK + k],
         tin[(IN_THI + 2) * BLOCK + k], tin[(IN_THJ + 0) * BLOCK + k],
         tin[(IN_THJ + 1) * BLOCK + k], tin[(IN_THJ + 2) * BLOCK + k])
-    kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
-    rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+    kn = bond_geom[b, GEOM_KN]
+    rb = bond_geom[b, GEOM_RB]
     rb2 = rotational_factor * rb * rb
     return 0.5 * kn * (un * un + alpha * us2 + 0.25 * rb2 * tb2 + 0.5 * alpha * rb2 * rn * rn)
 
@@ -592,21 +593,22 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, error_model="numpy")
-def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family_params,
-                           rotational_factor):
+def _softening_dissipation(k, b, kappa, tin, bond_geom, bond_family, bond_kappa,
+                           family_params, rotational_factor):
     """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
     from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
     undamaged energy there and g = 1 - D (kappa = inf: all of it, the bond
     breaks). Summed over the steps, this is the area of the softening triangle
     k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
     f = bond_family[b]
-    u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+    u0 = bond_geom[b, GEOM_U0]
     uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
     g_old = 1.0 - _damage(bond_kappa[b], u0, uf)
     g_new = 0.0 if kappa >= uf else 1.0 - _damage(kappa, u0, uf)
     if g_old <= g_new:
         return 0.0
-    return (g_old - g_new) * _block_bond_energy(k, tin, family_params[f, FAM_SHEAR_RATIO],
+    return (g_old - g_new) * _block_bond_energy(k, b, tin, bond_geom,
+                                                family_params[f, FAM_SHEAR_RATIO],
                                                 rotational_factor)
 
 
@@ -669,6 +671,7 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     bond_i, bond_j, bond_geom, bond_family = bonds.i, bonds.j, bonds.geom, bonds.family
     bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
     bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
+    geom_rows = bond_geom.T  # (N_GEOM, B): what the bond law reads
     pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
     chunk_first, chunk_offset, chunk_buffer = chunks.first, chunks.offset, chunks.buffer
     dissipation = chunks.dissipation
@@ -692,9 +695,9 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     b_end = bond_start[p1]
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
-        _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-        _bond_law_block(start, n, bond_family, bond_kappa, bonds.strength, family_params,
-                        rotational_factor, tin, tout)
+        _gather_bond_block(start, n, pstate, bond_i, bond_j, tin)
+        _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bonds.strength,
+                        family_params, rotational_factor, tin, tout)
         for k in range(n):
             b = start + k
             i = bond_i[b]
@@ -702,12 +705,12 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
             code = tout[OUT_CODE * BLOCK + k]
             if bond_state[b] == BOND_INTACT and code == 0.0:
                 kappa = tout[OUT_KAPPA * BLOCK + k]
-                if kappa > bond_kappa[b] and kappa > tin[(IN_GEOM + GEOM_U0) * BLOCK + k]:
+                if kappa > bond_kappa[b] and kappa > geom_rows[GEOM_U0, b]:
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
-                    softening += _softening_dissipation(k, b, kappa, tin, bond_family,
-                                                        bond_kappa, family_params,
-                                                        rotational_factor)
+                    softening += _softening_dissipation(k, b, kappa, tin, bond_geom,
+                                                        bond_family, bond_kappa,
+                                                        family_params, rotational_factor)
                 bond_kappa[b] = kappa
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
@@ -722,9 +725,9 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                 if bond_state[b] == BOND_INTACT:
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
-                    breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
-                                                        bond_kappa, family_params,
-                                                        rotational_factor)
+                    breakage += (_softening_dissipation(k, b, math.inf, tin, bond_geom,
+                                                        bond_family, bond_kappa,
+                                                        family_params, rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
@@ -1212,11 +1215,11 @@ def roofline_probe(part, n_repeats, particles, bonds, pairs, chunks, platens, la
         else:
             for start in range(0, n_bonds, BLOCK):
                 n = min(BLOCK, n_bonds - start)
-                _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, bonds.geom,
-                                   tin)
+                _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, tin)
                 if part == PROBE_BOND_LAW:
-                    _bond_law_block(start, n, bonds.family, bonds.kappa, bonds.strength,
-                                    law.family_params, law.rotational_factor, tin, tout)
+                    _bond_law_block(start, n, bonds.geom.T, bonds.family, bonds.kappa,
+                                    bonds.strength, law.family_params, law.rotational_factor,
+                                    tin, tout)
                     check += tout[(OUT_FJ + 2) * BLOCK]
                 else:
                     check += tin[IN_DX * BLOCK]

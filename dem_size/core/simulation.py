@@ -92,7 +92,7 @@ class Simulation:
     bonds: the `BondSet` (i, j sorted; l0 and rb are views of bond_geom).
     bond_geom: (B, 8) each bond's constants (kernels.GEOM_*: d_ij(0), L0, rho_i,
         k_n, Rb, onset opening, which is the family's (sigma_t / E_b) L0 times the
-        bond's strength factor); once a bond breaks, its d_ij(0) columns hold the
+        bond's strength factor), column-major (Fortran order); once a bond breaks, its d_ij(0) columns hold the
         tangential history of the contact it has become.
     bond_strength: (B,) each bond's strength factor f (`BondSet.strength`,
         `bonds.strength_factors`): its sigma_t and c are f times its family's.
@@ -269,7 +269,8 @@ class Simulation:
                 return
 
     def _bond_geometry(self, bonds: BondSet) -> np.ndarray:
-        """The constants of every bond, one row each (kernels.GEOM_*)."""
+        """The constants of every bond, one row each (kernels.GEOM_*), stored
+        column by column (Fortran order), as the bond law reads them."""
         g = np.zeros((len(bonds), kernels.N_GEOM))
         d = self.x[bonds.j] - self.x[bonds.i]
         g[:, kernels.GEOM_D0:kernels.GEOM_D0 + 3] = d
@@ -284,7 +285,7 @@ class Simulation:
         g[:, kernels.GEOM_RB] = rb
         tensile_strain = self.family_params[:, kernels.FAM_TENSILE_STRAIN]
         g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0 * self.bond_strength
-        return g
+        return np.asfortranarray(g)
 
     def scale_radii(self, factor: float) -> None:
         """Grow (or shrink) every particle by ``factor`` in place, as packing
@@ -423,7 +424,7 @@ class Simulation:
         self._live_j = np.ascontiguousarray(self._live_j[keep])
         self._live_family = np.ascontiguousarray(self._live_family[keep])
         self._live_strength = np.ascontiguousarray(self._live_strength[keep])
-        self._live_geom = np.ascontiguousarray(self._live_geom[keep])
+        self._live_geom = np.asfortranarray(self._live_geom[keep])
         self._live_kappa = np.ascontiguousarray(self._live_kappa[keep])
         self._live_state = np.ascontiguousarray(self._live_state[keep])
         self._live_start = np.concatenate(

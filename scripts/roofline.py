@@ -55,32 +55,34 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 # overlaps (the fraction is measured on the scene).
 COUNTS = [
     dict(kernel="bond gather", element="bond", flops=3, other=0,
-         stream_r=8 + 8 + 64, stream_w=0, gather_r=48 + 48, gather_w=0, scratch=17 * 8,
-         why="_gather_bond_block: reads bond_i, bond_j (8 B each) and the bond's 64-byte "
-             "bond_geom row (streamed); pstate[i] and pstate[j] (x and theta, 48 B of a "
-             "64-byte row each, gathered; pstate[i] repeats for the ~3 bonds of i, "
-             "pstate[j] is a particle near i in the spatial order); 3 subtractions "
-             "d = x_j - x_i; writes the 17 scratch rows (L1)."),
-    dict(kernel="bond law", element="bond", flops=151, other=10,
-         stream_r=1 + 8 + 8, stream_w=0, gather_r=0, gather_w=0, scratch=(17 + 11) * 8,
+         stream_r=8 + 8, stream_w=0, gather_r=48 + 48, gather_w=0, scratch=9 * 8,
+         why="_gather_bond_block: reads bond_i, bond_j (8 B each, streamed); pstate[i] "
+             "and pstate[j] (x and theta, 48 B of a 64-byte row each, gathered; pstate[i] "
+             "repeats for the ~6 bonds of i, pstate[j] is a particle near i in the "
+             "spatial order); 3 subtractions d = x_j - x_i; writes the 9 scratch rows of "
+             "tin (L1): 14 loads and 9 stores a bond."),
+    dict(kernel="bond law", element="bond", flops=151, other=12,
+         stream_r=64 + 1 + 1 + 8 + 8, stream_w=0, gather_r=0, gather_w=0,
+         scratch=(9 + 12) * 8,
          why="_bond_law_block: |d| 5 + sqrt; normal and arms (1 - rho, 1 / |d|, 9 mul) 11; "
              "du = (d - d0) + theta_j x d_cj - theta_i x d_ci 27; u_n 1; du.n 5; u_s 6; "
              "theta_j - theta_i 3; its n-component 5, twist 3, bending 3; beta Rb 1; "
              "kappa = max(kappa, u_n + beta Rb |th_b|) 8; uf 1; g (2 sub, 2 mul, 1 div) 5; "
              "tau (|u_s| 6, beta Rb |rn| 1, sum 1, g alpha 2) 10; f L0 1; tau_c 4; "
              "g k_n, g k_s, f_rot Rb^2, k_b, k_t 8; F_n 1; F_j 9; M 9; T_i 12; T_j 12 "
-             "= 151, of them 3 sqrt and 2 div; other: 2 max, ~8 compares/selects "
-             "(family, softening, codes). Streams bond_family (1 B), bond_kappa and "
-             "bond_strength (8 B each); reads the 17 rows of tin, writes the 11 of tout."),
-    dict(kernel="bond apply", element="bond", flops=12, other=4,
-         stream_r=1, stream_w=8, gather_r=48, gather_w=48, scratch=11 * 8 + 8 + 8 + 8,
-         why="_chunk_forces' loop over the block: bond_state (1 B), bond_kappa written "
-             "(8 B); bond_i, bond_j and bond_kappa read again (L1 hits of the gather and "
-             "the law: scratch), the 11 rows of tout; 6 adds into "
-             "the running sums of i, 6 adds into the chunk buffer row of j (48 B of a "
-             "64-byte row, read and written, gathered); 4 compares (state, code, kappa "
-             "twice). Breaking and softening bonds take other paths (none in the "
-             "benchmark, where no bond softens)."),
+             "= 151, of them 3 sqrt and 2 div; other: 2 max, ~10 compares/selects "
+             "(family, state, softening, codes). Streams the bond's 8 constants from the "
+             "column-major bond_geom (64 B), bond_family and bond_state (1 B each), "
+             "bond_kappa and bond_strength (8 B each); reads the 9 rows of tin, writes "
+             "the 12 of tout."),
+    dict(kernel="bond apply", element="bond", flops=12, other=2,
+         stream_r=0, stream_w=8, gather_r=48, gather_w=48, scratch=12 * 8 + 8 + 8,
+         why="_chunk_forces' loop over the block: bond_kappa written (8 B); bond_i, "
+             "bond_j read again (L1 hits of the gather: scratch), the 12 rows of tout; "
+             "6 adds into the running sums of i, 6 adds into the chunk buffer row of j "
+             "(48 B of a 64-byte row, read and written, gathered); 2 compares (code, "
+             "softens), and the branch where i changes. Breaking and softening bonds "
+             "take other paths (none in the benchmark, where no bond softens)."),
     dict(kernel="contact test", element="candidate", flops=10, other=1,
          stream_r=8 + 8, stream_w=24, gather_r=8 + 8 + 24 + 24, gather_w=0, scratch=0,
          why="_contact_law up to the overlap test: pair_i, pair_j (streamed), radius[i], "
@@ -200,6 +202,35 @@ def triad_bandwidth(n, repeats):
     return 5 * 8 * n / best
 
 
+# Issue limits of the core, per cycle (Intel Golden Cove / Raptor Cove, the cores
+# of Sapphire and Emerald Rapids: FMA units on ports 0 and 1, adders on 1 and 5;
+# three load and two store ports). The ceilings below divide each part's
+# instruction counts by them; division and square root, which run on one
+# unpipelined unit, are timed instead (`divider_cycles`).
+FP_PER_CYCLE = 3
+LOADS_PER_CYCLE = 3
+STORES_PER_CYCLE = 2
+
+
+def divider_cycles(ghz, n=2048, calls=2000):
+    """Cycles per element of a square root and of a division on this core,
+    from numpy's vectorised loops on an array in L1 (their throughput per
+    element is set by the divider and is the same at any vector width)."""
+    a = np.random.default_rng(0).random(n) + 1.0
+    out = np.empty(n)
+    result = {}
+    for name, fn in (("sqrt", lambda: np.sqrt(a, out=out)),
+                     ("div", lambda: np.divide(a, a, out=out))):
+        best = math.inf
+        for _ in range(10):
+            t0 = time.process_time()
+            for _ in range(calls):
+                fn()
+            best = min(best, (time.process_time() - t0) / (calls * n))
+        result[name] = best * ghz * 1e9
+    return result
+
+
 def copy_bandwidth(n, repeats):
     src = np.random.default_rng(0).random(n)
     dst = np.empty(n)
@@ -240,7 +271,7 @@ def dispatch_each_kernel(sim):
     tout = np.zeros(kernels.N_OUT * kernels.BLOCK)
     n = min(kernels.BLOCK, b.i.shape[0])
     kernels._gather_bond_block(0, n, p.pstate, b.i, b.j, tin)
-    kernels._bond_law_block(0, n, b.geom.T, b.family, b.kappa.copy(), b.strength,
+    kernels._bond_law_block(0, n, b.geom.T, b.family, b.state, b.kappa.copy(), b.strength,
                             law.family_params, law.rotational_factor, tin, tout)
     us = np.zeros((1, 3))
     kernels._contact_law(0, 1, p.x, p.v, p.w, p.radius, law.phase_modulus, law.phase_friction,
@@ -342,6 +373,7 @@ def main(argv=None) -> int:
     bw_l2 = triad_bandwidth((1 << 20) // (5 * 8), 50)
     bw_dram = triad_bandwidth(1 << 26, 3)  # 5 arrays of 512 MiB of traffic: > the L3
     copy_dram = copy_bandwidth(1 << 26, 3)
+    divider = divider_cycles(ghz)
 
     # ---------------- (c) the scene and its timings
     sim.run(args.steps)  # the first neighbour list, caches warm
@@ -370,12 +402,30 @@ def main(argv=None) -> int:
     t_kick = time_part(sim, kernels.PROBE_KICK_DRIFT, R, K)
 
     c = {r["kernel"]: r for r in COUNTS}
+    # the ceiling of each part, in cycles per element, and what sets it
+    law_fp = census["_bond_law_block"]["packed_fp"] / lanes / FP_PER_CYCLE
+    law_div = 3 * divider["sqrt"] + 2 * divider["div"]
+    ceilings = {
+        "bond gather": (max(14 / LOADS_PER_CYCLE, 9 / STORES_PER_CYCLE),
+                        "14 loads, 9 stores a bond"),
+        "bond law": (max(law_fp, law_div),
+                     f"divider: 3 sqrt + 2 div = {law_div:.1f} cycles (FP issue "
+                     f"{law_fp:.1f} cycles at {lanes} lanes)"),
+        "bond apply": (max(19 / LOADS_PER_CYCLE, 7 / STORES_PER_CYCLE),
+                       "19 loads (tout, i, j, buffer row), 7 stores a bond"),
+        "contacts": (None, "bandwidth"),
+        "chunk sums": (None, "bandwidth"),
+        "platens": (None, "bandwidth"),
+        "kick-drift": (c["kick-drift"]["flops"] / FP_PER_CYCLE,
+                       f"scalar FP issue, {c['kick-drift']['flops']} flops at "
+                       f"{FP_PER_CYCLE} a cycle (bandwidth about the same)"),
+    }
     parts = [  # name, time, [(count row, elements)]
         ("bond gather", t_gather, [("bond gather", n_bonds)]),
         ("bond law", t_law, [("bond law", n_bonds)]),
         ("bond apply", t_apply, [("bond apply", n_bonds)]),
-        ("contacts", t_contacts, [("contact test", n_pairs),
-                                  ("contact law", frac * n_pairs)]),
+        ("contacts", t_contacts if n_pairs else 0.0, [("contact test", n_pairs),
+                                                      ("contact law", frac * n_pairs)]),
         ("chunk sums", t_frame, [("chunk sums", n)]),
         ("platens", t_platens, [("platens", n_plat_contact)]),
         ("kick-drift", t_kick, [("kick-drift", n)]),
@@ -385,7 +435,7 @@ def main(argv=None) -> int:
           "r+w / gathered r+w / L1 scratch)")
     for r in COUNTS:
         print(f"  {r['kernel']:13s} per {r['element']:10s} {r['flops']:4d} flops "
-              f"(+{r['other']} other)  streamed {r['stream_r']:3d}+{r['stream_w']:3d} B  "
+              f"(+{r['other']:2d} other)  streamed {r['stream_r']:3d}+{r['stream_w']:3d} B  "
               f"gathered {r['gather_r']:3d}+{r['gather_w']:3d} B  scratch {r['scratch']} B")
     print(f"\n(b) CPU: {cpu['model']} (family/model {cpu['family_model']}), {cpu['cores']} "
           f"cores, {cpu['mhz']:.0f} MHz (cpuinfo), caches {cpu['caches']}")
@@ -394,9 +444,12 @@ def main(argv=None) -> int:
         print(f"  {name:18s} registers {cs['registers']}; packed FP {cs['packed_fp']} "
               f"{cs['packed_width']}, scalar FP {cs['scalar_fp']}; "
               f"{cs['top_packed'][:3]} / {cs['top_scalar'][:3]}")
-    print(f"  the bond law is compiled {used_bits}-bit wide ({lanes} doubles a vector)")
+    print(f"  the bond law is compiled {used_bits}-bit wide ({lanes} doubles a vector); "
+          f"the other kernels are scalar")
     print(f"  DP peak per core: {peak_isa:.1f} GFLOP/s with the ISA's widest vectors "
           f"(2 FMA ports), {peak_used:.1f} at the width used, {peak_scalar:.1f} scalar")
+    print(f"  divider: sqrt {divider['sqrt']:.2f}, div {divider['div']:.2f} cycles an "
+          f"element (numpy, L1)")
     print(f"  triad (numpy, 1 thread): {bw_l2 / 1e9:.1f} GB/s at 1 MiB, "
           f"{bw_ws / 1e9:.1f} GB/s at the step's working set ({state_bytes / 2**20:.1f} MiB), "
           f"{bw_dram / 1e9:.1f} GB/s on arrays of 512 MiB, above the L3 (copy "
@@ -416,39 +469,60 @@ def main(argv=None) -> int:
           f"calls of kernels.roofline_probe; {'load ' + open('/proc/loadavg').read()[:14]}")
     total = sum(p[1] for p in parts)
     print(f"  {'part':12s} {'us/step':>8s} {'share':>6s} {'ns/elem':>8s} {'GFLOP/s':>8s} "
-          f"{'GB/s':>6s} {'flop/B':>6s}  {'% peak':>6s} {'% bw':>5s}")
+          f"{'GB/s':>6s} {'flop/B':>6s} {'%FMApk':>6s} {'% bw':>5s} {'ceil ns':>7s} "
+          f"{'% ceil':>6s}  bound")
     rows = []
+    t_ceiling = 0.0
     for name, t, terms in parts:
         fl = sum(count_totals(c[k], m)[0] for k, m in terms)
         by = sum(count_totals(c[k], m)[1] for k, m in terms)
-        elements = max(terms[0][1], 1)
-        gf = fl / t / 1e9 if t > 0 else float("nan")
-        gb = by / t / 1e9 if t > 0 else float("nan")
+        elements = terms[0][1]
+        if elements == 0:
+            print(f"  {name:12s} {'-':>8s}   (none in this scene)")
+            continue
+        gf = fl / t / 1e9
+        gb = by / t / 1e9
         ai = fl / by if by else float("nan")
-        rows.append(dict(part=name, us=t * 1e6, ns_per_element=t / max(elements, 1) * 1e9,
-                         gflops=gf, gbs=gb, intensity=ai,
-                         peak_fraction=gf / peak_used, bw_fraction=gb * 1e9 / bw_ws))
+        cycles, why = ceilings[name]
+        t_bw = by / bw_ws  # the part's bytes at the working-set triad's bandwidth
+        if cycles is None or t_bw > cycles / (ghz * 1e9) * elements:
+            ceiling, why = t_bw, f"bandwidth, {by / elements:.0f} B at the triad's " \
+                                 f"{bw_ws / 1e9:.0f} GB/s" if cycles is None else why
+        else:
+            ceiling = cycles / (ghz * 1e9) * elements
+        t_ceiling += ceiling
+        rows.append(dict(part=name, us=t * 1e6, ns_per_element=t / elements * 1e9,
+                         gflops=gf, gbs=gb, intensity=ai, fma_peak_fraction=gf / peak_used,
+                         bw_fraction=gb * 1e9 / bw_ws, ceiling_us=ceiling * 1e6,
+                         ceiling_fraction=ceiling / t, bound=why))
         print(f"  {name:12s} {t * 1e6:8.1f} {100 * t / total:5.1f}% "
-              f"{t / max(elements, 1) * 1e9:8.2f} {gf:8.2f} {gb:6.1f} {ai:6.2f}  "
-              f"{100 * gf / peak_used:5.1f}% {100 * gb * 1e9 / bw_ws:4.0f}%")
+              f"{t / elements * 1e9:8.2f} {gf:8.2f} {gb:6.1f} {ai:6.2f} "
+              f"{100 * gf / peak_used:5.1f}% {100 * gb * 1e9 / bw_ws:4.0f}% "
+              f"{ceiling / elements * 1e9:7.2f} {100 * ceiling / t:5.0f}%  {why}")
     print(f"  sum of parts {total * 1e6:.0f} us (the whole step {t_step * 1e6:.0f} us; "
           f"the rest: the step loop, the stability checks, rebuilds)")
     fl_all = sum(count_totals(c[k], m)[0] for _, _, terms in parts for k, m in terms)
     by_all = sum(count_totals(c[k], m)[1] for _, _, terms in parts for k, m in terms)
     t_bound = max(fl_all / (peak_used * 1e9), by_all / bw_ws)
     print(f"  a step: {fl_all / 1e6:.2f} Mflop, {by_all / 2**20:.2f} MiB touched; "
-          f"{fl_all / t_step / 1e9:.2f} GFLOP/s achieved ({100 * fl_all / t_step / 1e9 / peak_used:.1f} % "
-          f"of {peak_used:.1f}), {by_all / t_step / 1e9:.1f} GB/s ({100 * by_all / t_step / bw_ws:.0f} % "
+          f"{fl_all / t_step / 1e9:.2f} GFLOP/s achieved "
+          f"({100 * fl_all / t_step / 1e9 / peak_used:.1f} % of {peak_used:.1f}), "
+          f"{by_all / t_step / 1e9:.1f} GB/s ({100 * by_all / t_step / bw_ws:.0f} % "
           f"of the working-set triad)")
-    print(f"  roofline bound of a step: {t_bound * 1e6:.0f} us "
-          f"= {n / t_bound / 1e6:.0f} M particle-steps/s; 8 M particle-steps/s needs "
-          f"{n / 8e6 * 1e6:.0f} us per step")
+    print(f"  classic roofline of a step (all flops at the FMA peak, all bytes at the "
+          f"triad): {t_bound * 1e6:.0f} us = {n / t_bound / 1e6:.1f} M particle-steps/s")
+    print(f"  sum of the parts' ceilings: {t_ceiling * 1e6:.0f} us = "
+          f"{n / t_ceiling / 1e6:.1f} M particle-steps/s; the step reaches "
+          f"{100 * t_ceiling / t_step:.0f} % of it")
+    print(f"  8 M particle-steps/s needs {n / 8e6 * 1e6:.0f} us a step: "
+          f"{100 * t_ceiling / (n / 8e6):.0f} % of the ceilings on average")
     if args.json:
         print(json.dumps(dict(cpu=cpu, census=census, peak_gflops=peak_used,
                               peak_isa_gflops=peak_isa, triad_ws=bw_ws, triad_1mib=bw_l2,
                               triad_dram=bw_dram, particles=n, bonds=n_bonds,
                               candidates=n_pairs, contact_fraction=frac, step_us=t_step * 1e6,
-                              parts=rows), default=str))
+                              step_wall_us=t_step_wall * 1e6, divider_cycles=divider,
+                              ceiling_us=t_ceiling * 1e6, parts=rows), default=str))
     return 0
 
 

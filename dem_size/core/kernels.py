@@ -171,12 +171,14 @@ PS_X = 0
 PS_THETA = 3
 N_PS = 8
 # rows of the result scratch ``tout``
-OUT_CODE = 0  # 0 intact, or BOND_JUST_BROKEN_*
+OUT_CODE = 0  # 0 intact, BOND_JUST_BROKEN_* breaking now, OUT_WAS_BROKEN broken before
 OUT_FJ = 1  # force on j, 3 rows
 OUT_TI = 4  # torque on i, 3 rows
 OUT_TJ = 7  # torque on j, 3 rows
-OUT_KAPPA = 10  # updated largest equivalent opening
-N_OUT = 11
+OUT_KAPPA = 10  # updated largest equivalent opening (the old one where the bond is not live)
+OUT_SOFTENS = 11  # 1 where an intact bond's damage grows in this step, else 0
+N_OUT = 12
+OUT_WAS_BROKEN = 1.0  # the code of a bond already broken (state != 0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -203,10 +205,14 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, tin):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
-                    family_params, rotational_factor, tin, tout):
+def _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
+                    bond_strength, family_params, rotational_factor, tin, tout):
     """The bond law (total formulation) for the bonds start..start+n-1, whose
     constants are the columns start..start+n-1 of ``geom_rows`` (N_GEOM, B).
+    Writes into ``tout`` (OUT_*) the code (0 for a bond that stays intact), the
+    forces, the new kappa and whether the bond softens, so that the pass that
+    applies them reads nothing else (it writes no array: a store into one of
+    the bond arrays here would stop the compiler from vectorising the loop).
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
     d_cj = -rho_j d with rho_i = r_i / (r_i + r_j); a rotation dtheta moves a
@@ -226,7 +232,8 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
     when it reaches tau_c A / k_n = max(0, (c / E_b) f L0 - (1 - D) u_n tan(phi)),
     f the bond's strength factor (in u0 already; 1 for uniform strength, which
     leaves every product exact).
-    Bonds of state != 0 are evaluated too; the caller ignores their result.
+    Bonds of state != 0 are evaluated too; the caller ignores their forces
+    (code OUT_WAS_BROKEN), and their kappa is kept.
     """
     # two families: their parameters are picked per bond with a select
     a0 = family_params[0, FAM_SHEAR_RATIO]
@@ -282,7 +289,8 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
         alpha = a0 if first else a1
         beta_rb = (m0 if first else m1) * rb
         # tension softening, irreversible through kappa
-        kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
+        kappa_old = bond_kappa[b]
+        kappa = max(kappa_old, un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
         u0 = geom_rows[GEOM_U0, b]
         uf = (s0 if first else s1) * u0
         g = _integrity(kappa, u0, uf)
@@ -291,8 +299,11 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
         cl0 = l0 * bond_strength[b]  # f L0
         tau_c = max((c0 if first else c1) * cl0 - g * un * (p0 if first else p1), 0.0)
         sheared = (tau > 0.0) & (tau >= tau_c)
-        code = BOND_JUST_BROKEN_TENSION if kappa >= uf else (
-            BOND_JUST_BROKEN_SHEAR if sheared else 0)
+        intact = bond_state[b] == BOND_INTACT
+        code = OUT_WAS_BROKEN if not intact else (
+            BOND_JUST_BROKEN_TENSION if kappa >= uf else (
+                BOND_JUST_BROKEN_SHEAR if sheared else 0.0))
+        softens = (code == 0.0) & (kappa > kappa_old) & (kappa > u0)
         gkn = g * kn
         gks = gkn * alpha
         rb2 = rotational_factor * rb * rb
@@ -307,6 +318,7 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bond_strength,
         mz = gkb * tbz + gkt * ttz
         tout[OUT_CODE * BLOCK + k] = code
         tout[OUT_KAPPA * BLOCK + k] = kappa
+        tout[OUT_SOFTENS * BLOCK + k] = 1.0 if softens else 0.0
         tout[(OUT_FJ + 0) * BLOCK + k] = fjx
         tout[(OUT_FJ + 1) * BLOCK + k] = fjy
         tout[(OUT_FJ + 2) * BLOCK + k] = fjz
@@ -593,17 +605,17 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, error_model="numpy")
-def _softening_dissipation(k, b, kappa, tin, bond_geom, bond_family, bond_kappa,
+def _softening_dissipation(k, b, kappa, kappa_old, tin, bond_geom, bond_family,
                            family_params, rotational_factor):
     """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
-    from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
+    from D(kappa_old) to D(kappa) at the current deformation, E_0 being its
     undamaged energy there and g = 1 - D (kappa = inf: all of it, the bond
     breaks). Summed over the steps, this is the area of the softening triangle
     k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
     f = bond_family[b]
     u0 = bond_geom[b, GEOM_U0]
     uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
-    g_old = 1.0 - _damage(bond_kappa[b], u0, uf)
+    g_old = 1.0 - _damage(kappa_old, u0, uf)
     g_new = 0.0 if kappa >= uf else 1.0 - _damage(kappa, u0, uf)
     if g_old <= g_new:
         return 0.0
@@ -696,22 +708,21 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
         _gather_bond_block(start, n, pstate, bond_i, bond_j, tin)
-        _bond_law_block(start, n, geom_rows, bond_family, bond_kappa, bonds.strength,
-                        family_params, rotational_factor, tin, tout)
+        _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
+                        bonds.strength, family_params, rotational_factor, tin, tout)
         for k in range(n):
             b = start + k
             i = bond_i[b]
             j = bond_j[b]
             code = tout[OUT_CODE * BLOCK + k]
-            if bond_state[b] == BOND_INTACT and code == 0.0:
-                kappa = tout[OUT_KAPPA * BLOCK + k]
-                if kappa > bond_kappa[b] and kappa > geom_rows[GEOM_U0, b]:
+            if code == 0.0:
+                if tout[OUT_SOFTENS * BLOCK + k] != 0.0:
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
-                    softening += _softening_dissipation(k, b, kappa, tin, bond_geom,
-                                                        bond_family, bond_kappa,
-                                                        family_params, rotational_factor)
-                bond_kappa[b] = kappa
+                    softening += _softening_dissipation(
+                        k, b, tout[OUT_KAPPA * BLOCK + k], bond_kappa[b], tin, bond_geom,
+                        bond_family, family_params, rotational_factor)
+                bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
                 fjz = tout[(OUT_FJ + 2) * BLOCK + k]
@@ -725,8 +736,8 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                 if bond_state[b] == BOND_INTACT:
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
-                    breakage += (_softening_dissipation(k, b, math.inf, tin, bond_geom,
-                                                        bond_family, bond_kappa,
+                    breakage += (_softening_dissipation(k, b, math.inf, bond_kappa[b], tin,
+                                                        bond_geom, bond_family,
                                                         family_params, rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
@@ -1217,9 +1228,9 @@ def roofline_probe(part, n_repeats, particles, bonds, pairs, chunks, platens, la
                 n = min(BLOCK, n_bonds - start)
                 _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, tin)
                 if part == PROBE_BOND_LAW:
-                    _bond_law_block(start, n, bonds.geom.T, bonds.family, bonds.kappa,
-                                    bonds.strength, law.family_params, law.rotational_factor,
-                                    tin, tout)
+                    _bond_law_block(start, n, bonds.geom.T, bonds.family, bonds.state,
+                                    bonds.kappa, bonds.strength, law.family_params,
+                                    law.rotational_factor, tin, tout)
                     check += tout[(OUT_FJ + 2) * BLOCK]
                 else:
                     check += tin[IN_DX * BLOCK]

@@ -11,10 +11,13 @@ numpy STREAM-like triad on one thread, at the step's working-set size and
 on arrays larger than the last-level cache; (c) the measured time per step,
 split by kernel, on the reference specimen (the packing of
 scripts/bench_throughput.py, bonded and loaded as there), and from (a)-(c)
-the achieved GFLOP/s and GB/s per kernel against the roofline.
+the achieved GFLOP/s and GB/s per kernel against the roofline, and each part's
+ceiling: the least time its instructions (the issue limits of the core,
+`FP_PER_CYCLE` and the load and store ports), its divisions and square roots
+(timed) or its streamed bytes (at the triad's bandwidth) allow.
 
-    python scripts/roofline.py                 # about 2 minutes, 1 thread
-    python scripts/roofline.py --repeats 200 --json
+    python scripts/roofline.py                 # about 1-2 minutes, 1 thread
+    python scripts/roofline.py --explain --json
 
 Counting conventions: one flop per +, -, *, / and sqrt (an FMA is 2);
 compares, min/max, selects, abs and copysign are not flops (listed apart as
@@ -350,6 +353,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=100, help="calls per timed round of a part")
     ap.add_argument("--rounds", type=int, default=5, help="timed rounds (median)")
     ap.add_argument("--json", action="store_true", help="also print one JSON object")
+    ap.add_argument("--explain", action="store_true",
+                    help="print the reasoning behind each count of (a)")
     args = ap.parse_args(argv)
     numba.set_num_threads(1)
 
@@ -437,6 +442,8 @@ def main(argv=None) -> int:
         print(f"  {r['kernel']:13s} per {r['element']:10s} {r['flops']:4d} flops "
               f"(+{r['other']:2d} other)  streamed {r['stream_r']:3d}+{r['stream_w']:3d} B  "
               f"gathered {r['gather_r']:3d}+{r['gather_w']:3d} B  scratch {r['scratch']} B")
+        if args.explain:
+            print(f"      {r['why']}")
     print(f"\n(b) CPU: {cpu['model']} (family/model {cpu['family_model']}), {cpu['cores']} "
           f"cores, {cpu['mhz']:.0f} MHz (cpuinfo), caches {cpu['caches']}")
     print(f"  ISA: AVX2 {cpu['avx2']}, FMA {cpu['fma']}, AVX-512F {cpu['avx512f']}")
@@ -484,10 +491,15 @@ def main(argv=None) -> int:
         gb = by / t / 1e9
         ai = fl / by if by else float("nan")
         cycles, why = ceilings[name]
-        t_bw = by / bw_ws  # the part's bytes at the working-set triad's bandwidth
+        # the streamed bytes at the working-set triad's bandwidth; the gathered rows
+        # (pstate, buffer rows of particles near i in the spatial order) come back
+        # from L1 and L2 again and again (the gather moves them faster than the triad)
+        streamed = sum((c[k]["stream_r"] + c[k]["stream_w"]) * m for k, m in terms)
+        t_bw = streamed / bw_ws
         if cycles is None or t_bw > cycles / (ghz * 1e9) * elements:
-            ceiling, why = t_bw, f"bandwidth, {by / elements:.0f} B at the triad's " \
-                                 f"{bw_ws / 1e9:.0f} GB/s" if cycles is None else why
+            ceiling = t_bw
+            why = (f"bandwidth, {streamed / elements:.0f} B streamed at the triad's "
+                   f"{bw_ws / 1e9:.0f} GB/s")
         else:
             ceiling = cycles / (ghz * 1e9) * elements
         t_ceiling += ceiling

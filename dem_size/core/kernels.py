@@ -246,15 +246,24 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
     c1 = family_params[1, FAM_COHESION_STRAIN]
     p0 = family_params[0, FAM_TAN_FRICTION]
     p1 = family_params[1, FAM_TAN_FRICTION]
+    # the block's bonds as views indexed from 0 (a known non-negative index lets the
+    # compiler load 4 bonds at once instead of gathering them one by one)
+    end = start + n
+    d0x, d0y, d0z = (geom_rows[GEOM_D0, start:end], geom_rows[GEOM_D0 + 1, start:end],
+                     geom_rows[GEOM_D0 + 2, start:end])
+    g_l0, g_rho, g_kn = (geom_rows[GEOM_L0, start:end], geom_rows[GEOM_RHO, start:end],
+                         geom_rows[GEOM_KN, start:end])
+    g_rb, g_u0 = geom_rows[GEOM_RB, start:end], geom_rows[GEOM_U0, start:end]
+    family, state = bond_family[start:end], bond_state[start:end]
+    kappa_in, strength = bond_kappa[start:end], bond_strength[start:end]
     for k in range(n):
-        b = start + k
-        first = bond_family[b] == 0
+        first = family[k] == 0
         dx = tin[(IN_DX + 0) * BLOCK + k]
         dy = tin[(IN_DX + 1) * BLOCK + k]
         dz = tin[(IN_DX + 2) * BLOCK + k]
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(
-            dx, dy, dz, dist, geom_rows[GEOM_RHO, b])
+            dx, dy, dz, dist, g_rho[k])
         tix = tin[(IN_THI + 0) * BLOCK + k]
         tiy = tin[(IN_THI + 1) * BLOCK + k]
         tiz = tin[(IN_THI + 2) * BLOCK + k]
@@ -262,14 +271,14 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
         tjy = tin[(IN_THJ + 1) * BLOCK + k]
         tjz = tin[(IN_THJ + 2) * BLOCK + k]
         # dx_j - dx_i = d - d(0)
-        dux = (dx - geom_rows[GEOM_D0, b]) + (tjy * ajz - tjz * ajy) - (
+        dux = (dx - d0x[k]) + (tjy * ajz - tjz * ajy) - (
             tiy * aiz - tiz * aiy)
-        duy = (dy - geom_rows[GEOM_D0 + 1, b]) + (tjz * ajx - tjx * ajz) - (
+        duy = (dy - d0y[k]) + (tjz * ajx - tjx * ajz) - (
             tiz * aix - tix * aiz)
-        duz = (dz - geom_rows[GEOM_D0 + 2, b]) + (tjx * ajy - tjy * ajx) - (
+        duz = (dz - d0z[k]) + (tjx * ajy - tjy * ajx) - (
             tix * aiy - tiy * aix)
-        l0 = geom_rows[GEOM_L0, b]
-        rb = geom_rows[GEOM_RB, b]
+        l0 = g_l0[k]
+        rb = g_rb[k]
         un = dist - l0
         dun = dux * nx + duy * ny + duz * nz
         usx = dux - dun * nx
@@ -285,21 +294,21 @@ def _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
         tbx = rx - ttx
         tby = ry - tty
         tbz = rz - ttz
-        kn = geom_rows[GEOM_KN, b]
+        kn = g_kn[k]
         alpha = a0 if first else a1
         beta_rb = (m0 if first else m1) * rb
         # tension softening, irreversible through kappa
-        kappa_old = bond_kappa[b]
+        kappa_old = kappa_in[k]
         kappa = max(kappa_old, un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
-        u0 = geom_rows[GEOM_U0, b]
+        u0 = g_u0[k]
         uf = (s0 if first else s1) * u0
         g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
         tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
-        cl0 = l0 * bond_strength[b]  # f L0
+        cl0 = l0 * strength[k]  # f L0
         tau_c = max((c0 if first else c1) * cl0 - g * un * (p0 if first else p1), 0.0)
         sheared = (tau > 0.0) & (tau >= tau_c)
-        intact = bond_state[b] == BOND_INTACT
+        intact = state[k] == BOND_INTACT
         code = OUT_WAS_BROKEN if not intact else (
             BOND_JUST_BROKEN_TENSION if kappa >= uf else (
                 BOND_JUST_BROKEN_SHEAR if sheared else 0.0))

@@ -183,7 +183,10 @@ def asm_census(kernel):
             packed_width["zmm" if "zmm" in line else "ymm" if "ymm" in line else "xmm"] += 1
         else:
             scalar[m.group(1)] += 1
+    gathers = len(re.findall(r"^\s+vgather\w+\s", asm, re.M))
+    spills = len(re.findall(r"^\s+v\w+\s.*\(%rsp\)", asm, re.M))
     return {"registers": dict(regs), "packed_fp": sum(packed.values()),
+            "gathers": gathers, "stack_operands": spills,
             "packed_width": dict(packed_width), "scalar_fp": sum(scalar.values()),
             "top_packed": packed.most_common(4), "top_scalar": scalar.most_common(4)}
 
@@ -423,7 +426,8 @@ def main(argv=None) -> int:
         "platens": (None, "bandwidth"),
         "kick-drift": (c["kick-drift"]["flops"] / FP_PER_CYCLE,
                        f"scalar FP issue, {c['kick-drift']['flops']} flops at "
-                       f"{FP_PER_CYCLE} a cycle (bandwidth about the same)"),
+                       f"{FP_PER_CYCLE} a cycle (bandwidth about the same; over 100 %: "
+                       f"the clock is above the nominal one)"),
     }
     parts = [  # name, time, [(count row, elements)]
         ("bond gather", t_gather, [("bond gather", n_bonds)]),
@@ -449,7 +453,8 @@ def main(argv=None) -> int:
     print(f"  ISA: AVX2 {cpu['avx2']}, FMA {cpu['fma']}, AVX-512F {cpu['avx512f']}")
     for name, cs in census.items():
         print(f"  {name:18s} registers {cs['registers']}; packed FP {cs['packed_fp']} "
-              f"{cs['packed_width']}, scalar FP {cs['scalar_fp']}; "
+              f"{cs['packed_width']}, scalar FP {cs['scalar_fp']}, gathers {cs['gathers']}, "
+              f"vector ops on the stack {cs['stack_operands']}; "
               f"{cs['top_packed'][:3]} / {cs['top_scalar'][:3]}")
     print(f"  the bond law is compiled {used_bits}-bit wide ({lanes} doubles a vector); "
           f"the other kernels are scalar")

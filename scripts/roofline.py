@@ -165,7 +165,7 @@ def asm_census(kernel):
     """Register and instruction census of a compiled kernel's assembly. The
     kernel is compiled afresh (same options, no cache) for the signature it was
     called with: code loaded from Numba's cache carries no assembly text."""
-    options = {k: v for k, v in kernel.targetoptions.items() if k != "cache"}
+    options = {k: v for k, v in kernel.targetoptions.items() if k not in ("cache", "nopython")}
     fresh = numba.njit(cache=False, **options)(kernel.py_func)
     sig = kernel.signatures[0]
     fresh.compile(sig)
@@ -277,7 +277,7 @@ def dispatch_each_kernel(sim):
     tout = np.zeros(kernels.N_OUT * kernels.BLOCK)
     n = min(kernels.BLOCK, b.i.shape[0])
     kernels._gather_bond_block(0, n, p.pstate, b.i, b.j, tin)
-    kernels._bond_law_block(0, n, b.geom.T, b.family, b.state, b.kappa.copy(), b.strength,
+    kernels._bond_law_block(0, n, b.geom, b.family, b.state, b.kappa.copy(), b.strength,
                             law.family_params, law.rotational_factor, tin, tout)
     us = np.zeros((1, 3))
     kernels._contact_law(0, 1, p.x, p.v, p.w, p.radius, law.phase_modulus, law.phase_friction,
@@ -287,21 +287,15 @@ def dispatch_each_kernel(sim):
                           law.contact_shear_ratio, law.end_friction, sim.dt, none, 1, 0.0,
                           sim.platen_us, p.force, p.torque)
     kernels.kick_drift(p, sim.params.local_damping, sim.dt, 1.0, False, False)
-    chunks = sim._chunks()
-    saved = chunks.dissipation.copy(), chunks.buffer.copy()
-    kernels._chunk_forces(0, p, kernels.Bonds(*b[:4], b.kappa.copy(), b.state.copy(),
-                                              *b[6:]),
-                          sim._pairs()._replace(us=sim.pair_us.copy()), chunks, law, sim.dt)
-    chunks.dissipation[:], chunks.buffer[:] = saved
 
 
 def empty_bonds(sim):
     from dem_size.core import kernels
     n = sim.n
     z = np.zeros(0, dtype=np.int64)
-    return kernels.Bonds(z, z.copy(), np.zeros((0, kernels.N_GEOM), order="F"), np.zeros(0, np.int8),
-                         np.zeros(0), np.zeros(0, np.int8), np.zeros(n + 1, np.int64),
-                         np.zeros(0))
+    geom = np.zeros((kernels.N_GEOM, 0))
+    return kernels.Bonds(z, z.copy(), geom, np.zeros(0, np.int8), np.zeros(0),
+                         np.zeros(0, np.int8), np.zeros(n + 1, np.int64), np.zeros(0))
 
 
 def empty_pairs(sim):

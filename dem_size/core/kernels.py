@@ -93,9 +93,9 @@ Particles = namedtuple("Particles", [
 ])
 Bonds = namedtuple("Bonds", [
     "i", "j",   # (B,) int64, i < j, sorted by i
-    "geom",     # (B, N_GEOM) constants (GEOM_*), column-major (Fortran order): each
-                # constant contiguous over the bonds, which the bond law reads as rows of
-                # ``geom.T``; once broken, d_ij(0) holds the contact's tangential history
+    "geom",     # (N_GEOM, B) constants (GEOM_*), one row per constant, C-contiguous
+                # (`Simulation.bond_geom` is its (B, N_GEOM) transpose); once broken,
+                # d_ij(0) holds the contact's tangential history
     "family",   # (B,) int8 family id: row of ``Law.family_params``
     "kappa",    # (B,) largest equivalent opening reached [m]
     "state",    # (B,) int8 BOND_*
@@ -689,10 +689,11 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     ``chunks.dissipation`` (DISS_*). Returns the number of bonds that broke."""
     x, v, w, radius, phase, pstate = (particles.x, particles.v, particles.w, particles.radius,
                                       particles.phase, particles.pstate)
-    bond_i, bond_j, bond_geom, bond_family = bonds.i, bonds.j, bonds.geom, bonds.family
+    bond_i, bond_j, bond_family = bonds.i, bonds.j, bonds.family
+    geom_rows = bonds.geom  # (N_GEOM, B): what the bond law reads
+    bond_geom = geom_rows.T  # (B, N_GEOM), the view the scalar paths index by bond
     bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
     bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
-    geom_rows = bond_geom.T  # (N_GEOM, B): what the bond law reads
     pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
     chunk_first, chunk_offset, chunk_buffer = chunks.first, chunks.offset, chunks.buffer
     dissipation = chunks.dissipation
@@ -1237,7 +1238,7 @@ def roofline_probe(part, n_repeats, particles, bonds, pairs, chunks, platens, la
                 n = min(BLOCK, n_bonds - start)
                 _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, tin)
                 if part == PROBE_BOND_LAW:
-                    _bond_law_block(start, n, bonds.geom.T, bonds.family, bonds.state,
+                    _bond_law_block(start, n, bonds.geom, bonds.family, bonds.state,
                                     bonds.kappa, bonds.strength, law.family_params,
                                     law.rotational_factor, tin, tout)
                     check += tout[(OUT_FJ + 2) * BLOCK]

@@ -92,8 +92,10 @@ class Simulation:
     bonds: the `BondSet` (i, j sorted; l0 and rb are views of bond_geom).
     bond_geom: (B, 8) each bond's constants (kernels.GEOM_*: d_ij(0), L0, rho_i,
         k_n, Rb, onset opening, which is the family's (sigma_t / E_b) L0 times the
-        bond's strength factor), column-major (Fortran order); once a bond breaks, its d_ij(0) columns hold the
-        tangential history of the contact it has become.
+        bond's strength factor), column-major (Fortran order: the bond law reads
+        each constant of a block of bonds as contiguous numbers); once a bond
+        breaks, its d_ij(0) columns hold the tangential history of the contact it
+        has become.
     bond_strength: (B,) each bond's strength factor f (`BondSet.strength`,
         `bonds.strength_factors`): its sigma_t and c are f times its family's.
     bond_kappa: (B,) the largest equivalent opening reached [m]; bond_state: (B,)
@@ -271,7 +273,7 @@ class Simulation:
     def _bond_geometry(self, bonds: BondSet) -> np.ndarray:
         """The constants of every bond, one row each (kernels.GEOM_*), stored
         column by column (Fortran order), as the bond law reads them."""
-        g = np.zeros((len(bonds), kernels.N_GEOM))
+        g = np.zeros((len(bonds), kernels.N_GEOM), order="F")
         d = self.x[bonds.j] - self.x[bonds.i]
         g[:, kernels.GEOM_D0:kernels.GEOM_D0 + 3] = d
         # L0 with the kernels' arithmetic, so that u_n is 0 at creation (to an ulp)
@@ -285,7 +287,7 @@ class Simulation:
         g[:, kernels.GEOM_RB] = rb
         tensile_strain = self.family_params[:, kernels.FAM_TENSILE_STRAIN]
         g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0 * self.bond_strength
-        return np.asfortranarray(g)
+        return g
 
     def scale_radii(self, factor: float) -> None:
         """Grow (or shrink) every particle by ``factor`` in place, as packing
@@ -481,7 +483,7 @@ class Simulation:
                                  self.phase, self.damping_work, self.pstate)
 
     def _live_bonds(self) -> kernels.Bonds:
-        return kernels.Bonds(self._live_i, self._live_j, self._live_geom, self._live_family,
+        return kernels.Bonds(self._live_i, self._live_j, self._live_geom.T, self._live_family,
                              self._live_kappa, self._live_state, self._live_start,
                              self._live_strength)
 

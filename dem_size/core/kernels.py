@@ -147,17 +147,17 @@ Law = namedtuple("Law", [
 # evaluates the law over the block (branch-free, so the compiler vectorises it),
 # and a final pass applies the results. The scratch is flat, each quantity a
 # row of BLOCK numbers, so that the compiler sees every access as a fixed
-# offset from one pointer. The bond constants need no copy: ``bond_geom`` is
-# stored column by column, so the law reads each constant of the block as
-# contiguous numbers (scripts/roofline.py measured the copy at a third of the
-# gather's time).
+# offset from one pointer. The bond constants need no copy: they are stored
+# one row per constant (``Bonds.geom``, (N_GEOM, B)), so the law reads each
+# constant of the block as contiguous numbers (scripts/roofline.py measured the
+# copy at a third of the gather's time).
 BLOCK = 64
 # rows of the gather scratch ``tin``
 IN_DX = 0  # d_ij = x_j - x_i, 3 rows
 IN_THI = 3  # theta_i, 3 rows
 IN_THJ = 6  # theta_j, 3 rows
 N_IN = 9
-# columns of ``bond_geom`` (B, 8), the constants of each bond (column-major):
+# rows of ``Bonds.geom`` (N_GEOM, B), columns of its transpose ``bond_geom`` (B, 8):
 GEOM_D0 = 0  # d_ij(0) at creation, 3 columns
 GEOM_L0 = 3  # L0 = |d_ij(0)|
 GEOM_RHO = 4  # r_i / (r_i + r_j)

@@ -175,7 +175,7 @@ OUT_CODE = 0  # 0 intact, BOND_JUST_BROKEN_* breaking now, OUT_WAS_BROKEN broken
 OUT_FJ = 1  # force on j, 3 rows
 OUT_TI = 4  # torque on i, 3 rows
 OUT_TJ = 7  # torque on j, 3 rows
-OUT_KAPPA = 10  # updated largest equivalent opening (the old one where the bond is not live)
+OUT_KAPPA = 10  # updated largest equivalent opening (kept only where the code is 0)
 OUT_SOFTENS = 11  # 1 where an intact bond's damage grows in this step, else 0
 N_OUT = 12
 OUT_WAS_BROKEN = 1.0  # the code of a bond already broken (state != 0)

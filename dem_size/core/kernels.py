@@ -93,8 +93,9 @@ Particles = namedtuple("Particles", [
 ])
 Bonds = namedtuple("Bonds", [
     "i", "j",   # (B,) int64, i < j, sorted by i
-    "geom",     # (B, N_GEOM) constants (GEOM_*); once broken, d_ij(0) holds the contact's
-                # tangential history
+    "geom",     # (N_GEOM, B) constants (GEOM_*), one row per constant, C-contiguous
+                # (`Simulation.bond_geom` is its (B, N_GEOM) transpose); once broken,
+                # d_ij(0) holds the contact's tangential history
     "family",   # (B,) int8 family id: row of ``Law.family_params``
     "kappa",    # (B,) largest equivalent opening reached [m]
     "state",    # (B,) int8 BOND_*
@@ -146,15 +147,17 @@ Law = namedtuple("Law", [
 # evaluates the law over the block (branch-free, so the compiler vectorises it),
 # and a final pass applies the results. The scratch is flat, each quantity a
 # row of BLOCK numbers, so that the compiler sees every access as a fixed
-# offset from one pointer.
+# offset from one pointer. The bond constants need no copy: they are stored
+# one row per constant (``Bonds.geom``, (N_GEOM, B)), so the law reads each
+# constant of the block as contiguous numbers (scripts/roofline.py measured the
+# copy at a third of the gather's time).
 BLOCK = 64
 # rows of the gather scratch ``tin``
 IN_DX = 0  # d_ij = x_j - x_i, 3 rows
 IN_THI = 3  # theta_i, 3 rows
 IN_THJ = 6  # theta_j, 3 rows
-IN_GEOM = 9  # the bond's constants (GEOM_*), N_GEOM rows
-N_IN = 17
-# columns of ``bond_geom`` (B, 8), the constants of each bond, one 64-byte row:
+N_IN = 9
+# rows of ``Bonds.geom`` (N_GEOM, B), columns of its transpose ``bond_geom`` (B, 8):
 GEOM_D0 = 0  # d_ij(0) at creation, 3 columns
 GEOM_L0 = 3  # L0 = |d_ij(0)|
 GEOM_RHO = 4  # r_i / (r_i + r_j)
@@ -168,12 +171,14 @@ PS_X = 0
 PS_THETA = 3
 N_PS = 8
 # rows of the result scratch ``tout``
-OUT_CODE = 0  # 0 intact, or BOND_JUST_BROKEN_*
+OUT_CODE = 0  # 0 intact, BOND_JUST_BROKEN_* breaking now, OUT_WAS_BROKEN broken before
 OUT_FJ = 1  # force on j, 3 rows
 OUT_TI = 4  # torque on i, 3 rows
 OUT_TJ = 7  # torque on j, 3 rows
-OUT_KAPPA = 10  # updated largest equivalent opening
-N_OUT = 11
+OUT_KAPPA = 10  # updated largest equivalent opening (kept only where the code is 0)
+OUT_SOFTENS = 11  # 1 where an intact bond's damage grows in this step, else 0
+N_OUT = 12
+OUT_WAS_BROKEN = 1.0  # the code of a bond already broken (state != 0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -188,7 +193,7 @@ def _normal_and_arms(dx, dy, dz, dist, rho_i):
 
 
 @njit(cache=True, error_model="numpy")
-def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
+def _gather_bond_block(start, n, pstate, bond_i, bond_j, tin):
     for k in range(n):
         b = start + k
         i = bond_i[b]
@@ -197,14 +202,17 @@ def _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin):
             tin[(IN_DX + c) * BLOCK + k] = pstate[j, PS_X + c] - pstate[i, PS_X + c]
             tin[(IN_THI + c) * BLOCK + k] = pstate[i, PS_THETA + c]
             tin[(IN_THJ + c) * BLOCK + k] = pstate[j, PS_THETA + c]
-        for c in range(N_GEOM):
-            tin[(IN_GEOM + c) * BLOCK + k] = bond_geom[b, c]
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_params,
-                    rotational_factor, tin, tout):
-    """The bond law (total formulation) for the bonds start..start+n-1.
+def _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
+                    bond_strength, family_params, rotational_factor, tin, tout):
+    """The bond law (total formulation) for the bonds start..start+n-1, whose
+    constants are the columns start..start+n-1 of ``geom_rows`` (N_GEOM, B).
+    Writes into ``tout`` (OUT_*) the code (0 for a bond that stays intact), the
+    forces, the new kappa and whether the bond softens, so that the pass that
+    applies them reads nothing else (it writes no array: a store into one of
+    the bond arrays here would stop the compiler from vectorising the loop).
 
     Kinematics (Eqs. 2-6): d = x_j - x_i, n = d / |d|, arms d_ci = rho_i d and
     d_cj = -rho_j d with rho_i = r_i / (r_i + r_j); a rotation dtheta moves a
@@ -224,7 +232,8 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
     when it reaches tau_c A / k_n = max(0, (c / E_b) f L0 - (1 - D) u_n tan(phi)),
     f the bond's strength factor (in u0 already; 1 for uniform strength, which
     leaves every product exact).
-    Bonds of state != 0 are evaluated too; the caller ignores their result.
+    Bonds of state != 0 are evaluated too; the caller ignores their forces
+    (code OUT_WAS_BROKEN), and their kappa is kept.
     """
     # two families: their parameters are picked per bond with a select
     a0 = family_params[0, FAM_SHEAR_RATIO]
@@ -237,15 +246,24 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
     c1 = family_params[1, FAM_COHESION_STRAIN]
     p0 = family_params[0, FAM_TAN_FRICTION]
     p1 = family_params[1, FAM_TAN_FRICTION]
+    # the block's bonds as views indexed from 0 (a known non-negative index lets the
+    # compiler load 4 bonds at once instead of gathering them one by one)
+    end = start + n
+    d0x, d0y, d0z = (geom_rows[GEOM_D0, start:end], geom_rows[GEOM_D0 + 1, start:end],
+                     geom_rows[GEOM_D0 + 2, start:end])
+    g_l0, g_rho, g_kn = (geom_rows[GEOM_L0, start:end], geom_rows[GEOM_RHO, start:end],
+                         geom_rows[GEOM_KN, start:end])
+    g_rb, g_u0 = geom_rows[GEOM_RB, start:end], geom_rows[GEOM_U0, start:end]
+    family, state = bond_family[start:end], bond_state[start:end]
+    kappa_in, strength = bond_kappa[start:end], bond_strength[start:end]
     for k in range(n):
-        b = start + k
-        first = bond_family[b] == 0
+        first = family[k] == 0
         dx = tin[(IN_DX + 0) * BLOCK + k]
         dy = tin[(IN_DX + 1) * BLOCK + k]
         dz = tin[(IN_DX + 2) * BLOCK + k]
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         nx, ny, nz, aix, aiy, aiz, ajx, ajy, ajz = _normal_and_arms(
-            dx, dy, dz, dist, tin[(IN_GEOM + GEOM_RHO) * BLOCK + k])
+            dx, dy, dz, dist, g_rho[k])
         tix = tin[(IN_THI + 0) * BLOCK + k]
         tiy = tin[(IN_THI + 1) * BLOCK + k]
         tiz = tin[(IN_THI + 2) * BLOCK + k]
@@ -253,14 +271,14 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         tjy = tin[(IN_THJ + 1) * BLOCK + k]
         tjz = tin[(IN_THJ + 2) * BLOCK + k]
         # dx_j - dx_i = d - d(0)
-        dux = (dx - tin[(IN_GEOM + GEOM_D0) * BLOCK + k]) + (tjy * ajz - tjz * ajy) - (
+        dux = (dx - d0x[k]) + (tjy * ajz - tjz * ajy) - (
             tiy * aiz - tiz * aiy)
-        duy = (dy - tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k]) + (tjz * ajx - tjx * ajz) - (
+        duy = (dy - d0y[k]) + (tjz * ajx - tjx * ajz) - (
             tiz * aix - tix * aiz)
-        duz = (dz - tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k]) + (tjx * ajy - tjy * ajx) - (
+        duz = (dz - d0z[k]) + (tjx * ajy - tjy * ajx) - (
             tix * aiy - tiy * aix)
-        l0 = tin[(IN_GEOM + GEOM_L0) * BLOCK + k]
-        rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+        l0 = g_l0[k]
+        rb = g_rb[k]
         un = dist - l0
         dun = dux * nx + duy * ny + duz * nz
         usx = dux - dun * nx
@@ -276,21 +294,25 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         tbx = rx - ttx
         tby = ry - tty
         tbz = rz - ttz
-        kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
+        kn = g_kn[k]
         alpha = a0 if first else a1
         beta_rb = (m0 if first else m1) * rb
         # tension softening, irreversible through kappa
-        kappa = max(bond_kappa[b], un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
-        u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+        kappa_old = kappa_in[k]
+        kappa = max(kappa_old, un + beta_rb * math.sqrt(tbx * tbx + tby * tby + tbz * tbz))
+        u0 = g_u0[k]
         uf = (s0 if first else s1) * u0
         g = _integrity(kappa, u0, uf)
         # Mohr-Coulomb shear strength, raised by compression (u_n < 0)
         tau = g * alpha * (math.sqrt(usx * usx + usy * usy + usz * usz) + beta_rb * abs(rn))
-        cl0 = l0 * bond_strength[b]  # f L0
+        cl0 = l0 * strength[k]  # f L0
         tau_c = max((c0 if first else c1) * cl0 - g * un * (p0 if first else p1), 0.0)
         sheared = (tau > 0.0) & (tau >= tau_c)
-        code = BOND_JUST_BROKEN_TENSION if kappa >= uf else (
-            BOND_JUST_BROKEN_SHEAR if sheared else 0)
+        intact = state[k] == BOND_INTACT
+        code = OUT_WAS_BROKEN if not intact else (
+            BOND_JUST_BROKEN_TENSION if kappa >= uf else (
+                BOND_JUST_BROKEN_SHEAR if sheared else 0.0))
+        softens = (code == 0.0) & (kappa > kappa_old) & (kappa > u0)
         gkn = g * kn
         gks = gkn * alpha
         rb2 = rotational_factor * rb * rb
@@ -305,6 +327,7 @@ def _bond_law_block(start, n, bond_family, bond_kappa, bond_strength, family_par
         mz = gkb * tbz + gkt * ttz
         tout[OUT_CODE * BLOCK + k] = code
         tout[OUT_KAPPA * BLOCK + k] = kappa
+        tout[OUT_SOFTENS * BLOCK + k] = 1.0 if softens else 0.0
         tout[(OUT_FJ + 0) * BLOCK + k] = fjx
         tout[(OUT_FJ + 1) * BLOCK + k] = fjy
         tout[(OUT_FJ + 2) * BLOCK + k] = fjz
@@ -407,21 +430,20 @@ def bond_elastic_energy(x, theta, bond_i, bond_j, bond_geom, bond_family, bond_k
 
 
 @njit(cache=True, error_model="numpy")
-def _block_bond_energy(k, tin, alpha, rotational_factor):
+def _block_bond_energy(k, b, tin, bond_geom, alpha, rotational_factor):
     """Undamaged elastic energy (k_n u_n^2 + k_s |u_s|^2 + k_b |th_b|^2 +
     k_t th_t^2) / 2 of bond k of a gathered block (`_bond_deformation`). Serial
     and scalar: it runs only for the few bonds that soften or break in a step
     (energy bookkeeping)."""
     un, us2, rn, tb2 = _bond_deformation(
         tin[(IN_DX + 0) * BLOCK + k], tin[(IN_DX + 1) * BLOCK + k], tin[(IN_DX + 2) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_D0) * BLOCK + k], tin[(IN_GEOM + GEOM_D0 + 1) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_D0 + 2) * BLOCK + k], tin[(IN_GEOM + GEOM_RHO) * BLOCK + k],
-        tin[(IN_GEOM + GEOM_L0) * BLOCK + k],
+        bond_geom[b, GEOM_D0], bond_geom[b, GEOM_D0 + 1], bond_geom[b, GEOM_D0 + 2],
+        bond_geom[b, GEOM_RHO], bond_geom[b, GEOM_L0],
         tin[(IN_THI + 0) * BLOCK + k], tin[(IN_THI + 1) * BLOCK + k],
         tin[(IN_THI + 2) * BLOCK + k], tin[(IN_THJ + 0) * BLOCK + k],
         tin[(IN_THJ + 1) * BLOCK + k], tin[(IN_THJ + 2) * BLOCK + k])
-    kn = tin[(IN_GEOM + GEOM_KN) * BLOCK + k]
-    rb = tin[(IN_GEOM + GEOM_RB) * BLOCK + k]
+    kn = bond_geom[b, GEOM_KN]
+    rb = bond_geom[b, GEOM_RB]
     rb2 = rotational_factor * rb * rb
     return 0.5 * kn * (un * un + alpha * us2 + 0.25 * rb2 * tb2 + 0.5 * alpha * rb2 * rn * rn)
 
@@ -592,21 +614,22 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
 
 
 @njit(cache=True, error_model="numpy")
-def _softening_dissipation(k, b, kappa, tin, bond_family, bond_kappa, family_params,
-                           rotational_factor):
+def _softening_dissipation(k, b, kappa, kappa_old, tin, bond_geom, bond_family,
+                           family_params, rotational_factor):
     """(g_old - g_new) E_0: the elastic energy a bond loses when its damage grows
-    from D(bond_kappa[b]) to D(kappa) at the current deformation, E_0 being its
+    from D(kappa_old) to D(kappa) at the current deformation, E_0 being its
     undamaged energy there and g = 1 - D (kappa = inf: all of it, the bond
     breaks). Summed over the steps, this is the area of the softening triangle
     k_n u0 uf / 2 for a bond pulled apart (secant unloading stores the rest)."""
     f = bond_family[b]
-    u0 = tin[(IN_GEOM + GEOM_U0) * BLOCK + k]
+    u0 = bond_geom[b, GEOM_U0]
     uf = (1.0 + family_params[f, FAM_SOFTENING_RATIO]) * u0
-    g_old = 1.0 - _damage(bond_kappa[b], u0, uf)
+    g_old = 1.0 - _damage(kappa_old, u0, uf)
     g_new = 0.0 if kappa >= uf else 1.0 - _damage(kappa, u0, uf)
     if g_old <= g_new:
         return 0.0
-    return (g_old - g_new) * _block_bond_energy(k, tin, family_params[f, FAM_SHEAR_RATIO],
+    return (g_old - g_new) * _block_bond_energy(k, b, tin, bond_geom,
+                                                family_params[f, FAM_SHEAR_RATIO],
                                                 rotational_factor)
 
 
@@ -666,7 +689,9 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     ``chunks.dissipation`` (DISS_*). Returns the number of bonds that broke."""
     x, v, w, radius, phase, pstate = (particles.x, particles.v, particles.w, particles.radius,
                                       particles.phase, particles.pstate)
-    bond_i, bond_j, bond_geom, bond_family = bonds.i, bonds.j, bonds.geom, bonds.family
+    bond_i, bond_j, bond_family = bonds.i, bonds.j, bonds.family
+    geom_rows = bonds.geom  # (N_GEOM, B): what the bond law reads
+    bond_geom = geom_rows.T  # (B, N_GEOM), the view the scalar paths index by bond
     bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
     bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
     pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
@@ -692,23 +717,22 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     b_end = bond_start[p1]
     for start in range(bond_start[p0], b_end, BLOCK):
         n = min(BLOCK, b_end - start)
-        _gather_bond_block(start, n, pstate, bond_i, bond_j, bond_geom, tin)
-        _bond_law_block(start, n, bond_family, bond_kappa, bonds.strength, family_params,
-                        rotational_factor, tin, tout)
+        _gather_bond_block(start, n, pstate, bond_i, bond_j, tin)
+        _bond_law_block(start, n, geom_rows, bond_family, bond_state, bond_kappa,
+                        bonds.strength, family_params, rotational_factor, tin, tout)
         for k in range(n):
             b = start + k
             i = bond_i[b]
             j = bond_j[b]
             code = tout[OUT_CODE * BLOCK + k]
-            if bond_state[b] == BOND_INTACT and code == 0.0:
-                kappa = tout[OUT_KAPPA * BLOCK + k]
-                if kappa > bond_kappa[b] and kappa > tin[(IN_GEOM + GEOM_U0) * BLOCK + k]:
+            if code == 0.0:
+                if tout[OUT_SOFTENS * BLOCK + k] != 0.0:
                     # the bond softens: the stiffness it loses takes its share of the
                     # stored energy with it
-                    softening += _softening_dissipation(k, b, kappa, tin, bond_family,
-                                                        bond_kappa, family_params,
-                                                        rotational_factor)
-                bond_kappa[b] = kappa
+                    softening += _softening_dissipation(
+                        k, b, tout[OUT_KAPPA * BLOCK + k], bond_kappa[b], tin, bond_geom,
+                        bond_family, family_params, rotational_factor)
+                bond_kappa[b] = tout[OUT_KAPPA * BLOCK + k]
                 fjx = tout[(OUT_FJ + 0) * BLOCK + k]
                 fjy = tout[(OUT_FJ + 1) * BLOCK + k]
                 fjz = tout[(OUT_FJ + 2) * BLOCK + k]
@@ -722,9 +746,9 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                 if bond_state[b] == BOND_INTACT:
                     # it breaks: what it stored is lost, less what the contact it
                     # becomes stores at once
-                    breakage += (_softening_dissipation(k, b, math.inf, tin, bond_family,
-                                                        bond_kappa, family_params,
-                                                        rotational_factor)
+                    breakage += (_softening_dissipation(k, b, math.inf, bond_kappa[b], tin,
+                                                        bond_geom, bond_family,
+                                                        family_params, rotational_factor)
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
@@ -1166,6 +1190,61 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
             platen[PLATEN_Z_BOTTOM] += dz
             platen[PLATEN_Z_TOP] -= dz
     return n_steps, CHUNK_DONE, n_logged
+
+
+# --------------------------------------------------------------------------
+# Timing probe of the step's kernels (scripts/roofline.py)
+# --------------------------------------------------------------------------
+PROBE_INTERACTIONS = 0  # interaction_forces: bonds, contacts, the chunk sums
+PROBE_PLATENS = 1  # platen_forces of both platens
+PROBE_KICK_DRIFT = 2  # kick_drift, kick and drift
+PROBE_BOND_GATHER = 3  # _gather_bond_block over every live bond
+PROBE_BOND_LAW = 4  # _gather_bond_block and _bond_law_block over every live bond
+
+
+@njit(cache=True)
+def roofline_probe(part, n_repeats, particles, bonds, pairs, chunks, platens, law, dt,
+                   damping):
+    """Run one part of the step (PROBE_*) ``n_repeats`` times on the given
+    state, so that its time can be taken without the cost of a call from
+    Python. It changes the state as the parts do (the histories advance, the
+    kick-drift moves the particles): for timing only. Returns a number computed
+    from the results, so that none of the work can be left out."""
+    check = 0.0
+    tin = np.zeros(N_IN * BLOCK)
+    tout = np.zeros(N_OUT * BLOCK)
+    n_bonds = bonds.i.shape[0]
+    x, v, w, radius, phase = (particles.x, particles.v, particles.w, particles.radius,
+                              particles.phase)
+    platen = platens.slots
+    for _ in range(n_repeats):
+        if part == PROBE_INTERACTIONS:
+            check += interaction_forces(particles, bonds, pairs, chunks, law, dt)
+            check += particles.force[0, 0]
+        elif part == PROBE_PLATENS:
+            r0, s0 = platen_forces(x, v, w, radius, law.phase_modulus, phase,
+                                   law.contact_shear_ratio, law.end_friction, dt, platens.bottom,
+                                   1, platen[PLATEN_Z_BOTTOM], platens.us, particles.force,
+                                   particles.torque)
+            r1, s1 = platen_forces(x, v, w, radius, law.phase_modulus, phase,
+                                   law.contact_shear_ratio, law.end_friction, dt, platens.top,
+                                   -1, platen[PLATEN_Z_TOP], platens.us, particles.force,
+                                   particles.torque)
+            check += r0 + r1 + s0 + s1
+        elif part == PROBE_KICK_DRIFT:
+            check += kick_drift(particles, damping, dt, math.inf, True, True)
+        else:
+            for start in range(0, n_bonds, BLOCK):
+                n = min(BLOCK, n_bonds - start)
+                _gather_bond_block(start, n, particles.pstate, bonds.i, bonds.j, tin)
+                if part == PROBE_BOND_LAW:
+                    _bond_law_block(start, n, bonds.geom, bonds.family, bonds.state,
+                                    bonds.kappa, bonds.strength, law.family_params,
+                                    law.rotational_factor, tin, tout)
+                    check += tout[(OUT_FJ + 2) * BLOCK]
+                else:
+                    check += tin[IN_DX * BLOCK]
+    return check
 
 
 # --------------------------------------------------------------------------

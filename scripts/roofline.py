@@ -391,7 +391,7 @@ def main(argv=None) -> int:
     t_step = statistics.median(step_times)
     t_step_wall = statistics.median(step_walls)
     R, K = args.repeats, args.rounds
-    t_inter = time_part(sim, kernels.PROBE_INTERACTIONS, R, K)
+    _ = time_part(sim, kernels.PROBE_INTERACTIONS, R, K)
     t_bonds_only = time_part(sim, kernels.PROBE_INTERACTIONS, R, K, pairs=empty_pairs(sim))
     t_pairs_only = time_part(sim, kernels.PROBE_INTERACTIONS, R, K, bonds=empty_bonds(sim))
     t_frame = time_part(sim, kernels.PROBE_INTERACTIONS, R, K, bonds=empty_bonds(sim),

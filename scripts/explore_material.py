@@ -12,6 +12,8 @@ JSON line:
   de80          strain beyond the peak at which the stress has fallen to 80 %
                 of the peak (the softening branch's steepness)
   ft, ratio     tensile strength [MPa] and f / ft (with --tension)
+  f_cc, k       peak axial stress of the triaxial test at --confinement-mpa P
+                [MPa] and k = (f_cc - f) / P, Richart's slope from two points
   steps, wall_s the compression run's steps and wall time
 
 Example (one variant per key; about 5 minutes a variant at D = 50 mm, 1 thread):
@@ -32,10 +34,12 @@ import numpy as np
 from dem_size.config import load_material
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.experiment.tension import run_tension
+from dem_size.experiment.triaxial import triaxial_loading
 from dem_size.specimen.cache import cached_packing
 
 
-def measure(packing, material, diameter: float, threads: int, tension: bool) -> dict:
+def measure(packing, material, diameter: float, threads: int, tension: bool,
+            confinement_mpa: float = 0.0) -> dict:
     prm = material.model_parameters()
     t0 = time.perf_counter()
     res = run_compression(packing, prm, Loading(end_friction=0.2), threads=threads,
@@ -54,6 +58,10 @@ def measure(packing, material, diameter: float, threads: int, tension: bool) -> 
         ft = run_tension(packing, prm, threads=threads, diameter=diameter).attrs[
             "peak_stress_mpa"]
         out.update(ft=round(ft, 3), ratio=round(f / ft, 2))
+    if confinement_mpa > 0:
+        f_cc = run_compression(packing, prm, triaxial_loading(confinement_mpa, end_friction=0.2),
+                               threads=threads, diameter=diameter).attrs["peak_stress_mpa"]
+        out.update(f_cc=round(f_cc, 2), k=round((f_cc - f) / confinement_mpa, 2))
     return out
 
 
@@ -66,6 +74,8 @@ def main(argv=None) -> int:
     ap.add_argument("--material", default=None, help="material YAML (default: the default)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--tension", action="store_true", help="also the direct tension test")
+    ap.add_argument("--confinement-mpa", type=float, default=0.0,
+                    help="also the triaxial test at this lateral pressure (MPa)")
     args = ap.parse_args(argv)
     text = args.variants
     if text.startswith("@"):
@@ -78,7 +88,8 @@ def main(argv=None) -> int:
         packing, _ = cached_packing(d, args.aspect_ratio * d, material.grading(), args.seed,
                                     threads=args.threads)
         row = {"name": name, "diameter_mm": args.diameter_mm, **overrides}
-        row.update(measure(packing, material, d, args.threads, args.tension))
+        row.update(measure(packing, material, d, args.threads, args.tension,
+                           args.confinement_mpa))
         print(json.dumps(row), flush=True)
     return 0
 

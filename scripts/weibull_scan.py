@@ -11,7 +11,8 @@ deviation, coefficient of variation over the packings) and f(60)/f(30).
         --out results/weibull
 
 The same modulus is given to both bond families (mm and itz). --no-run prints
-the table from what is done.
+the table from what is done; --m0-d60-summary takes the m = 0, D 60 mm runs from
+another study's summary.csv instead of running them.
 """
 
 from __future__ import annotations
@@ -51,11 +52,14 @@ def main() -> None:
     p.add_argument("--out", default=str(ROOT / "results" / "weibull"))
     p.add_argument("--workers", type=int, help="runs at a time (default: dem-size run's)")
     p.add_argument("--no-run", action="store_true", help="only print what is done")
+    p.add_argument("--m0-d60-summary", help="a summary.csv whose D 60 mm, H/D 2, friction "
+                   "0.2 runs stand for m = 0 at D 60 (e.g. the size-effect study's)")
     a = p.parse_args()
     out = Path(a.out).resolve()
     (out / "studies").mkdir(parents=True, exist_ok=True)
     plan = [(m, d, seeds) for d, seeds in ((30.0, a.d30_seeds), (60.0, a.d60_seeds))
-            for m in a.moduli if seeds > 0]
+            for m in a.moduli if seeds > 0
+            and not (a.m0_d60_summary and m == 0 and d == 60.0)]
     for m, d, seeds in plan:
         name = f"weibull-m{m:g}-d{d:g}"
         study = out / "studies" / f"{name}.yaml"
@@ -68,26 +72,41 @@ def main() -> None:
                 cmd += ["--workers", str(a.workers)]
             print("$", " ".join(cmd), flush=True)
             subprocess.run(cmd, check=False)
-    print_table(out, a.moduli)
+    extra = {(0.0, 60): a.m0_d60_summary} if a.m0_d60_summary else {}
+    print_table(out, a.moduli, extra)
 
 
-def print_table(out: Path, moduli: list[float]) -> None:
-    print(f"\n{'m':>4} | {'D 30: f_c MPa  sd   CoV  n':>27} | {'D 60: f_c MPa  sd   CoV  n':>27}"
-          f" | f60/f30")
+def peaks(out: Path, m: float, d: int, extra: dict) -> pd.Series:
+    """The done runs' peak stresses of modulus m at diameter d, by seed: from the
+    scan's own results, or from ``extra`` (a summary.csv given for that pair)."""
+    summary = extra.get((m, d), out / f"weibull-m{m:g}-d{d}" / "summary.csv")
+    if not Path(summary).exists():
+        return pd.Series(dtype=float)
+    t = pd.read_csv(summary)
+    t = t[(t["status"] == "done") & (t["diameter_mm"] == d) & (t["aspect_ratio"] == 2.0)
+          & (t["end_friction"].astype(str) == "0.2")]
+    return t.set_index("seed")["peak_stress_mpa"]
+
+
+def print_table(out: Path, moduli: list[float], extra: dict | None = None) -> None:
+    """Per m and diameter: mean, sample sd, CoV and count of f_c, the mean
+    paired difference from m = 0 over the seeds both have, and f(60)/f(30)."""
+    extra = extra or {}
+    print(f"\n{'m':>4} | {'D 30: f_c MPa  sd   CoV  n  vs m=0':>36} | "
+          f"{'D 60: f_c MPa  sd   CoV  n  vs m=0':>36} | f60/f30")
     for m in moduli:
         cells, means = [], {}
         for d in (30, 60):
-            summary = out / f"weibull-m{m:g}-d{d}" / "summary.csv"
-            f = pd.Series(dtype=float)
-            if summary.exists():
-                t = pd.read_csv(summary)
-                f = t.loc[t["status"] == "done", "peak_stress_mpa"]
+            f, base = peaks(out, m, d, extra), peaks(out, 0.0, d, extra)
             if len(f):
                 sd = f.std(ddof=1) if len(f) > 1 else float("nan")
                 means[d] = f.mean()
-                cells.append(f"{f.mean():14.2f} {sd:5.2f} {100 * sd / f.mean():4.1f}% {len(f):2d}")
+                both = f.index.intersection(base.index)
+                paired = (f[both] - base[both]).mean() if len(both) and m != 0 else float("nan")
+                cells.append(f"{f.mean():14.2f} {sd:5.2f} {100 * sd / f.mean():4.1f}% {len(f):2d}"
+                             f" {paired:+8.2f}")
             else:
-                cells.append(f"{'(not run)':>27}")
+                cells.append(f"{'(not run)':>36}")
         ratio = f"{means[60] / means[30]:.3f}" if len(means) == 2 else ""
         print(f"{m:4g} | {cells[0]} | {cells[1]} | {ratio}")
 

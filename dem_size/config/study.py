@@ -272,10 +272,13 @@ STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
 
 
 #: a confined run goes on longer (its peak strain grows with the pressure): about
-#: this much more per MPa (measured on small cylinders of the default concrete,
-#: 0-8 MPa), after the confinement phase's P-wave transits
-#: (`experiment.triaxial`: 20 to apply the pressure, 10 to hold it)
-CONFINED_STEPS_PER_MPA = 0.15
+#: this much more per MPa, after the confinement phase's P-wave transits
+#: (`experiment.triaxial`: 20 to apply the pressure, 10 to hold it). Measured on
+#: the default concrete's triaxial study (docs/results/triaxial, D 45 mm, H/D 2):
+#: 1.80 / 2.40 / 3.16 times the unconfined run's steps at 2 / 4 / 8 MPa (means
+#: of 3 packings), which 1 + 0.3 P plus the confinement phase (30 / 240 of the
+#: unconfined run) gives within -4 / -3 / +12 % (the growth slows with P)
+CONFINED_STEPS_PER_MPA = 0.3
 CONFINEMENT_TRANSITS = 30.0
 
 

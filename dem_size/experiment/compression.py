@@ -39,6 +39,8 @@ class Compression(LoadingTest):
     def __init__(self, loading: Loading):
         super().__init__(loading)
         self.elastic_rate_factor = loading.elastic_rate_factor
+        #: the platen gap the strain counts from [m]; None: the specimen's height
+        self.gap0: float | None = None
 
     def platens(self, specimen: Specimen) -> Platens:
         return Platens(specimen.z_bottom, specimen.z_top, speed=0.0,
@@ -49,7 +51,8 @@ class Compression(LoadingTest):
 
     def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
         bottom, top = sim.platen_reactions
-        return (specimen.height - sim.platen_gap) / specimen.height, top, bottom
+        gap0 = specimen.height if self.gap0 is None else self.gap0
+        return (gap0 - sim.platen_gap) / specimen.height, top, bottom
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:

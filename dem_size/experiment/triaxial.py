@@ -78,6 +78,8 @@ class Membrane:
                               (self.n_z, 1))
         self.owner = np.zeros(0, dtype=np.int64)
         self.reach = np.zeros(0)
+        self.inward_held = np.zeros((0, 3))
+        self.n_owned = 0
         self.cell_force = np.zeros(0)
         self.x_owner = np.zeros((0, 3))
         self.dz = 0.0
@@ -132,8 +134,8 @@ class LateralStress(Observer):
 class Triaxial(Compression):
     """Compression between the platens under a confining pressure
     ``loading.confinement_mpa`` (see the module docstring): `start` applies
-    it, `drive` keeps the membrane on the surface, `measure` counts the strain
-    from the confined state."""
+    it and sets the gap the strain counts from (the confined state), `drive`
+    keeps the membrane on the surface."""
 
     def __init__(self, loading: Loading, cell: float | None = None):
         super().__init__(loading)
@@ -177,19 +179,15 @@ class Triaxial(Compression):
             t = sim.step_count * sim.dt - t0
         sim.platen_speed = 0.0
         self.membrane.update(sim, self.pressure)
-        self.confined_gap = sim.platen_gap
+        self.gap0 = sim.platen_gap  # the strain counts from the confined state
         bottom, top = sim.platen_reactions
         self.confined_axial = 0.5 * (bottom + top) / specimen.area
-        self.confined_strain = (specimen.height - self.confined_gap) / specimen.height
+        self.confined_strain = (specimen.height - self.gap0) / specimen.height
         self.confinement_steps = sim.step_count
 
     def drive(self, sim: Simulation, speed: float) -> None:
         self.membrane.update(sim, self.pressure)
-        sim.platen_speed = speed
-
-    def measure(self, sim: Simulation, specimen: Specimen) -> tuple[float, float, float]:
-        bottom, top = sim.platen_reactions
-        return (self.confined_gap - sim.platen_gap) / specimen.height, top, bottom
+        super().drive(sim, speed)
 
     def attrs(self, sim: Simulation, curve: dict[str, np.ndarray],
               specimen: Specimen) -> dict:

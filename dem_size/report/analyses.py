@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .figures import friction_text
-from .table import REFERENCE_ASPECT_RATIO, friction_order
+from .table import REFERENCE_ASPECT_RATIO, friction_order, with_defaults
 
 # ASTM C39 Table: (H/D, factor multiplying the strength), the reference H/D 2 last
 ASTM_C39_FACTORS = ((1.00, 0.87), (1.25, 0.93), (1.50, 0.96), (1.75, 0.98))
@@ -241,8 +241,7 @@ def size_law_fits(rows: pd.DataFrame) -> tuple[list[SizeLawFit], list[str]]:
                 & np.isclose(pd.to_numeric(rows["aspect_ratio"], errors="coerce"),
                              REFERENCE_ASPECT_RATIO)]
     fits, skipped = [], []
-    prep = (done["preparation"].fillna("cast") if "preparation" in done
-            else pd.Series("cast", index=done.index))
+    prep = with_defaults(done)["preparation"]
     several = len(set(prep)) > 1
     pairs = sorted({(mu, p) for mu, p in zip(done["end_friction"], prep)},
                    key=lambda k: (friction_order(k[0]), k[1]))
@@ -338,9 +337,7 @@ def richart_fits(rows: pd.DataFrame) -> list[RichartFit]:
     """A `RichartFit` per (diameter, aspect ratio, preparation, end friction)
     whose done runs hold at least two confinements (0, the uniaxial test,
     counts as one)."""
-    done = rows[rows["status"] == "done"].assign(
-        confinement_mpa=lambda t: pd.to_numeric(t["confinement_mpa"], errors="coerce").fillna(0.0),
-        preparation=lambda t: t["preparation"].fillna("cast"))
+    done = with_defaults(rows[rows["status"] == "done"])
     fits = []
     keys = ["diameter_mm", "aspect_ratio", "preparation", "end_friction"]
     for key, g in done.groupby(keys, sort=True):

@@ -30,6 +30,10 @@ phases:
 bonds:
   gamma: 0.5                              # bond distance factor of Eq. 1, > 0
   rotational_stiffness_factor: 1.0        # scales k_b and k_t; 0 = no bending/twisting springs
+  # the bonds' Weibull strength factors (strength_weibull_modulus below) come from a
+  # Gaussian random field of this correlation length, so that weak bonds come in weak
+  # regions about this large; 0 = each bond's factor independent of its neighbours'
+  strength_correlation_length_mm: 0
   mm:                                     # mortar-mortar bonds
     modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
     shear_ratio: 0.15                     # alpha = k_s / k_n (also scales k_t)

@@ -215,3 +215,74 @@ def test_a_material_file_from_before_the_key_means_uniform_strength(tmp_path):
     assert mat.data["bonds"]["mm"]["strength_weibull_modulus"] == 0
     assert mat.data["bonds"]["itz"]["strength_weibull_modulus"] == 0
     assert mat.data == load_material().data
+
+
+# --- the correlated strength field (issue 18: bond-strength heterogeneity with a
+# correlation length, so that weak bonds come in weak regions)
+
+def test_correlated_field_has_unit_variance_and_the_gaussian_covariance():
+    """Over many seeds, g at two points a distance r apart has the covariance
+    exp(-r^2 / (2 l^2)) by hand: 1 at r = 0, e^-0.5 = 0.607 at r = l, e^-4.5 =
+    0.011 at r = 3 l. 100 point pairs per seed, spread 1 m apart (100 l) so that
+    they are independent samples; 400 seeds. The estimates' standard errors are
+    about sqrt((1 + rho^2) / 40,000) < 0.006; the margins are 0.03."""
+    from dem_size.core.bonds import correlated_normals
+
+    length = 0.01
+    rng = np.random.default_rng(0)
+    base = rng.uniform(0.0, 10.0, size=(100, 3))  # [m]
+    direction = rng.normal(size=(100, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    for r, rho in ((0.0, 1.0), (length, math.exp(-0.5)), (3 * length, math.exp(-4.5))):
+        prod, var = [], []
+        for seed in range(400):
+            g = correlated_normals(np.vstack([base, base + r * direction]), length, seed)
+            prod.append(g[:100] * g[100:])
+            var.append(g[:100] ** 2)
+        assert np.mean(var) == pytest.approx(1.0, abs=0.03)
+        assert np.mean(prod) == pytest.approx(rho, abs=0.03)
+
+
+def test_correlated_factors_keep_the_weibull_law_and_are_alike_nearby():
+    """Bonds at one point share one factor; over a domain of many correlation
+    lengths the factors keep mean 1 and the Weibull scatter of their modulus
+    (the marginal of u = Phi(g) is uniform); neighbours 1/10 of a length apart
+    are nearly equal, whereas independent draws are not."""
+    m, length = 5.0, 0.01
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(0.0, 2.0, size=(60_000, 3))  # 200 lengths a side
+    fam = np.zeros(pts.shape[0], dtype=np.int8)
+    f = strength_factors(fam, (m, 0.0), seed=7, points=pts, correlation_length=length)
+    assert f.mean() == pytest.approx(1.0, abs=0.02)
+    assert f.std() / f.mean() == pytest.approx(weibull_cov(m), rel=0.05)
+    assert np.array_equal(f, strength_factors(fam, (m, 0.0), 7, pts, length))
+    twin = strength_factors(np.zeros(2, dtype=np.int8), (m, 0.0), 7,
+                            np.array([pts[0], pts[0]]), length)
+    assert twin[0] == twin[1] == f[0]
+    near = strength_factors(fam[:2000], (m, 0.0), 7, pts[:2000] + [0.1 * length, 0, 0],
+                            length)
+    assert np.corrcoef(f[:2000], near)[0, 1] > 0.97
+    indep = strength_factors(fam, (m, 0.0), seed=7)
+    assert abs(np.corrcoef(indep[:2000], near)[0, 1]) < 0.1
+    with pytest.raises(ValueError, match="one point per bond"):
+        strength_factors(fam, (m, 0.0), 7, None, length)
+
+
+def test_correlation_length_key_is_checked_and_keeps_earlier_run_ids(tmp_path):
+    from dem_size.config.study import RunSpec
+
+    m = load_material(None, {"bonds.strength_correlation_length_mm": 10})
+    assert m.model_parameters().strength_correlation_length == pytest.approx(0.01)
+    assert load_material().model_parameters().strength_correlation_length == 0.0
+    data = yaml.safe_load(DEFAULT_MATERIAL.read_text())
+    data["bonds"]["strength_correlation_length_mm"] = -1
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as err:
+        load_material(p)
+    assert "bad.yaml" in str(err.value)
+    assert "bonds.strength_correlation_length_mm" in str(err.value)
+    # a run with the default 0 has the id it had before the key (pinned in
+    # test_cored); a length > 0 is a new run
+    run = RunSpec(30.0, 2.0, 0.2, 0, 240.0)
+    assert run.run_id(m) != run.run_id(load_material())

@@ -83,6 +83,7 @@ SCHEMA: dict = {
     "bonds": {
         "gamma": POSITIVE,
         "rotational_stiffness_factor": NON_NEGATIVE,
+        "strength_correlation_length_mm": NON_NEGATIVE,
         "mm": _family_schema(),
         "itz": _family_schema(),
     },
@@ -234,7 +235,8 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 #: keys added after material files were first written, with the value that
 #: keeps the behaviour those files had; a file that leaves one out gets it
 LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
-              ("bonds", "itz", "strength_weibull_modulus"): 0}
+              ("bonds", "itz", "strength_weibull_modulus"): 0,
+              ("bonds", "strength_correlation_length_mm"): 0}
 
 
 def fill_later_keys(data: Any) -> Any:
@@ -286,7 +288,9 @@ class Material:
                                contact_shear_ratio=d["contacts"]["shear_ratio"],
                                local_damping=n["local_damping"], dt_safety=n["dt_safety"],
                                rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
-                               verlet_skin_ratio=n["verlet_skin_ratio"])
+                               verlet_skin_ratio=n["verlet_skin_ratio"],
+                               strength_correlation_length=(
+                                   d["bonds"]["strength_correlation_length_mm"] * 1e-3))
 
     def grading(self) -> Grading:
         g = self.data["grading"]

@@ -78,7 +78,7 @@ class RunSpec:
         confined = ({} if self.confinement_mpa == 0 else
                     {"confinement_mpa": self.confinement_mpa,
                      "triaxial_version": TRIAXIAL_VERSION})
-        return {"material": material.data,
+        return {"material": _id_material(material.data),
                 "specimen": {"diameter_mm": self.diameter_mm, "aspect_ratio": self.aspect_ratio,
                              "seed": self.seed, **coring},
                 # the loading settings a study does not set count too: a new
@@ -94,6 +94,17 @@ class RunSpec:
     def run_id(self, material: Material) -> str:
         text = json.dumps(self.resolved(material), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _id_material(data: dict) -> dict:
+    """The material as a run id hashes it: without a strength correlation length
+    of 0 (the key came later, and 0 is what every earlier run did), so that the
+    runs before it keep their ids."""
+    bonds = data.get("bonds", {})
+    if bonds.get("strength_correlation_length_mm", 0) != 0:
+        return data
+    return {**data, "bonds": {k: v for k, v in bonds.items()
+                              if k != "strength_correlation_length_mm"}}
 
 
 @dataclass(frozen=True)

@@ -71,22 +71,63 @@ def create_bonds(x: np.ndarray, radius: np.ndarray, phase: np.ndarray, gamma: fl
     return BondSet.from_pairs(x, radius, phase, first[keep], partner[keep])
 
 
-# salt of the strength draw, so that its stream is not the packing's own
+# salts of the strength draws, so that their streams are not the packing's own
 STRENGTH_SALT = 0x5EED_B0ED
+FIELD_SALT = 0xF1E1_D5EE
+#: cosine modes of the correlated strength field (`correlated_normals`)
+FIELD_MODES = 256
 
 
-def strength_factors(family: np.ndarray, moduli: tuple[float, ...], seed: int) -> np.ndarray:
+def correlated_normals(points: np.ndarray, length: float, seed: int,
+                       modes: int = FIELD_MODES) -> np.ndarray:
+    """(P,) a stationary Gaussian random field g at ``points`` (P, 3) [m], of mean
+    0, variance 1 and covariance E[g(x) g(x + r)] = exp(-|r|^2 / (2 length^2))
+    (0.61 at one correlation length, 0.14 at two), by the spectral method: g(x) =
+    sqrt(2 / M) sum_k cos(k . x + phi_k) over M = ``modes`` wave vectors k drawn
+    from N(0, I / length^2) and phases phi_k uniform in [0, 2 pi), so that
+    E[cos(k . r)] = exp(-|r|^2 / (2 length^2)). The field lives in the packing's
+    own coordinates: two specimens of one seed see one field. Its one-point
+    distribution is a sum of M cosines, Gaussian to O(1 / M) in its moments."""
+    rng = np.random.default_rng([int(seed), FIELD_SALT])
+    k = rng.normal(size=(modes, 3)) / length
+    phi = rng.uniform(0.0, 2.0 * math.pi, size=modes)
+    points = np.asarray(points, dtype=np.float64)
+    g = np.empty(points.shape[0])
+    chunk = 16_384  # (chunk, modes) doubles at a time: 32 MiB
+    for a in range(0, points.shape[0], chunk):
+        g[a:a + chunk] = np.cos(points[a:a + chunk] @ k.T + phi).sum(axis=1)
+    return g * math.sqrt(2.0 / modes)
+
+
+def strength_factors(family: np.ndarray, moduli: tuple[float, ...], seed: int,
+                     points: np.ndarray | None = None,
+                     correlation_length: float = 0.0) -> np.ndarray:
     """(B,) the strength factor f of each bond: f = lambda W, W ~ Weibull(m) of
     its family's modulus m = moduli[family], lambda = 1 / Gamma(1 + 1/m) so that
     E[f] = 1; the bond's tensile strength and cohesion are both f times its
-    family's. Deterministic: one uniform number u per bond, in bond order, from a
-    Generator seeded with (seed, STRENGTH_SALT), W = (-ln(1 - u))^(1/m). A family
-    of modulus 0 has f = 1 exactly (and draws nothing when no family scatters)."""
+    family's. W = (-ln(1 - u))^(1/m) from one number u in (0, 1) per bond.
+
+    With ``correlation_length`` 0 the u are independent: uniform numbers in bond
+    order from a Generator seeded with (seed, STRENGTH_SALT). With a length > 0
+    they are spatially correlated: u = Phi(g) of the Gaussian field g of
+    `correlated_normals` at each bond's ``points`` row (its midpoint), so that
+    bonds closer than the length are alike and the weak bonds come in weak
+    regions of about that size (the field of a specimen is a function of its
+    seed alone). Deterministic either way. A family of modulus 0 has f = 1
+    exactly (and nothing is drawn when no family scatters)."""
     family = np.asarray(family)
     f = np.ones(family.shape[0])
     if not any(m > 0 for m in moduli):
         return f
-    u = np.random.default_rng([int(seed), STRENGTH_SALT]).random(family.shape[0])
+    if correlation_length > 0:
+        if points is None or len(points) != family.shape[0]:
+            raise ValueError("a correlated strength field needs one point per bond")
+        g = correlated_normals(points, correlation_length, seed)
+        # Phi(g) = erfc(-g / sqrt 2) / 2, kept inside (0, 1) so that W is finite
+        u = 0.5 * np.frompyfunc(math.erfc, 1, 1)(-g / math.sqrt(2.0)).astype(np.float64)
+        u = np.clip(u, 1e-300, 1.0 - 2.0 ** -53)
+    else:
+        u = np.random.default_rng([int(seed), STRENGTH_SALT]).random(family.shape[0])
     for fam, m in enumerate(moduli):
         if m > 0:
             sel = family == fam

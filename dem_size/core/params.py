@@ -122,7 +122,9 @@ class ModelParameters:
     local non-viscous damping. dt_safety: dt = dt_safety * dt_crit.
     rotational_stiffness_factor: scales k_b and k_t (0 = no bending/twisting
     springs, as in YADE's CPM). verlet_skin_ratio: Verlet skin as a fraction of
-    the smallest radius.
+    the smallest radius. strength_correlation_length: [m] of the field that
+    draws the bonds' Weibull strength factors (`bonds.strength_factors`); 0
+    (the default): each bond's factor independent of its neighbours'.
     """
 
     phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
@@ -133,6 +135,7 @@ class ModelParameters:
     dt_safety: float = 1.0
     rotational_stiffness_factor: float = 1.0
     verlet_skin_ratio: float = 0.3
+    strength_correlation_length: float = 0.0
 
     def __post_init__(self):
         if len(self.phases) != 2 or len(self.families) != 2:
@@ -145,6 +148,8 @@ class ModelParameters:
         require(self.dt_safety > 0, "dt_safety", self.dt_safety, "> 0")
         require(self.rotational_stiffness_factor >= 0, "rotational_stiffness_factor",
                  self.rotational_stiffness_factor, ">= 0")
+        require(self.strength_correlation_length >= 0, "strength_correlation_length",
+                self.strength_correlation_length, ">= 0")
         require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
 
     def family_table(self) -> np.ndarray:

@@ -266,7 +266,8 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     rules, break records; progress when asked); ``simulation`` makes the
     Simulation (a subclass, for a benchmark that swaps part of it); ``seed``
     (the packing's) draws the bonds' strength factors when a family's
-    strength_weibull_modulus is not 0 (`bonds.strength_factors`)."""
+    strength_weibull_modulus is not 0 (`bonds.strength_factors`; correlated
+    over the bonds' midpoints when params.strength_correlation_length > 0)."""
     t0 = time.perf_counter()
     clock = PhaseClock()
     loading = test.loading
@@ -274,7 +275,9 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
     bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
     bonds.strength = strength_factors(
-        bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed)
+        bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed,
+        points=0.5 * (packing.x[bonds.i] + packing.x[bonds.j]),
+        correlation_length=params.strength_correlation_length)
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)
     rate = Schedule.of(loading, sim, specimen.height)

@@ -62,3 +62,8 @@ numerics:
   # `simulate` refuses it, as studies do.
   dt_safety: 1.0
   verlet_skin_ratio: 0.3                  # Verlet skin / smallest radius
+  # the adaptive loading rate (`--rate adaptive`, a study's `loading.rate`) moves
+  # the platens as fast as the specimen stays within this unbalanced-force ratio
+  # (mean force on a particle / mean interaction force, YADE's unbalancedForce);
+  # the fixed rate (the default) does not read it. BENCHMARKS.md, Adaptive loading
+  unbalanced_force_tolerance: 0.01

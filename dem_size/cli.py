@@ -628,7 +628,12 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
               help="the platens move this many times faster until the first bond breaks "
-                   "(compression; 1 = off)")
+                   "(compression; 1 = off); with --rate adaptive, the most they ever move")
+@click.option("--rate", type=click.Choice(["fixed", "adaptive"]), default="fixed",
+              show_default=True,
+              help="fixed: the platens at --transits (and --elastic-rate-factor); adaptive: "
+                   "as fast as the specimen stays within the material's "
+                   "numerics.unbalanced_force_tolerance (BENCHMARKS.md, Adaptive loading)")
 @click.option("--gauge-length-ratio", type=NUMBER, default=0.5, show_default=True,
               help="the axial strain gauge spans this share of the height, centred on "
                    "mid-height, in (0, 1]")
@@ -648,7 +653,7 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--quiet", is_flag=True, help="no progress display")
 @no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, preparation, transits, elastic_rate_factor, gauge_length_ratio, test,
+             seed, preparation, transits, elastic_rate_factor, rate, gauge_length_ratio, test,
              confinement_mpa, threads, out, cache_dir, quiet, no_limits):
     """Compress one cylinder to failure and write its run file.
 
@@ -728,20 +733,20 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     try:
         if test == "tension":
             loading = tension_loading(transits_to_peak=transits,
-                                      gauge_length_ratio=gauge_length_ratio)
+                                      gauge_length_ratio=gauge_length_ratio, rate=rate)
             result = run_tension(packing, prm, loading, threads=threads, diameter=diameter,
                                  seed=seed)
         elif test == "triaxial":
             loading = triaxial_loading(confinement_mpa, end_friction=mu,
                                        transits_to_peak=transits,
                                        elastic_rate_factor=elastic_rate_factor,
-                                       gauge_length_ratio=gauge_length_ratio)
+                                       gauge_length_ratio=gauge_length_ratio, rate=rate)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
                                      diameter=diameter, seed=seed)
         else:
             loading = Loading(end_friction=mu, transits_to_peak=transits,
                               elastic_rate_factor=elastic_rate_factor,
-                              gauge_length_ratio=gauge_length_ratio)
+                              gauge_length_ratio=gauge_length_ratio, rate=rate)
             result = run_compression(packing, prm, loading, threads=threads, progress=progress,
                                      diameter=diameter, seed=seed,
                                      capped=capped(preparation))

@@ -23,6 +23,11 @@ time (.png), with the Pareto front marked. Examples (2 shared cores, 1 thread):
     python scripts/bench_accuracy.py --diameter-mm 30 --append \
         --reference-npz benchmarks/accuracy_d30.npz --point transits_to_peak=100 \
         --out benchmarks/accuracy_d30.csv
+    # the adaptive loading rate (issue 17) against today's defaults on one case:
+    # a reference of two levels at elastic_rate_factor 1 (480 and 960 transits,
+    # dt_safety 1), today's defaults, and the adaptive rate at ADAPTIVE_TOLERANCES
+    python scripts/bench_accuracy.py --adaptive --diameter-mm 30 --aspect-ratio 1 \
+        --end-friction 0.2 --out benchmarks/adaptive_d30_hd1.csv
 """
 
 from __future__ import annotations
@@ -41,14 +46,17 @@ from dem_size.config import load_material
 from dem_size.core import InstabilityError
 from dem_size.experiment.compression import Loading, run_compression
 from dem_size.specimen.cache import cached_packing
+from dem_size.specimen.packing import read_packing_csv
 
-NUMERICS = ("dt_safety", "local_damping", "verlet_skin_ratio")
-LOADING = ("transits_to_peak", "ramp_transits", "samples_to_peak", "elastic_rate_factor")
+NUMERICS = ("dt_safety", "local_damping", "verlet_skin_ratio", "unbalanced_force_tolerance")
+LOADING = ("transits_to_peak", "ramp_transits", "samples_to_peak", "elastic_rate_factor",
+           "rate", "min_rate_factor")
 # every point is a change from this base, the settings before issue 6, so that
 # the table does not move when the defaults do
 BASE = {"transits_to_peak": 40.0, "dt_safety": 0.5, "local_damping": 0.4,
         "verlet_skin_ratio": 0.3, "ramp_transits": 3.0, "samples_to_peak": 200,
-        "elastic_rate_factor": 1.0}
+        "elastic_rate_factor": 1.0, "unbalanced_force_tolerance": 0.01, "rate": "fixed",
+        "min_rate_factor": 0.5}
 # the reference: loading rate and time step refined together, level by level
 REFINEMENT = ({"transits_to_peak": 40.0, "dt_safety": 0.5},
               {"transits_to_peak": 80.0, "dt_safety": 0.35},
@@ -88,6 +96,16 @@ SWEEP = ([{}]
              {"elastic_rate_factor": 4.0}, {"dt_safety": 0.7},
              {"transits_to_peak": 640.0, "dt_safety": 0.25})]
          + [{"transits_to_peak": v, "local_damping": 0.8} for v in (80.0, 160.0)])
+# the adaptive loading rate (issue 17, `--adaptive`): the reference is the fixed
+# rate at 2 and 4 times today's transits, without the elastic speed-up, at
+# today's dt_safety; the points are today's defaults and the adaptive rate at
+# these tolerances of the unbalanced-force ratio
+ADAPTIVE_REFINEMENT = ({"transits_to_peak": 480.0, "elastic_rate_factor": 1.0, "dt_safety": 1.0},
+                       {"transits_to_peak": 960.0, "elastic_rate_factor": 1.0, "dt_safety": 1.0})
+ADAPTIVE_TOLERANCES = (0.01, 0.02, 0.03)
+ADAPTIVE_SWEEP = ([NEW_DEFAULTS]
+                  + [{**NEW_DEFAULTS, "rate": "adaptive", "unbalanced_force_tolerance": tol}
+                     for tol in ADAPTIVE_TOLERANCES])
 # the quick pass for a large specimen: around the rates that the small one found
 SHORT_SWEEP = ([{}]
                + [{"transits_to_peak": v} for v in (80.0, 120.0)]
@@ -103,12 +121,13 @@ SHORT_SWEEP = ([{}]
                   {"transits_to_peak": 320.0, "elastic_rate_factor": 4.0, "dt_safety": 1.0}])
 
 
-def run_point(packing, diameter: float, settings: dict, threads: int | None):
+def run_point(packing, diameter: float, settings: dict, threads: int | None,
+              end_friction: float = Loading.end_friction):
     """One compression run with these settings (the rest as in BASE)."""
     full = {**BASE, **settings}
     overrides = {f"numerics.{k}": full[k] for k in NUMERICS}
     prm = load_material(None, overrides).model_parameters()
-    loading = Loading(**{k: full[k] for k in LOADING})
+    loading = Loading(end_friction=end_friction, **{k: full[k] for k in LOADING})
     return run_compression(packing, prm, loading, threads=threads, diameter=diameter)
 
 
@@ -127,11 +146,13 @@ def errors(ref, res) -> dict:
     a, r = res.attrs, ref.attrs
     rel = lambda k: abs(a[k] - r[k]) / abs(r[k])  # noqa: E731
     return {"err_peak_stress": rel("peak_stress_mpa"), "err_peak_strain": rel("peak_strain"),
-            "err_modulus": rel("modulus_gpa"), "err_curve_l2": curve_error(ref.curve, res.curve)}
+            "err_modulus": rel("modulus_gpa"), "err_curve_l2": curve_error(ref.curve, res.curve),
+            "err_post_peak_slope": rel("post_peak_slope_gpa")}
 
 
 def label(settings: dict) -> str:
-    return " ".join(f"{k}={v:g}" for k, v in settings.items()) or "base"
+    return " ".join(f"{k}={v:g}" if isinstance(v, (int, float)) else f"{k}={v}"
+                    for k, v in settings.items()) or "base"
 
 
 def row_of(settings: dict, res, walls: list[float], ref) -> dict:
@@ -141,16 +162,19 @@ def row_of(settings: dict, res, walls: list[float], ref) -> dict:
             "wall_s": statistics.median(walls), "wall_s_all": " ".join(f"{w:.1f}" for w in walls),
             "steps": a["steps"], "peak_stress_mpa": a["peak_stress_mpa"],
             "peak_strain": a["peak_strain"], "modulus_gpa": a["modulus_gpa"],
+            "post_peak_slope_gpa": a["post_peak_slope_gpa"],
             **(errors(ref, res) if ref is not None else {})}
 
 
-def reference(packing, diameter, threads, log, curves, levels=len(REFINEMENT)
+def reference(packing, diameter, threads, log, curves, levels=len(REFINEMENT),
+              refinement=REFINEMENT, end_friction=Loading.end_friction
               ) -> tuple[object, list[dict]]:
     """Refine the loading rate and the time step together until the peak stress
-    changes by less than 0.5 %; returns the finest run and the refinement rows."""
+    changes by less than 0.5 %; returns the finest run and the refinement rows
+    (each after the first with its changes from the coarser level)."""
     rows, prev = [], None
-    for level in REFINEMENT[:levels]:
-        res = run_point(packing, diameter, level, threads)
+    for level in refinement[:levels]:
+        res = run_point(packing, diameter, level, threads, end_friction)
         keep_curve(curves, "reference refinement: " + label(level), res)
         rows.append(row_of(level, res, [res.attrs["wall_s"]], None))
         log(f"reference {label(level)}: peak {res.attrs['peak_stress_mpa']:.3f} MPa, "
@@ -158,6 +182,8 @@ def reference(packing, diameter, threads, log, curves, levels=len(REFINEMENT)
         if prev is not None:
             change = abs(res.attrs["peak_stress_mpa"] / prev.attrs["peak_stress_mpa"] - 1)
             rows[-1]["change_from_coarser"] = change
+            for k in ("peak_strain", "post_peak_slope_gpa"):
+                rows[-1][f"change_{k}"] = abs(res.attrs[k] / prev.attrs[k] - 1)
             if change < 0.005:
                 return res, rows
         prev = res
@@ -169,13 +195,16 @@ def keep_curve(curves: dict, point: str, res) -> None:
     """The curve of a point, kept for the .npz next to the table."""
     curves[f"{point}|strain"] = res.curve["strain"]
     curves[f"{point}|stress_mpa"] = res.curve["stress_mpa"]
+    for k in ("step", "rate_factor", "unbalanced_force_ratio"):  # the adaptive rate's record
+        if k in res.curve:
+            curves[f"{point}|{k}"] = res.curve[k]
 
 
 def saved_reference(path: Path, point: str):
     """A reference run read back from the curves of an earlier sweep (.npz)."""
     from types import SimpleNamespace
 
-    from dem_size.experiment.compression import peak_and_modulus
+    from dem_size.experiment.compression import peak_and_modulus, post_peak_slope
 
     data = np.load(path)
     if point is None:  # the finest level of the refinement
@@ -184,8 +213,9 @@ def saved_reference(path: Path, point: str):
         point = max(levels, key=lambda k: float(k.split("transits_to_peak=")[1].split()[0]))
     curve = {k: data[f"{point}|{k}"] for k in ("strain", "stress_mpa")}
     f_c, eps_c, modulus = peak_and_modulus(curve["strain"], curve["stress_mpa"])
-    return SimpleNamespace(curve=curve, attrs={"peak_stress_mpa": f_c, "peak_strain": eps_c,
-                                               "modulus_gpa": modulus / 1e3})
+    return SimpleNamespace(curve=curve, attrs={
+        "peak_stress_mpa": f_c, "peak_strain": eps_c, "modulus_gpa": modulus / 1e3,
+        "post_peak_slope_gpa": post_peak_slope(curve["strain"], curve["stress_mpa"]) / 1e3})
 
 
 def parse_point(text: str) -> dict:
@@ -195,7 +225,8 @@ def parse_point(text: str) -> dict:
         key, value = item.split("=")
         if key not in NUMERICS + LOADING:
             raise SystemExit(f"unknown setting {key!r}: one of {', '.join(NUMERICS + LOADING)}")
-        out[key] = int(value) if key == "samples_to_peak" else float(value)
+        out[key] = (value if key == "rate" else
+                    int(value) if key == "samples_to_peak" else float(value))
     return out
 
 
@@ -218,7 +249,8 @@ def pareto(times: np.ndarray, errs: np.ndarray) -> np.ndarray:
     return np.array(front, dtype=int)
 
 
-def plot(rows: list[dict], path: Path, diameter_mm: float) -> None:
+def plot(rows: list[dict], path: Path, diameter_mm: float, aspect_ratio: float = 2.0,
+         end_friction: float = Loading.end_friction) -> None:
     """Error against run time, one panel for the peak stress and one for the
     curve. The run time is the steps times the median time per step of all
     points, which the shared machine's phases do not scatter (wall_s in the
@@ -253,6 +285,13 @@ def plot(rows: list[dict], path: Path, diameter_mm: float) -> None:
         chosen = [k for k, r in enumerate(ok) if r["point"] == label(NEW_DEFAULTS)]
         ax.scatter(t[chosen], 100 * e[chosen], marker="*", s=160, color="C2", zorder=3,
                    label="the defaults")
+        adaptive = [k for k, r in enumerate(ok) if r.get("rate") == "adaptive"]
+        if adaptive:
+            ax.scatter(t[adaptive], 100 * e[adaptive], marker="D", s=50, color="C1", zorder=4,
+                       label="adaptive rate")
+            for k in adaptive:
+                ax.annotate(f"tol {ok[k]['unbalanced_force_tolerance']:g}", (t[k], 100 * e[k]),
+                            fontsize=7, color="C1", xytext=(3, -9), textcoords="offset points")
         if key == "err_peak_stress":
             ax.axhline(2.0, color="C0", lw=0.8, ls="--", label="2 % target")
         ax.set_xlabel(f"run time [s] (steps x {1e3 * per_step:.2f} ms, 1 thread)")
@@ -260,7 +299,8 @@ def plot(rows: list[dict], path: Path, diameter_mm: float) -> None:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.legend(fontsize=7)
-    fig.suptitle(f"Run time against error, D = {diameter_mm:g} mm, H/D = 2")
+    fig.suptitle(f"Run time against error, D = {diameter_mm:g} mm, H/D = {aspect_ratio:g}, "
+                 f"end friction {end_friction:g}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
@@ -270,6 +310,13 @@ def main(argv=None) -> int:
     ap.add_argument("--diameter-mm", type=float, default=50.0)
     ap.add_argument("--aspect-ratio", type=float, default=2.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--end-friction", type=float, default=Loading.end_friction)
+    ap.add_argument("--packing", type=Path, default=None,
+                    help="a packing CSV (e.g. shared/bench/cylinder_d50_h100_r1.5mm.csv) "
+                         "instead of the cached one of the default grading")
+    ap.add_argument("--adaptive", action="store_true",
+                    help="the adaptive loading rate's sweep (ADAPTIVE_SWEEP) against a "
+                         "reference of ADAPTIVE_REFINEMENT")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=1, help="timed runs per point (median)")
     ap.add_argument("--points", type=int, default=None,
@@ -298,13 +345,20 @@ def main(argv=None) -> int:
     if args.plot_only:
         with open(args.out, newline="") as f:
             rows = [{k: number(v) for k, v in r.items() if v != ""} for r in csv.DictReader(f)]
-        plot(rows, args.out.with_suffix(".png"), args.diameter_mm)
+        plot(rows, args.out.with_suffix(".png"), args.diameter_mm, args.aspect_ratio,
+             args.end_friction)
         return 0
     d = args.diameter_mm * 1e-3
-    packing, record = cached_packing(d, args.aspect_ratio * d, load_material(None).grading(),
-                                     args.seed)
+    if args.packing:
+        packing = read_packing_csv(args.packing).sorted_spatially()
+        record = {"file": str(args.packing)}
+    else:
+        packing, record = cached_packing(d, args.aspect_ratio * d,
+                                         load_material(None).grading(), args.seed)
     log(f"packing {record['file']}: {packing.x.shape[0]} particles")
-    run_point(packing, d, {"transits_to_peak": 1.0}, args.threads)  # compile, untimed
+    for warm in ({"transits_to_peak": 1.0}, {"transits_to_peak": 1.0, "rate": "adaptive"}):
+        run_point(packing, d, warm, args.threads)  # compile, untimed
+    mu = args.end_friction
     curves: dict[str, np.ndarray] = {}
     old_rows = []
     if args.append and args.out.exists():
@@ -317,11 +371,12 @@ def main(argv=None) -> int:
         log(f"reference: {args.reference_point or 'the finest level'} from "
             f"{args.reference_npz}")
     else:
-        ref, rows = reference(packing, d, args.threads, log, curves, args.levels)
+        ref, rows = reference(packing, d, args.threads, log, curves, args.levels,
+                              ADAPTIVE_REFINEMENT if args.adaptive else REFINEMENT, mu)
         log(f"reference: {rows[-1]['point']}")
     for r in rows:
         r["point"] = "reference refinement: " + r["point"]
-    sweep = SHORT_SWEEP if args.short else SWEEP
+    sweep = ADAPTIVE_SWEEP if args.adaptive else SHORT_SWEEP if args.short else SWEEP
     sweep = sweep[:args.points] if args.points else sweep
     sweep = args.point or sweep
     for settings in sweep:
@@ -329,7 +384,7 @@ def main(argv=None) -> int:
         try:
             for _ in range(args.repeats):
                 t0 = time.perf_counter()
-                res = run_point(packing, d, settings, args.threads)
+                res = run_point(packing, d, settings, args.threads, mu)
                 walls.append(time.perf_counter() - t0)
         except InstabilityError as exc:
             log(f"{label(settings)}: unstable ({str(exc)[:80]})")
@@ -341,7 +396,8 @@ def main(argv=None) -> int:
         np.savez_compressed(args.out.with_suffix(".npz"), **curves)
         log(f"{row['point']}: {row['wall_s']:.1f} s, peak {row['err_peak_stress']:.2%}, "
             f"strain {row['err_peak_strain']:.2%}, modulus {row['err_modulus']:.2%}, "
-            f"curve {row['err_curve_l2']:.2%}")
+            f"curve {row['err_curve_l2']:.2%}, post-peak slope {row['err_post_peak_slope']:.2%}, "
+            f"{row['steps']} steps")
     new = {r["point"] for r in rows}
     rows = [r for r in old_rows if r["point"] not in new] + rows
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -351,7 +407,7 @@ def main(argv=None) -> int:
         w.writeheader()
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    plot(rows, args.out.with_suffix(".png"), args.diameter_mm)
+    plot(rows, args.out.with_suffix(".png"), args.diameter_mm, args.aspect_ratio, args.end_friction)
     log(f"wrote {args.out} and {args.out.with_suffix('.png')}")
     return 0
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import yaml
 
-from ..config.loading import Loading, end_friction_setting, parse_end_friction
+from ..config.loading import FIXED_RATE, Loading, end_friction_setting, parse_end_friction
 from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
@@ -67,9 +67,18 @@ def run_config(material: Material, specimen: dict, loading: Loading, **extra) ->
                           "stop_fraction": loading.stop_fraction,
                           "strain_limit": loading.strain_limit,
                           "gauge_length_ratio": loading.gauge_length_ratio,
-                          "confinement_mpa": loading.confinement_mpa},
+                          "confinement_mpa": loading.confinement_mpa,
+                          **adaptive_settings(loading)},
               **extra}
     return yaml.safe_dump(config, sort_keys=False)
+
+
+def adaptive_settings(loading: Loading) -> dict:
+    """What a run file records of an adaptive loading rate (`Loading.rate`);
+    nothing for the fixed rate, whose records stay as they were."""
+    if loading.rate == FIXED_RATE:
+        return {}
+    return {"rate": loading.rate, "min_rate_factor": loading.min_rate_factor}
 
 
 def run_loading(spec: RunSpec) -> Loading:
@@ -77,7 +86,7 @@ def run_loading(spec: RunSpec) -> Loading:
     run has a confinement (with that test's stop rule, `triaxial_loading`)."""
     kw = {"end_friction": parse_end_friction(spec.end_friction),
           "transits_to_peak": spec.transits_to_peak,
-          "gauge_length_ratio": spec.gauge_length_ratio}
+          "gauge_length_ratio": spec.gauge_length_ratio, "rate": spec.rate}
     if spec.confinement_mpa > 0:
         return triaxial_loading(spec.confinement_mpa, **kw)
     return Loading(**kw)

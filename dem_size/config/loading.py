@@ -11,6 +11,12 @@ from dataclasses import dataclass
 from ..core.params import require
 
 FIXED = "fixed"  # the end friction of platens the particles cannot slip on
+#: the loading rates (`Loading.rate`): the platens at the rate set in P-wave
+#: transits (with its elastic speed-up), or at a rate that adapts to how far the
+#: specimen is from equilibrium (`experiment.protocol.AdaptiveRate`)
+FIXED_RATE = "fixed"
+ADAPTIVE_RATE = "adaptive"
+RATES = (FIXED_RATE, ADAPTIVE_RATE)
 
 
 def parse_end_friction(value, default: float | None = None) -> float:
@@ -73,6 +79,13 @@ class Loading:
         centred on mid-height (`experiment.gauges`; 0.5: the middle half).
     confinement_mpa: the lateral pressure of the triaxial test (a membrane,
         `experiment.triaxial`); 0 = uniaxial compression.
+    rate: 'fixed' (the rate above, with its elastic speed-up) or 'adaptive':
+        after the start ramp the platens move at a factor of the set speed that
+        each output interval raises where the specimen's unbalanced-force ratio
+        is under the material's ``numerics.unbalanced_force_tolerance`` and
+        lowers where it is over (`experiment.protocol.AdaptiveRate`), between
+        ``min_rate_factor`` and ``elastic_rate_factor``.
+    min_rate_factor: the adaptive rate's floor, a factor of the set speed.
     """
 
     end_friction: float = 0.2
@@ -85,6 +98,8 @@ class Loading:
     elastic_rate_factor: float = 4.0
     gauge_length_ratio: float = 0.5
     confinement_mpa: float = 0.0
+    rate: str = FIXED_RATE
+    min_rate_factor: float = 0.5
 
     def __post_init__(self):
         for name in ("transits_to_peak", "expected_peak_strain", "strain_limit"):
@@ -98,3 +113,6 @@ class Loading:
                 self.gauge_length_ratio, "in (0, 1] (a share of the height)")
         require(self.confinement_mpa >= 0 and math.isfinite(self.confinement_mpa),
                 "confinement_mpa", self.confinement_mpa, ">= 0 (MPa)")
+        require(self.rate in RATES, "rate", self.rate, " or ".join(f"'{r}'" for r in RATES))
+        require(0 < self.min_rate_factor <= self.elastic_rate_factor, "min_rate_factor",
+                self.min_rate_factor, "in (0, elastic_rate_factor]")

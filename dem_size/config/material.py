@@ -91,6 +91,7 @@ SCHEMA: dict = {
         "local_damping": number(lambda v: 0 <= v < 1, "a number in [0, 1)"),
         "dt_safety": POSITIVE,
         "verlet_skin_ratio": POSITIVE,
+        "unbalanced_force_tolerance": number(lambda v: 0 < v < 1, "a number in (0, 1)"),
     },
 }
 
@@ -234,7 +235,8 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 #: keys added after material files were first written, with the value that
 #: keeps the behaviour those files had; a file that leaves one out gets it
 LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
-              ("bonds", "itz", "strength_weibull_modulus"): 0}
+              ("bonds", "itz", "strength_weibull_modulus"): 0,
+              ("numerics", "unbalanced_force_tolerance"): 0.01}
 
 
 def fill_later_keys(data: Any) -> Any:
@@ -286,7 +288,8 @@ class Material:
                                contact_shear_ratio=d["contacts"]["shear_ratio"],
                                local_damping=n["local_damping"], dt_safety=n["dt_safety"],
                                rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
-                               verlet_skin_ratio=n["verlet_skin_ratio"])
+                               verlet_skin_ratio=n["verlet_skin_ratio"],
+                               unbalanced_force_tolerance=n["unbalanced_force_tolerance"])
 
     def grading(self) -> Grading:
         g = self.data["grading"]

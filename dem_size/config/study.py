@@ -9,6 +9,7 @@ runs, with the file and the key in the message.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import itertools
@@ -23,7 +24,7 @@ from .. import MODEL_VERSION
 from ..specimen.generate import (CAST, CORING_MARGIN, CORING_VERSION, GENERATOR_VERSION,
                                  PREPARATIONS, SOLID_FRACTION, coring_mould, expected_particles)
 from .limits import DEFAULT_LIMITS, Limits, check_run, check_study_size
-from .loading import Loading
+from .loading import FIXED_RATE, RATES, Loading
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
                        read_yaml)
 from .strict_yaml import quote
@@ -34,10 +35,13 @@ STUDY_KEYS = {
     "overrides": None,
     "specimen": {"diameter_mm": None, "aspect_ratio": None, "preparation": None},
     "loading": {"end_friction": None, "transits_to_peak": None, "gauge_length_ratio": None,
-                "confinement_mpa": None},
+                "confinement_mpa": None, "rate": None},
     "replicates": None,
     "first_seed": None,
 }
+#: the Loading fields of the adaptive rate alone, which a fixed-rate run's id
+#: leaves out (so that it keeps the id it had before there was a choice)
+ADAPTIVE_ONLY = ("rate", "min_rate_factor")
 # the smallest specimen dimension, in largest-aggregate diameters
 MIN_SIZE_PER_AGGREGATE = 2
 REQUIRED = ("name", "specimen.diameter_mm", "specimen.aspect_ratio", "loading.end_friction")
@@ -61,6 +65,7 @@ class RunSpec:
     gauge_length_ratio: float = Loading.gauge_length_ratio
     preparation: str = CAST  # one of PREPARATIONS
     confinement_mpa: float = 0.0  # > 0: the triaxial test (`experiment.triaxial`)
+    rate: str = FIXED_RATE  # `Loading.rate`: 'fixed' or 'adaptive'
 
     @property
     def height_mm(self) -> float:
@@ -69,23 +74,35 @@ class RunSpec:
     def resolved(self, material: Material) -> dict:
         """The fully resolved configuration of the run, as its id hashes it. A
         cast run's has no preparation and an unconfined one no confinement, so
-        that they keep the ids they always had."""
+        that they keep the ids they always had; so has a run at the fixed
+        loading rate no rate settings, and its material no
+        ``numerics.unbalanced_force_tolerance`` (which only the adaptive rate
+        reads)."""
         coring = ({} if self.preparation == CAST else
                   {"preparation": self.preparation, "coring_version": CORING_VERSION,
                    "coring_margin_d_max": CORING_MARGIN})
         defaults = dataclasses.asdict(Loading())
-        del defaults["confinement_mpa"]
+        for key in ("confinement_mpa",) + ADAPTIVE_ONLY:
+            del defaults[key]
+        material_data = material.data
+        adaptive = {}
+        if self.rate == FIXED_RATE:
+            material_data = copy.deepcopy(material.data)
+            material_data.get("numerics", {}).pop("unbalanced_force_tolerance", None)
+        else:
+            adaptive = {"rate": self.rate, "min_rate_factor": Loading.min_rate_factor}
         confined = ({} if self.confinement_mpa == 0 else
                     {"confinement_mpa": self.confinement_mpa,
                      "triaxial_version": TRIAXIAL_VERSION})
-        return {"material": material.data,
+        return {"material": material_data,
                 "specimen": {"diameter_mm": self.diameter_mm, "aspect_ratio": self.aspect_ratio,
                              "seed": self.seed, **coring},
                 # the loading settings a study does not set count too: a new
                 # default is a new run
                 "loading": {**defaults, "end_friction": self.end_friction,
                             "transits_to_peak": self.transits_to_peak,
-                            "gauge_length_ratio": self.gauge_length_ratio, **confined},
+                            "gauge_length_ratio": self.gauge_length_ratio, **confined,
+                            **adaptive},
                 "model_version": MODEL_VERSION,
                 # the packing generator makes the specimen: a new one is a new run
                 "packing": {"generator_version": GENERATOR_VERSION,
@@ -208,6 +225,10 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                             "a number > 0")
     if len(transits) != 1:
         raise ConfigError(f"{source}: 'loading.transits_to_peak' is one number, not a list")
+    rate = data["loading"].get("rate", FIXED_RATE)
+    if rate not in RATES:
+        raise ConfigError(f"{source}: 'loading.rate' must be one of "
+                          f"{', '.join(repr(r) for r in RATES)}, got {quote(rate)}")
     gauge = data["loading"].get("gauge_length_ratio", Loading.gauge_length_ratio)
     gauge = _number_list(gauge, "loading.gauge_length_ratio", source, lambda v: 0 < v <= 1,
                          "a share of the height in (0, 1]")
@@ -256,7 +277,7 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                   "specimen is cored from", (f"{source}: 'specimen.diameter_mm'",
                                              f"{source}: 'loading.transits_to_peak'"), limits)
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], gauge_length_ratio=gauge[0],
-                         preparation=p, confinement_mpa=c)
+                         preparation=p, confinement_mpa=c, rate=rate)
                  for d, a, p, f, c, r in itertools.product(diameters, ratios, preparations,
                                                            frictions, confinements,
                                                            range(replicates)))

@@ -1074,6 +1074,75 @@ def kinetic_energy(v, w, force, torque, inv_mass, inv_inertia, dt):
     return energy
 
 
+@njit(cache=True, error_model="numpy")
+def _contact_force_magnitude(i, j, pstate, radius, phase, phase_modulus, shear_ratio,
+                             sx, sy, sz):
+    """|F| of the contact of spheres i and j at the positions of the last force
+    evaluation (``pstate``), from its tangential spring (sx, sy, sz) as the last
+    step left it: sqrt((k_n delta)^2 + (k_t |s|)^2); 0 where they do not touch."""
+    ri = radius[i]
+    rj = radius[j]
+    dx = pstate[j, PS_X] - pstate[i, PS_X]
+    dy = pstate[j, PS_X + 1] - pstate[i, PS_X + 1]
+    dz = pstate[j, PS_X + 2] - pstate[i, PS_X + 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    reach = ri + rj
+    if d2 >= reach * reach:
+        return 0.0
+    kn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]])
+    fn = kn * (reach - math.sqrt(d2))
+    ft = shear_ratio * kn * math.sqrt(sx * sx + sy * sy + sz * sz)
+    return math.sqrt(fn * fn + ft * ft)
+
+
+@njit(cache=True, error_model="numpy")
+def interaction_force_sum(particles, bonds, pairs, law):
+    """The sum of |F| over the interactions that carry a force, and their
+    number, at the state of the last force evaluation (the denominator of the
+    unbalanced-force ratio, `Simulation.unbalanced_force_ratio`): every intact
+    bond (the bond law's force, its moments left out), and every touching
+    contact, of a broken bond or of a candidate pair (`_contact_force_magnitude`).
+    Reads the state and changes nothing; serial, so the sum is taken in one
+    fixed order."""
+    pstate, radius, phase = particles.pstate, particles.radius, particles.phase
+    bond_i, bond_j, geom_rows, state = bonds.i, bonds.j, bonds.geom, bonds.state
+    bond_geom = geom_rows.T
+    tin = np.empty(N_IN * BLOCK)
+    tout = np.empty(N_OUT * BLOCK)
+    total = 0.0
+    count = 0
+    nb = bond_i.shape[0]
+    for start in range(0, nb, BLOCK):
+        n = min(BLOCK, nb - start)
+        _gather_bond_block(start, n, pstate, bond_i, bond_j, tin)
+        _bond_law_block(start, n, geom_rows, bonds.family, state, bonds.kappa,
+                        bonds.strength, law.family_params, law.rotational_factor, tin, tout)
+        for k in range(n):
+            b = start + k
+            if state[b] != BOND_INTACT:  # a contact now, its history in d_ij(0)
+                f = _contact_force_magnitude(
+                    bond_i[b], bond_j[b], pstate, radius, phase, law.phase_modulus,
+                    law.contact_shear_ratio, bond_geom[b, GEOM_D0], bond_geom[b, GEOM_D0 + 1],
+                    bond_geom[b, GEOM_D0 + 2])
+                if f > 0.0:
+                    total += f
+                    count += 1
+            elif tout[OUT_CODE * BLOCK + k] == 0.0:
+                fx = tout[(OUT_FJ + 0) * BLOCK + k]
+                fy = tout[(OUT_FJ + 1) * BLOCK + k]
+                fz = tout[(OUT_FJ + 2) * BLOCK + k]
+                total += math.sqrt(fx * fx + fy * fy + fz * fz)
+                count += 1
+    for q in range(pairs.i.shape[0]):
+        f = _contact_force_magnitude(pairs.i[q], pairs.j[q], pstate, radius, phase,
+                                     law.phase_modulus, law.contact_shear_ratio,
+                                     pairs.us[q, 0], pairs.us[q, 1], pairs.us[q, 2])
+        if f > 0.0:
+            total += f
+            count += 1
+    return total, count
+
+
 @njit(cache=True)
 def collect_breaks(particles, bonds, step, log, n_logged):
     """Move the bonds that broke in this step into the break log (serial, in bond

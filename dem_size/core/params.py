@@ -122,7 +122,10 @@ class ModelParameters:
     local non-viscous damping. dt_safety: dt = dt_safety * dt_crit.
     rotational_stiffness_factor: scales k_b and k_t (0 = no bending/twisting
     springs, as in YADE's CPM). verlet_skin_ratio: Verlet skin as a fraction of
-    the smallest radius.
+    the smallest radius. unbalanced_force_tolerance: the unbalanced-force
+    ratio (`Simulation.unbalanced_force_ratio`) that the adaptive loading rate
+    holds the specimen to (`experiment.protocol.AdaptiveRate`); the fixed rate
+    does not read it.
     """
 
     phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
@@ -133,6 +136,7 @@ class ModelParameters:
     dt_safety: float = 1.0
     rotational_stiffness_factor: float = 1.0
     verlet_skin_ratio: float = 0.3
+    unbalanced_force_tolerance: float = 0.01
 
     def __post_init__(self):
         if len(self.phases) != 2 or len(self.families) != 2:
@@ -146,6 +150,8 @@ class ModelParameters:
         require(self.rotational_stiffness_factor >= 0, "rotational_stiffness_factor",
                  self.rotational_stiffness_factor, ">= 0")
         require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
+        require(0 < self.unbalanced_force_tolerance < 1, "unbalanced_force_tolerance",
+                self.unbalanced_force_tolerance, "in (0, 1)")
 
     def family_table(self) -> np.ndarray:
         return np.ascontiguousarray(np.vstack([f.row() for f in self.families]))

@@ -590,6 +590,24 @@ class Simulation:
         (`energy.energy_budget`, docs/model.md, Energy)."""
         return energy.energy_budget(self)
 
+    def unbalanced_force_ratio(self) -> float:
+        """How far the scene is from equilibrium (YADE's ``unbalancedForce``,
+        PFC's mean force ratio): the mean over the free particles (not held,
+        not parked) of the magnitude of the force that moved each in the last
+        step, over the mean magnitude of the interaction forces
+        (`kernels.interaction_force_sum`: intact bonds, touching contacts).
+        The force that moved a particle is the one after the local damping
+        (its mass times its acceleration), the one the leapfrog keeps; 0 in
+        equilibrium, and 0 where no interaction carries a force."""
+        total, count = kernels.interaction_force_sum(self._particles(), self._live_bonds(),
+                                                     self._pairs(), self._law())
+        free = (self.inv_mass > 0.0) & ~self.parked
+        if total <= 0.0 or not free.any():
+            return 0.0
+        f = self.force[free]
+        unbalanced = float(np.mean(np.sqrt(np.einsum("ij,ij->i", f, f))))
+        return unbalanced / (total / count)
+
     @property
     def platen_work(self) -> float:
         """Work done by the platens on the particles so far [J], the grips'

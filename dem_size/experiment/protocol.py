@@ -34,6 +34,7 @@ import numpy as np
 
 from ..core import Platens, Simulation, create_bonds
 from ..core.bonds import strength_factors
+from ..config.loading import ADAPTIVE_RATE, FIXED_RATE
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
 from .gauges import Gauges
@@ -92,6 +93,59 @@ def speed_factor(t: float, t_ramp: float, elastic_factor: float, t_first_break: 
         return ramp * elastic_factor
     fade = max(0.0, 1.0 - after / t_ramp) if t_ramp > 0 else 0.0
     return ramp * (1.0 + (elastic_factor - 1.0) * fade)
+
+
+class AdaptiveRate:
+    """The adaptive loading rate (``Loading.rate`` 'adaptive'): the platens move
+    at ``factor`` times the set speed, and after every output interval the
+    factor follows the specimen's unbalanced-force ratio r
+    (`Simulation.unbalanced_force_ratio`) against the tolerance:
+    factor *= sqrt(tolerance / r), the change held within [LOWER, RAISE] per
+    interval (RAISE where r is 0) and the factor within [floor, cap]. It
+    starts at the cap: the elastic speed of the fixed rate
+    (``elastic_rate_factor`` times the set speed), which it never exceeds, and
+    holds it while the start ramp is on (the ratio of a scene whose forces are
+    still growing from 0 says nothing of its rate).
+    The interval shrinks as the factor grows (`steps`), so that a sample
+    falls every fixed platen displacement, as at the set rate, and the rate
+    is checked as often where it is fast. The rule reads only the state of
+    the simulation: the same inputs give the same rates."""
+
+    #: the most the factor falls and rises in one interval
+    LOWER = 0.5
+    RAISE = 1.25
+
+    def __init__(self, tolerance: float, floor: float, cap: float):
+        if not (0 < tolerance and 0 < floor <= cap):
+            raise ValueError(f"adaptive rate: tolerance {tolerance!r} must be > 0 and the "
+                             f"floor {floor!r} in (0, cap {cap!r}]")
+        self.tolerance, self.floor, self.cap = float(tolerance), float(floor), float(cap)
+        self.factor = self.cap
+        self.ratios: list[float] = []
+        self.factors: list[float] = []
+
+    def steps(self, interval: int) -> int:
+        """The steps of the coming interval: the set rate's over the factor."""
+        return max(1, int(round(interval / self.factor)))
+
+    def update(self, ratio: float, hold: bool = False) -> float:
+        """The factor after an interval that ended at unbalanced-force ratio
+        ``ratio`` (recorded with the factor the interval ran at); unchanged
+        where ``hold``."""
+        self.ratios.append(ratio)
+        self.factors.append(self.factor)
+        if hold:
+            return self.factor
+        change = (self.RAISE if ratio <= 0.0 else
+                  min(self.RAISE, max(self.LOWER, math.sqrt(self.tolerance / ratio))))
+        self.factor = min(self.cap, max(self.floor, self.factor * change))
+        return self.factor
+
+    def curve(self) -> dict[str, np.ndarray]:
+        """The curve columns it adds: the ratio at each sample and the rate
+        factor of the interval before it."""
+        return {"unbalanced_force_ratio": np.asarray(self.ratios, dtype=float),
+                "rate_factor": np.asarray(self.factors, dtype=float)}
 
 
 def p_wave_speed(sim: Simulation) -> float:
@@ -291,12 +345,23 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     clock.lap("bonding")
     step0 = sim.step_count
     t_first_break = math.inf
+    adaptive = (AdaptiveRate(params.unbalanced_force_tolerance, loading.min_rate_factor,
+                             max(1.0, test.elastic_rate_factor))
+                if getattr(loading, "rate", FIXED_RATE) == ADAPTIVE_RATE else None)
     stop = None
     while stop is None:
-        t = (sim.step_count - step0) * sim.dt + 0.5 * rate.interval * sim.dt  # mid-interval
-        test.drive(sim, rate.speed * speed_factor(t, rate.t_ramp, test.elastic_rate_factor,
-                                                  t_first_break))
-        sim.run(rate.interval)
+        if adaptive is None:
+            t = (sim.step_count - step0) * sim.dt + 0.5 * rate.interval * sim.dt  # mid-interval
+            test.drive(sim, rate.speed * speed_factor(t, rate.t_ramp, test.elastic_rate_factor,
+                                                      t_first_break))
+            sim.run(rate.interval)
+        else:
+            steps = adaptive.steps(rate.interval)
+            t = (sim.step_count - step0) * sim.dt + 0.5 * steps * sim.dt
+            ramp = min(1.0, t / rate.t_ramp) if rate.t_ramp > 0 else 1.0
+            ramping = ramp < 1.0
+            test.drive(sim, rate.speed * ramp * adaptive.factor)
+            sim.run(steps)
         clock.lap("loading")
         strain, top, bottom = test.measure(sim, specimen)
         broken = sim.broken_count()
@@ -308,16 +373,25 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
             t_first_break = (sim.step_count - step0) * sim.dt
         reasons = [obs.observe(sim, sample) for obs in watch]
         stop = next((r for r in reasons if r), None)
+        if adaptive is not None:
+            adaptive.update(sim.unbalanced_force_ratio(), hold=ramping)
         clock.lap("sampling")
     result = TestResult({}, {}, {})
     for obs in watch:
         obs.finish(sim, result)
+    if adaptive is not None:
+        result.curve.update(adaptive.curve())
     result.attrs = {**summary(sim, result.curve, specimen, rate), **gauge_attrs(gauges),
                     "stop_reason": stop,
                     **test.attrs(sim, result.curve, specimen),
                     "wall_s": time.perf_counter() - t0, **energy_attrs(sim.energy_budget())}
     clock.lap("sampling")
     result.attrs.update(clock.attrs())
+    if adaptive is not None:
+        result.attrs.update({"loading_rate": ADAPTIVE_RATE,
+                             "unbalanced_force_tolerance": adaptive.tolerance,
+                             "min_rate_factor": adaptive.floor,
+                             "max_rate_factor": adaptive.cap})
     return result
 
 

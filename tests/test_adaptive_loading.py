@@ -19,6 +19,7 @@ from dem_size.core import MORTAR, BondSet, Simulation, kernels
 from dem_size.experiment.compression import run_compression
 from dem_size.experiment.protocol import AdaptiveRate
 from dem_size.specimen.generate import pack_cylinder
+from dem_size.store.runfile import write_run
 
 from helpers import E_MORTAR, bond_stiffness, params
 
@@ -210,3 +211,28 @@ def test_loading_refuses_an_unknown_rate_and_a_bad_floor():
         Loading(rate="quick")
     with pytest.raises(ValueError, match="min_rate_factor"):
         Loading(rate="adaptive", min_rate_factor=0.0)
+
+
+def test_an_adaptive_run_file_records_its_rate(adaptive_runs, tmp_path):
+    from dem_size.batch.execute import run_config
+    from dem_size.store.runfile import check_run_file, read_curve
+
+    mat = load_material(None, {"numerics.unbalanced_force_tolerance": 0.02})
+    loading = Loading(transits_to_peak=40, rate="adaptive")
+    path = write_run(tmp_path / "a.h5", adaptive_runs[0], run_config(mat, {}, loading), 0)
+    check_run_file(path)
+    curve = read_curve(path)
+    assert np.array_equal(curve["rate_factor"], adaptive_runs[0].curve["rate_factor"])
+    config = yaml.safe_load(run_config(mat, {}, loading))
+    assert config["loading"]["rate"] == "adaptive"
+    assert config["material"]["numerics"]["unbalanced_force_tolerance"] == 0.02
+    # a fixed-rate run's record has no rate settings (as before there was a choice)
+    assert "rate" not in yaml.safe_load(run_config(mat, {}, Loading()))["loading"]
+    # a record of unequal length is not a complete run file
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        del f["rate_factor"]
+        f["rate_factor"] = np.ones(3)
+    with pytest.raises(Exception, match="unequal lengths"):
+        check_run_file(path)

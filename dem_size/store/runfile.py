@@ -39,6 +39,9 @@ CURVE_DATASETS = ("step", "strain", "stress_mpa", "top_force_n", "bottom_force_n
 GAUGE_DATASETS = ("gauge_strain", "lateral_strain", "volumetric_strain")
 # the triaxial test's curve (`experiment.triaxial`): checked where present
 TRIAXIAL_DATASETS = ("lateral_stress_mpa",)
+# the adaptive loading rate's record (`experiment.protocol.AdaptiveRate`): checked
+# where present
+ADAPTIVE_DATASETS = ("unbalanced_force_ratio", "rate_factor")
 BREAK_DATASETS = ("step", "position_m", "family", "mode")
 REQUIRED_ATTRS = ("peak_stress_mpa", "peak_strain", "n_particles", "n_bonds", "steps",
                   "wall_s", "diameter_mm", "height_mm", "config", "seed", "version",
@@ -72,8 +75,8 @@ def run_file_problem(path: str | Path) -> str | None:
                 value = _value(value)
                 if isinstance(value, (float, int, np.number)) and not math.isfinite(value):
                     return f"attribute '{name}' is {value}"
-            curves = CURVE_DATASETS + tuple(n for n in GAUGE_DATASETS + TRIAXIAL_DATASETS
-                                            if n in f)
+            curves = CURVE_DATASETS + tuple(
+                n for n in GAUGE_DATASETS + TRIAXIAL_DATASETS + ADAPTIVE_DATASETS if n in f)
             for name in curves:
                 if not isinstance(f[name], h5py.Dataset):
                     return f"'{name}' is not a dataset"

@@ -6,7 +6,10 @@ their changes (how far the reference itself is resolved), today's defaults and
 each adaptive point: steps (and their share of the defaults'), wall time, the
 errors in peak stress, peak strain and post-peak slope, and whether the point
 meets the target (at most half the defaults' steps, at most 2 % in peak stress
-and 5 % in peak strain and post-peak slope). Example:
+and 5 % in peak strain and post-peak slope; for the defaults: whether their
+errors are within it). The chord modulus's error is shown too. The reference
+rows give the changes from 480 to 960 transits in peak stress / peak strain /
+post-peak slope. Example:
 
     python scripts/adaptive_summary.py benchmarks/adaptive/*.csv
 """
@@ -39,10 +42,14 @@ def pct(v) -> str:
     return f"{100 * v:.2f} %" if isinstance(v, float) else ""
 
 
+def accurate(row: dict) -> bool:
+    """Within the target's errors (2 % / 5 % / 5 %)."""
+    return all(isinstance(row.get(k), float) and row[k] <= TARGET[k]
+               for k in TARGET if k != "steps")
+
+
 def meets(row: dict, default_steps: float) -> bool:
-    return (row["steps"] <= TARGET["steps"] * default_steps
-            and all(isinstance(row.get(k), float) and row[k] <= TARGET[k]
-                    for k in TARGET if k != "steps"))
+    return row["steps"] <= TARGET["steps"] * default_steps and accurate(row)
 
 
 def table(path: Path) -> tuple[list[str], list[bool]]:
@@ -53,7 +60,8 @@ def table(path: Path) -> tuple[list[str], list[bool]]:
     n = default["steps"]
     out = [f"### {path.stem}", "",
            "| point | steps | of defaults | wall s | peak MPa | peak stress | peak strain "
-           "| post-peak slope | target |", "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+           "| post-peak slope | modulus | target |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     verdicts = []
     for r in rows:
         name = r["point"]
@@ -64,7 +72,7 @@ def table(path: Path) -> tuple[list[str], list[bool]]:
                       f" / {pct(r['change_post_peak_slope_gpa'])}")
             out.append(f"| ref: {tr} transits, elastic x1 | {int(r['steps']):,} | "
                        f"{r['steps'] / n:.2f} | {r['wall_s']:.1f} | {r['peak_stress_mpa']:.2f} "
-                       f"| {change} | | | |")
+                       f"| {change} | | | | |")
             continue
         adaptive = r.get("rate") == "adaptive"
         label = (f"adaptive, tol {r['unbalanced_force_tolerance']:g}, floor "
@@ -73,10 +81,14 @@ def table(path: Path) -> tuple[list[str], list[bool]]:
         ok = meets(r, n)
         if adaptive:
             verdicts.append(ok)
+            verdict = "meets" if ok else "misses"
+        else:  # the defaults' own accuracy
+            verdict = "errors within" if accurate(r) else "errors over"
         out.append(f"| {label} | {int(r['steps']):,} | {r['steps'] / n:.2f} | "
                    f"{r['wall_s']:.1f} | {r['peak_stress_mpa']:.2f} | "
                    f"{pct(r.get('err_peak_stress'))} | {pct(r.get('err_peak_strain'))} | "
-                   f"{pct(r.get('err_post_peak_slope'))} | {'meets' if ok else 'misses'} |")
+                   f"{pct(r.get('err_post_peak_slope'))} | {pct(r.get('err_modulus'))} | "
+                   f"{verdict} |")
     return out, verdicts
 
 

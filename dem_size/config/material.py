@@ -92,6 +92,7 @@ SCHEMA: dict = {
         "local_damping": number(lambda v: 0 <= v < 1, "a number in [0, 1)"),
         "dt_safety": POSITIVE,
         "verlet_skin_ratio": POSITIVE,
+        "unbalanced_force_tolerance": number(lambda v: 0 < v < 1, "a number in (0, 1)"),
     },
 }
 
@@ -236,7 +237,8 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 #: keeps the behaviour those files had; a file that leaves one out gets it
 LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
               ("bonds", "itz", "strength_weibull_modulus"): 0,
-              ("bonds", "strength_correlation_length_mm"): 0}
+              ("bonds", "strength_correlation_length_mm"): 0,
+              ("numerics", "unbalanced_force_tolerance"): 0.01}
 
 
 def fill_later_keys(data: Any) -> Any:
@@ -290,7 +292,8 @@ class Material:
                                rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
                                verlet_skin_ratio=n["verlet_skin_ratio"],
                                strength_correlation_length=(
-                                   d["bonds"]["strength_correlation_length_mm"] * 1e-3))
+                                   d["bonds"]["strength_correlation_length_mm"] * 1e-3),
+                               unbalanced_force_tolerance=n["unbalanced_force_tolerance"])
 
     def grading(self) -> Grading:
         g = self.data["grading"]

@@ -125,6 +125,10 @@ class ModelParameters:
     the smallest radius. strength_correlation_length: [m] of the field that
     draws the bonds' Weibull strength factors (`bonds.strength_factors`); 0
     (the default): each bond's factor independent of its neighbours'.
+    unbalanced_force_tolerance: the unbalanced-force
+    ratio (`Simulation.unbalanced_force_ratio`) that the adaptive loading rate
+    holds the specimen to (`experiment.protocol.AdaptiveRate`); the fixed rate
+    does not read it.
     """
 
     phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
@@ -136,6 +140,7 @@ class ModelParameters:
     rotational_stiffness_factor: float = 1.0
     verlet_skin_ratio: float = 0.3
     strength_correlation_length: float = 0.0
+    unbalanced_force_tolerance: float = 0.01
 
     def __post_init__(self):
         if len(self.phases) != 2 or len(self.families) != 2:
@@ -151,6 +156,8 @@ class ModelParameters:
         require(self.strength_correlation_length >= 0, "strength_correlation_length",
                 self.strength_correlation_length, ">= 0")
         require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
+        require(0 < self.unbalanced_force_tolerance < 1, "unbalanced_force_tolerance",
+                self.unbalanced_force_tolerance, "in (0, 1)")
 
     def family_table(self) -> np.ndarray:
         return np.ascontiguousarray(np.vstack([f.row() for f in self.families]))

@@ -158,3 +158,98 @@ def test_bonded_pairs_are_not_contact_candidates():
     for i, j in cands:
         assert phase[i] == phase[j] == 1 or np.linalg.norm(x[i] - x[j]) > (
             (1 + prm.gamma) * (radius[i] + radius[j]))
+
+
+def test_neighbour_list_of_unequal_spheres_by_hand():
+    # on the x axis: r 1 mm at 0, r 1 mm at 2.1 mm, r 5 mm at 8 mm, r 1 mm at 14.5 mm;
+    # skin 0.2 mm: 0-1 at 2.1 <= 2.2 mm, 1-2 at 5.9 <= 6.2 mm, 2-3 at 6.5 > 6.2 mm,
+    # 0-2 at 8 > 6.2 mm; the 5 mm sphere must find a partner four cells of the
+    # smallest pair's size (2.2 mm) away
+    x = np.array([[0.0, 0, 0], [2.1e-3, 0, 0], [8e-3, 0, 0], [14.5e-3, 0, 0]])
+    radius = np.array([1e-3, 1e-3, 5e-3, 1e-3])
+    empty = np.zeros(len(x) + 1, dtype=np.int64)
+    start, pj = kernels.neighbour_pairs(x, radius, 1.0, 0.2e-3, empty, np.zeros(0, np.int64))
+    assert start.tolist() == [0, 1, 2, 2, 2] and pj.tolist() == [1, 2]
+    # at scale 1.2 (bond creation's 1 + gamma): 2-3 within 1.2 x 6 + 0.2 = 7.4 mm, 0-2 not
+    start, pj = kernels.neighbour_pairs(x, radius, 1.2, 0.2e-3, empty, np.zeros(0, np.int64))
+    assert start.tolist() == [0, 1, 2, 3, 3] and pj.tolist() == [1, 2, 3]
+    # a bond 1-2 (listed under 1) removes that pair
+    start, pj = kernels.neighbour_pairs(x, radius, 1.2, 0.2e-3, np.array([0, 0, 1, 1, 1]),
+                                        np.array([2]))
+    assert start.tolist() == [0, 1, 1, 2, 2] and pj.tolist() == [1, 3]
+
+
+@pytest.mark.parametrize("scale, skin", [(1.0, 0.0), (1.0, 0.4e-3), (1.5, 0.1e-3)])
+def test_neighbour_list_of_a_graded_packing_matches_brute_force(scale, skin):
+    # aggregates five times the mortar's radius, as in the default grading, some
+    # pairs bonded: the list is every unbonded pair within the cut, j sorted
+    rng = np.random.default_rng(7)
+    n = 300
+    radius = np.where(rng.random(n) < 0.1, 5e-3, 1e-3) * rng.uniform(0.8, 1.0, n)
+    x = rng.uniform(0.0, 30e-3, (n, 3))
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    cut = scale * (radius[:, None] + radius[None]) + skin
+    near = [(i, j) for i, j in zip(*np.nonzero(d <= cut)) if i < j]
+    bonded = sorted(near[::3])
+    bond_start = np.searchsorted(np.array([i for i, _ in bonded]), np.arange(n + 1))
+    bond_j = np.array([j for _, j in bonded], dtype=np.int64)
+    start, pj = kernels.neighbour_pairs(x, radius, scale, skin, bond_start.astype(np.int64),
+                                        bond_j)
+    got = [(i, int(j)) for i in range(n) for j in pj[start[i]:start[i + 1]]]
+    assert got == sorted(set(near) - set(bonded))
+    assert len(got) > len(bonded) > 30
+
+
+# the packing DEM's step: frictionless contacts, translations only ---------------------
+def frictionless_scene(translation_only, threads=1):
+    """A jittered lattice of spheres grown into overlap inside a wall and two
+    platens: frictionless, damped, no bonds (as the packing DEM's scenes)."""
+    prm = params(contact_shear_ratio=0.0, local_damping=0.7)
+    x, radius, phase = lattice((4, 4, 5), jitter=0.02, seed=5, aggregate_fraction=0.3)
+    radius = radius * np.random.default_rng(2).uniform(1.0, 1.08, len(radius))
+    x[:, :2] -= 4.2e-3
+    return Simulation(x, radius, phase, BondSet.empty(), prm,
+                      platens=Platens(0.0, 11.5e-3, 0.0, 0.0, wall_radius=5.2e-3),
+                      threads=threads, list_skin_ratio=1.0, translation_only=translation_only)
+
+
+def test_normal_forces_of_two_overlapping_spheres_by_hand():
+    # r 1 mm and 2 mm, E_mortar 20 GPa and E 50 GPa (aggregate), overlap 1 um:
+    # k_n = pi (1 mm)^2 / (1 mm / 20 GPa + 2 mm / 50 GPa) = pi 1e-6 / 9e-14
+    #     = 3.4907e7 N/m, F = 34.907 N along the line of centres (3, 4, 0) / 5
+    prm = params(contact_shear_ratio=0.0)
+    gap = 3e-3 - 1e-6
+    x = np.array([[0.0, 0.0, 0.0], [0.6 * gap, 0.8 * gap, 0.0]])
+    sim = Simulation(x, np.array([1e-3, 2e-3]), np.array([MORTAR, 1], dtype=np.int8),
+                     BondSet.empty(), prm, threads=1, translation_only=True)
+    sim.force[:] = 0.0
+    kernels.normal_forces(sim._particles(), sim._pairs(), sim._chunks(), sim._platen_state(),
+                          sim._law())
+    f = math.pi * 1e-6 / (1e-3 / 20e9 + 2e-3 / 50e9) * 1e-6
+    assert f == pytest.approx(34.907, rel=1e-4)
+    np.testing.assert_allclose(sim.force, [[-0.6 * f, -0.8 * f, 0.0], [0.6 * f, 0.8 * f, 0.0]],
+                               rtol=1e-6)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_translation_only_steps_move_the_particles_as_the_full_step(threads):
+    full, fast = frictionless_scene(False, threads), frictionless_scene(True, threads)
+    w0 = fast.w.copy()
+    for sim in (full, fast):
+        sim.run(400)
+    assert full.n_rebuilds > 1  # the lists were rebuilt on the way
+    assert full.step_count == fast.step_count and full.n_rebuilds == fast.n_rebuilds
+    np.testing.assert_array_equal(fast.x, full.x)
+    np.testing.assert_array_equal(fast.v, full.v)
+    np.testing.assert_array_equal(fast.force, full.force)
+    np.testing.assert_array_equal(fast.w, w0)  # the rotations stay as they were
+    assert np.abs(full.v).max() > 1e-3  # the spheres did move
+
+
+def test_translation_only_refuses_bonds_friction_and_grips():
+    x, radius, phase = lattice((2, 2, 2))
+    with pytest.raises(ValueError, match="translation_only"):
+        Simulation(x, radius, phase, BondSet.empty(), params(), translation_only=True)
+    sim = frictionless_scene(True)
+    with pytest.raises(ValueError, match="translation_only"):
+        sim.hold(np.ones(sim.n, dtype=bool), 0.0)

@@ -77,6 +77,50 @@ def test_same_seed_same_packing_other_seed_other_packing(small_packing):
     assert other.x.shape != pk.x.shape or not np.array_equal(other.x, pk.x)
 
 
+def test_the_packing_dems_shortcuts_change_no_number(small_packing, monkeypatch):
+    # the packing DEM's list reaches PACKING_LIST_SKIN_RATIO r_min (the core's
+    # 0.3 r_min) and its steps skip the rotations: every contact is in both
+    # lists and no force can turn a frictionless sphere, so the packing is the
+    # same bit for bit as with the core's list and full step, with fewer rebuilds
+    from dem_size.core import simulation
+    from dem_size.specimen import generate
+
+    rebuilds = []
+    original = simulation.Simulation.rebuild
+
+    def counted(self):
+        rebuilds.append(self.skin / self.radius.min())
+        original(self)
+
+    monkeypatch.setattr(simulation.Simulation, "rebuild", counted)
+    fast, fast_report = pack_cylinder(D, H, SMALL, seed=11, threads=1)
+    n_fast, wide = len(rebuilds), generate.PACKING_LIST_SKIN_RATIO
+    monkeypatch.setattr(generate, "PACKING_LIST_SKIN_RATIO", None)
+    monkeypatch.setattr(generate, "PACKING_TRANSLATION_ONLY", False)
+    full, full_report = pack_cylinder(D, H, SMALL, seed=11, threads=1)
+    np.testing.assert_array_equal(fast.x, full.x)
+    np.testing.assert_array_equal(fast.radius, full.radius)
+    np.testing.assert_array_equal(small_packing[0].x, fast.x)
+    assert fast_report.steps == full_report.steps
+    assert fast_report.solid_fraction == full_report.solid_fraction
+    assert fast_report.mean_overlap_ratio == full_report.mean_overlap_ratio
+    # the rotational energy of round-off torques is all the full step adds
+    assert fast_report.kinetic_energy_j == pytest.approx(full_report.kinetic_energy_j,
+                                                         rel=1e-9)
+    assert rebuilds[0] == pytest.approx(wide)
+    assert rebuilds[-1] == pytest.approx(0.3)
+    assert 2 * n_fast < len(rebuilds) - n_fast
+
+
+def test_a_list_narrower_than_the_core_skin_is_refused():
+    from dem_size.core import BondSet, ModelParameters, Simulation
+
+    x = np.array([[0.0, 0.0, 0.0], [3e-3, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="list_skin_ratio"):
+        Simulation(x, np.full(2, 1e-3), np.zeros(2, np.int8), BondSet.empty(),
+                   ModelParameters(), list_skin_ratio=0.1)
+
+
 def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
     a, rec = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
     files = sorted(p.name for p in tmp_path.iterdir())

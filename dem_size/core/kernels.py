@@ -1193,6 +1193,167 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
 
 
 # --------------------------------------------------------------------------
+# The packing DEM's step: frictionless contacts only (no bonds, no friction
+# with the particles, the platens or the wall). Every force is then along a
+# contact normal, so the rotations never act on the positions: these kernels
+# skip them and give the positions, velocities and forces of `run_chunk`
+# bit for bit (the same operations in the same order; a candidate out of
+# contact, which adds exact zeros there, is skipped here).
+# --------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunks):
+    """Chunk c's contact forces into columns 0-2 of its buffer, summed as
+    `_chunk_forces` sums them (the owner's in registers, added once; those on
+    j one by one), with k_t = 0."""
+    pair_i, pair_j, pair_start = pairs.i, pairs.j, pairs.start
+    chunk_first, chunk_offset, buf = chunks.first, chunks.offset, chunks.buffer
+    p0 = chunk_first[c]
+    p1 = chunk_first[c + 1]
+    base = chunk_offset[c] - p0
+    for s in range(chunk_offset[c], chunk_offset[c + 1]):
+        buf[s, 0] = 0.0
+        buf[s, 1] = 0.0
+        buf[s, 2] = 0.0
+    owner = -1
+    fx = fy = fz = 0.0
+    for q in range(pair_start[p0], pair_start[p1]):
+        i = pair_i[q]
+        j = pair_j[q]
+        ri = radius[i]
+        rj = radius[j]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        reach = ri + rj
+        if d2 >= reach * reach:
+            continue
+        dist = math.sqrt(d2)
+        delta = reach - dist
+        inv = 1.0 / dist
+        fn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]]) * delta
+        fjx = fn * (dx * inv)
+        fjy = fn * (dy * inv)
+        fjz = fn * (dz * inv)
+        if i != owner:
+            if owner >= 0:
+                buf[base + owner, 0] += fx
+                buf[base + owner, 1] += fy
+                buf[base + owner, 2] += fz
+            owner = i
+            fx = fy = fz = 0.0
+        fx -= fjx
+        fy -= fjy
+        fz -= fjz
+        buf[base + j, 0] += fjx
+        buf[base + j, 1] += fjy
+        buf[base + j, 2] += fjz
+    if owner >= 0:
+        buf[base + owner, 0] += fx
+        buf[base + owner, 1] += fy
+        buf[base + owner, 2] += fz
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def normal_forces(particles, pairs, chunks, platens, law):
+    """The forces of `all_forces` on a frictionless, unbonded scene into
+    ``particles.force`` (torques untouched): contacts (chunk sums in the order
+    of `interaction_forces`), then the platens, then the wall."""
+    x, radius, phase, force = particles.x, particles.radius, particles.phase, particles.force
+    chunk_first, chunk_end, chunk_cover = chunks.first, chunks.end, chunks.cover
+    chunk_offset, buf = chunks.offset, chunks.buffer
+    n_chunks = chunk_end.shape[0]
+    for c in prange(n_chunks):
+        _chunk_normal_forces(c, x, radius, phase, law.phase_modulus, pairs, chunks)
+    for c in prange(n_chunks):
+        for p in range(chunk_first[c], chunk_first[c + 1]):
+            fx = fy = fz = 0.0
+            for e in range(chunk_cover[c], c + 1):
+                if p < chunk_end[e]:
+                    s = chunk_offset[e] + p - chunk_first[e]
+                    fx += buf[s, 0]
+                    fy += buf[s, 1]
+                    fz += buf[s, 2]
+            force[p, 0] = fx
+            force[p, 1] = fy
+            force[p, 2] = fz
+    platen = platens.slots
+    v, w, torque = particles.v, particles.w, particles.torque
+    platen[PLATEN_FORCE_BOTTOM] = platen_forces(
+        x, v, w, radius, law.phase_modulus, phase, 0.0, 0.0, 0.0, platens.bottom, 1,
+        platen[PLATEN_Z_BOTTOM], platens.us, force, torque)[0]
+    platen[PLATEN_FORCE_TOP] = platen_forces(
+        x, v, w, radius, law.phase_modulus, phase, 0.0, 0.0, 0.0, platens.top, -1,
+        platen[PLATEN_Z_TOP], platens.us, force, torque)[0]
+    wall_forces(x, radius, law.phase_modulus, phase, platens.wall, platen[PLATEN_WALL_RADIUS],
+                force)
+
+
+@njit(cache=True, parallel=True)
+def kick_drift_translation(particles, damping, dt, half_skin, do_kick, do_drift):
+    """`kick_drift` of the velocities and positions only (no particle held):
+    the same damped kick and drift, the damping's work on the translation
+    alone into ``damping_work``. Returns how many particles are more than half
+    the skin from where the neighbour list was built."""
+    x, v, force, x_ref = particles.x, particles.v, particles.force, particles.x_ref
+    inv_mass, damping_work = particles.inv_mass, particles.damping_work
+    half = 0.5 * dt
+    limit = half_skin * half_skin
+    n_moved = 0
+    for p in prange(x.shape[0]):
+        if do_kick:
+            im = inv_mass[p]
+            lost = 0.0
+            for k in range(3):
+                f0 = force[p, k]
+                v0 = v[p, k]
+                f, v1 = _kick(f0, v0, im, damping, half, dt)
+                force[p, k] = f
+                v[p, k] = v1
+                lost += (f0 - f) * (v0 + v1)
+            damping_work[p] += half * lost
+        if do_drift:
+            d2 = 0.0
+            for k in range(3):
+                x[p, k] += dt * v[p, k]
+                d = x[p, k] - x_ref[p, k]
+                d2 += d * d
+            if not d2 <= limit:
+                n_moved += 1
+    return n_moved
+
+
+@njit(cache=True)
+def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, particles,
+                     pairs, chunks, platens, law):
+    """`run_chunk` on a frictionless, unbonded scene (`normal_forces`,
+    `kick_drift_translation`): returns (steps done, CHUNK_DONE or
+    CHUNK_NEEDS_REBUILD), with the same rebuild protocol."""
+    platen = platens.slots
+    dz = platen_velocity * dt
+    n_moved = 0
+    if not drifted:
+        n_moved = kick_drift_translation(particles, damping, dt, half_skin, False, True)
+        platen[PLATEN_Z_BOTTOM] += dz
+        platen[PLATEN_Z_TOP] -= dz
+    for s in range(n_steps):
+        if (n_moved > 0
+                or abs(platen[PLATEN_Z_BOTTOM] - platen[PLATEN_Z_BOTTOM_AT_BUILD]) > half_skin
+                or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
+            return s, CHUNK_NEEDS_REBUILD
+        reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
+        normal_forces(particles, pairs, chunks, platens, law)
+        platen[PLATEN_WORK] += 0.5 * (reaction + platen[PLATEN_FORCE_BOTTOM]
+                                      + platen[PLATEN_FORCE_TOP]) * dz
+        last = s == n_steps - 1
+        n_moved = kick_drift_translation(particles, damping, dt, half_skin, True, not last)
+        if not last:
+            platen[PLATEN_Z_BOTTOM] += dz
+            platen[PLATEN_Z_TOP] -= dz
+    return n_steps, CHUNK_DONE
+
+
+# --------------------------------------------------------------------------
 # Timing probe of the step's kernels (scripts/roofline.py)
 # --------------------------------------------------------------------------
 PROBE_INTERACTIONS = 0  # interaction_forces: bonds, contacts, the chunk sums
@@ -1304,39 +1465,54 @@ def _cell_grid(x, cell_size, max_cells):
 
 
 @njit(cache=True)
-def _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
-                     bond_start, bond_j, out, n_out, write):
-    """Visit the particles j > p within scale (r_p + r_j) + skin of p that are not
-    bonded to p; count them, and store them in ``out[n_out:]`` if ``write``."""
-    cx = _cell_index(x[p, 0], lo[0], size, dims[0])
-    cy = _cell_index(x[p, 1], lo[1], size, dims[1])
-    cz = _cell_index(x[p, 2], lo[2], size, dims[2])
+def _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
+                  out_i, out_j, n_out, write):
+    """Visit the particles q within scale (r_p + r_q) + skin of p that are
+    smaller than p ((r_q, q) < (r_p, p)): each pair is found once, by its
+    larger particle, which need look no further than scale 2 r_p + skin. Count
+    them, and store each as (min(p, q), max(p, q)) in ``out_i``/``out_j`` from
+    ``n_out`` if ``write``. The test is that of the pair (i, j), i < j, with
+    x_j - x_i, exactly (a difference only changes sign when swapped)."""
+    p = np.int64(p)  # a prange index may be unsigned: min(p, q) would be a float
+    # (a hair wider than the largest cut, so that no rounding loses a pair)
+    reach = (scale * 2.0 * radius[p] + skin) * (1.0 + 1e-9)
+    c0 = np.empty(3, dtype=np.int64)
+    c1 = np.empty(3, dtype=np.int64)
+    for k in range(3):
+        c0[k] = _cell_index(x[p, k] - reach, lo[k], size, dims[k])
+        c1[k] = _cell_index(x[p, k] + reach, lo[k], size, dims[k])
     count = 0
-    for iz in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-        for iy in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-            for ix in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+    rp = radius[p]
+    for iz in range(c0[2], c1[2] + 1):
+        for iy in range(c0[1], c1[1] + 1):
+            for ix in range(c0[0], c1[0] + 1):
                 c = (iz * dims[1] + iy) * dims[0] + ix
                 for e in range(cell_start[c], cell_start[c + 1]):
                     q = cell_particles[e]
-                    if q <= p:
+                    rq = radius[q]
+                    if not (rq < rp or (rq == rp and q < p)):
                         continue
-                    dx = x[q, 0] - x[p, 0]
-                    dy = x[q, 1] - x[p, 1]
-                    dz = x[q, 2] - x[p, 2]
-                    cut = scale * (radius[p] + radius[q]) + skin
+                    i = min(p, q)
+                    j = max(p, q)
+                    dx = x[j, 0] - x[i, 0]
+                    dy = x[j, 1] - x[i, 1]
+                    dz = x[j, 2] - x[i, 2]
+                    cut = scale * (radius[i] + radius[j]) + skin
                     if dx * dx + dy * dy + dz * dz > cut * cut:
                         continue
-                    bonded = False
-                    for b in range(bond_start[p], bond_start[p + 1]):
-                        if bond_j[b] == q:
-                            bonded = True
-                            break
-                    if bonded:
-                        continue
                     if write:
-                        out[n_out + count] = q
+                        out_i[n_out + count] = i
+                        out_j[n_out + count] = j
                     count += 1
     return count
+
+
+@njit(cache=True)
+def _bonded(i, j, bond_start, bond_j):
+    for b in range(bond_start[i], bond_start[i + 1]):
+        if bond_j[b] == j:
+            return True
+    return False
 
 
 @njit(cache=True, parallel=True)
@@ -1344,24 +1520,46 @@ def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
     """Pairs (i < j) with |x_j - x_i| <= scale (r_i + r_j) + skin that are not
     bonded, grouped by i: returns (pair_start (N+1,), pair_j (P,)) with the
     partners of i in ``pair_j[pair_start[i]:pair_start[i + 1]]``, each group in
-    increasing cell order. ``bond_start``/``bond_j`` give the pairs to exclude
-    (pass an empty bond list to exclude nothing)."""
+    increasing order of j. ``bond_start``/``bond_j`` give the pairs to exclude
+    (pass an empty bond list to exclude nothing), each pair under its i.
+
+    The cells are as small as the smallest pair's reach (scale 2 r_min + skin)
+    and each pair is looked for by its larger particle only (`_scan_smaller`):
+    in a graded packing most particles are small, and a grid sized for the
+    largest made each look through hundreds of particles for its ten
+    neighbours."""
     n = x.shape[0]
-    r_max = radius.max()
+    r_min = radius.min()
     lo, size, dims, cell_start, cell_particles = _cell_grid(
-        x, 2.0 * scale * r_max + skin, 4 * n + 64)
-    counts = np.zeros(n + 1, dtype=np.int64)
+        x, 2.0 * scale * r_min + skin, 4 * n + 64)
+    found = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
     for p in prange(n):
-        counts[p + 1] = _scan_neighbours(p, x, radius, scale, skin, lo, size, dims,
-                                         cell_start, cell_particles, bond_start, bond_j,
-                                         dummy, 0, False)
-    pair_start = np.cumsum(counts)
-    pair_j = np.empty(pair_start[n], dtype=np.int64)
+        found[p + 1] = _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start,
+                                     cell_particles, dummy, dummy, 0, False)
+    found_start = np.cumsum(found)
+    m = found_start[n]
+    found_i = np.empty(m, dtype=np.int64)
+    found_j = np.empty(m, dtype=np.int64)
     for p in prange(n):
-        _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start,
-                         cell_particles, bond_start, bond_j, pair_j, pair_start[p], True)
-    # sort each group so the list does not depend on the grid
+        _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
+                      found_i, found_j, found_start[p], True)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    keep = np.empty(m, dtype=np.bool_)
+    for e in prange(m):
+        keep[e] = not _bonded(found_i[e], found_j[e], bond_start, bond_j)
+    for e in range(m):
+        if keep[e]:
+            counts[found_i[e] + 1] += 1
+    pair_start = np.cumsum(counts)
+    fill = pair_start[:-1].copy()
+    pair_j = np.empty(pair_start[n], dtype=np.int64)
+    for e in range(m):
+        if keep[e]:
+            i = found_i[e]
+            pair_j[fill[i]] = found_j[e]
+            fill[i] += 1
+    # sort each group so the list does not depend on the grid or the search order
     for p in prange(n):
         pair_j[pair_start[p]:pair_start[p + 1]].sort()
     return pair_start, pair_j

@@ -116,7 +116,8 @@ class Simulation:
     def __init__(self, x: np.ndarray, radius: np.ndarray, phase: np.ndarray, bonds: BondSet,
                  params: ModelParameters, platens: Platens | None = None,
                  threads: int | None = None, log_capacity: int = 4096,
-                 chunk_particles: int = 2048):
+                 chunk_particles: int = 2048, list_skin_ratio: float | None = None,
+                 translation_only: bool = False):
         _check_bonds(bonds, x.shape[0])
         if log_capacity < 1 or chunk_particles < 1:
             raise ValueError("log_capacity and chunk_particles must be >= 1")
@@ -168,7 +169,16 @@ class Simulation:
 
         self.phase_modulus = params.phase_modulus()
         self.phase_friction = params.phase_friction()
+        if list_skin_ratio is not None and not list_skin_ratio >= params.verlet_skin_ratio:
+            raise ValueError(f"list_skin_ratio must be >= verlet_skin_ratio "
+                             f"({params.verlet_skin_ratio:g}), got {list_skin_ratio}")
+        self.list_skin_ratio = list_skin_ratio
+        if translation_only and (len(bonds) or params.contact_shear_ratio != 0.0):
+            raise ValueError("translation_only is for a scene without bonds and with "
+                             "frictionless contacts (contact_shear_ratio 0)")
+        self.translation_only = bool(translation_only)
         self.skin = 0.0
+        self.time_step_skin = 0.0
         self._set_skin()
 
         p = platens or Platens(z_bottom=-math.inf, z_top=math.inf)
@@ -238,11 +248,14 @@ class Simulation:
         self.inv_inertia = 1.0 / self.inertia
 
     def _set_skin(self) -> None:
-        self.skin = self.params.verlet_skin_ratio * float(self.radius.min())
+        r_min = float(self.radius.min())
+        self.time_step_skin = self.params.verlet_skin_ratio * r_min
+        self.skin = (self.time_step_skin if self.list_skin_ratio is None
+                     else self.list_skin_ratio * r_min)
 
     def _set_time_step(self) -> None:
         """dt = dt_safety dt_crit at the current stiffnesses (`timestep`)."""
-        self.dt_crit = timestep.critical_time_step(self)
+        self.dt_crit = self.critical_time_step()
         self.dt = self.params.dt_safety * self.dt_crit
 
     def evaluate_forces(self) -> int:
@@ -357,25 +370,35 @@ class Simulation:
             old_j = np.concatenate([old_j, moved[1]])[order]
             old_us = np.concatenate([old_us, moved[2]])[order]
             old_start = np.concatenate([[0], np.cumsum(np.bincount(old_i, minlength=n))])
-        start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, self.skin,
-                                            self._live_start, self._live_j)
+        start, pj, bottom, top, wall = self._candidates(self.skin)
         us = np.empty((pj.shape[0], 3))
         kernels.carry_history(start, pj, old_start, old_j, old_us, us)
         self.pair_start, self.pair_j, self.pair_us = start, pj, us
         self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
         self._build_chunks()
         self.x_ref[:] = self.x
+        self.platen_slots[kernels.PLATEN_Z_BOTTOM_AT_BUILD] = self.platen_slots[
+            kernels.PLATEN_Z_BOTTOM]
+        self.platen_slots[kernels.PLATEN_Z_TOP_AT_BUILD] = self.platen_slots[
+            kernels.PLATEN_Z_TOP]
+        self.bottom_candidates, self.top_candidates, self.wall_candidates = bottom, top, wall
+        self.n_rebuilds += 1
+
+    def _candidates(self, skin: float):
+        """The candidate contacts within ``skin`` at the current positions:
+        (pair_start, pair_j) of the unbonded pairs, and the particles near the
+        bottom platen, the top platen and the wall."""
+        start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, skin,
+                                            self._live_start, self._live_j)
         zb = self.platen_slots[kernels.PLATEN_Z_BOTTOM]
         zt = self.platen_slots[kernels.PLATEN_Z_TOP]
-        self.platen_slots[kernels.PLATEN_Z_BOTTOM_AT_BUILD] = zb
-        self.platen_slots[kernels.PLATEN_Z_TOP_AT_BUILD] = zt
         z = self.x[:, 2]
-        self.bottom_candidates = np.flatnonzero(z - self.radius < zb + self.skin)
-        self.top_candidates = np.flatnonzero(z + self.radius > zt - self.skin)
+        bottom = np.flatnonzero(z - self.radius < zb + skin)
+        top = np.flatnonzero(z + self.radius > zt - skin)
         rho = np.hypot(self.x[:, 0], self.x[:, 1])
-        self.wall_candidates = np.flatnonzero(
-            rho + self.radius > self.platen_slots[kernels.PLATEN_WALL_RADIUS] - self.skin)
-        self.n_rebuilds += 1
+        wall = np.flatnonzero(
+            rho + self.radius > self.platen_slots[kernels.PLATEN_WALL_RADIUS] - skin)
+        return start, pj, bottom, top, wall
 
     # ------------------------------------------------------------------
     # Parking of escaped particles (at a rebuild)
@@ -532,6 +555,9 @@ class Simulation:
             remaining -= chunk
 
     def _run(self, n_steps: int) -> None:
+        if self.translation_only:
+            self._run_translation(n_steps)
+            return
         prm = self.params
         remaining = int(n_steps)
         while remaining > 0:
@@ -552,6 +578,24 @@ class Simulation:
         self._drain_log()
         self._sync_bonds()
 
+    def _run_translation(self, n_steps: int) -> None:
+        """`_run` of a ``translation_only`` scene (`kernels.run_chunk_normal`):
+        no bond, no friction, so every force lies along a contact normal and the
+        rotations cannot move a particle; the steps leave them as they are and
+        give the positions, velocities and forces of the full step bit for bit."""
+        remaining = int(n_steps)
+        while remaining > 0:
+            done, code = kernels.run_chunk_normal(
+                remaining, self._drifted, self.dt, self.params.local_damping, 0.5 * self.skin,
+                self.platen_speed, self._particles(), self._pairs(), self._chunks(),
+                self._platen_state(), self._law())
+            self._drifted = False
+            self.step_count += done
+            remaining -= done
+            if code == kernels.CHUNK_NEEDS_REBUILD:
+                self.rebuild()
+                self._drifted = True
+
     def _drain_log(self) -> None:
         k = self.n_logged
         if k:
@@ -561,8 +605,15 @@ class Simulation:
         self.n_logged = 0
 
     def critical_time_step(self) -> float:
-        """dt_crit at the current state (`timestep.critical_time_step`)."""
-        return timestep.critical_time_step(self)
+        """dt_crit at the current state (`timestep.critical_time_step`), over the
+        candidates within the skin of ``params.verlet_skin_ratio``: a wider
+        neighbour list (``list_skin_ratio``, the packing DEM's) only saves
+        rebuilds, and leaves the time step, and so every step, as they were."""
+        if self.time_step_skin == self.skin:
+            return timestep.critical_time_step(self)
+        start, pj, bottom, top, wall = self._candidates(self.time_step_skin)
+        pi = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(start))
+        return timestep.critical_time_step(self, (pi, pj, bottom, top, wall))
 
     def check_stability(self) -> None:
         """Raise InstabilityError if the state is non-finite, the energy budget
@@ -604,6 +655,8 @@ class Simulation:
         on they move at ``velocity`` [m/s] and do not rotate, whatever the forces
         on them; ``force[mask]`` is then their reaction, and the work they do on
         the rest counts as platen work. Call again to change the velocity."""
+        if self.translation_only:
+            raise ValueError("a translation_only scene cannot hold particles")
         mask = np.asarray(mask, dtype=bool)
         self.inv_mass[mask] = 0.0
         self.inv_inertia[mask] = 0.0
@@ -619,6 +672,8 @@ class Simulation:
         of the interactions (a membrane's pressure, `experiment.triaxial`); an
         empty set removes the membrane. The work of the forces counts as
         supplied energy (`membrane_work`)."""
+        if self.translation_only:
+            raise ValueError("a translation_only scene has no membrane")
         particles = np.ascontiguousarray(particles, dtype=np.int64)
         force = np.ascontiguousarray(force, dtype=np.float64).reshape(-1, 3)
         if force.shape[0] != particles.shape[0] or not np.all(np.isfinite(force)):

@@ -36,12 +36,18 @@ def platen_stiffness(r: np.ndarray, e: np.ndarray) -> np.ndarray:
     return math.pi * r * e
 
 
-def critical_time_step(sim: Simulation) -> float:
+def critical_time_step(sim: Simulation, candidates=None) -> float:
     """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
     section 6), with K_i the sum of the normal stiffnesses of the bonds, the
     candidate contacts and the platen acting on i, and K_i^rot the sum of
     the bending/twisting stiffnesses and of the shear stiffnesses times the
-    squared arm."""
+    squared arm. ``candidates``: (pair_i, pair_j, bottom, top, wall), the
+    candidate contacts to count (default the simulation's neighbour list and
+    platen and wall candidates)."""
+    if candidates is None:
+        candidates = (sim.pair_i, sim.pair_j, sim.bottom_candidates, sim.top_candidates,
+                      sim.wall_candidates)
+    pair_i, pair_j, bottom, top, wall = candidates
     b = sim.bonds
     prm = sim.params
     e = sim.phase_modulus
@@ -62,8 +68,8 @@ def critical_time_step(sim: Simulation) -> float:
         np.add.at(k_trans, b.j, kn)
         np.add.at(k_rot, b.i, kbt + ks * arm_i ** 2)
         np.add.at(k_rot, b.j, kbt + ks * arm_j ** 2)
-    if sim.pair_j.shape[0]:
-        i, j = sim.pair_i, sim.pair_j
+    if pair_j.shape[0]:
+        i, j = pair_i, pair_j
         ri, rj = sim.radius[i], sim.radius[j]
         kn = contact_stiffness(ri, rj, e[sim.phase[i]], e[sim.phase[j]])
         ks = prm.contact_shear_ratio * kn
@@ -71,11 +77,11 @@ def critical_time_step(sim: Simulation) -> float:
         np.add.at(k_trans, j, kn)
         np.add.at(k_rot, i, ks * ri ** 2)
         np.add.at(k_rot, j, ks * rj ** 2)
-    for cand in (sim.bottom_candidates, sim.top_candidates):
+    for cand in (bottom, top):
         kn = platen_stiffness(sim.radius[cand], e[sim.phase[cand]])
         k_trans[cand] += kn
         k_rot[cand] += prm.contact_shear_ratio * kn * sim.radius[cand] ** 2
-    cand = sim.wall_candidates
+    cand = wall
     k_trans[cand] += platen_stiffness(sim.radius[cand], e[sim.phase[cand]])
     with np.errstate(divide="ignore"):
         dt_t = np.sqrt(sim.mass / k_trans)

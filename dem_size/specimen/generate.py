@@ -139,6 +139,17 @@ class PackingReport:
 # depends on nothing but the geometry, the grading and the seed.
 PACKING_PHASES = (Phase(2400.0, 10e9, 0.0), Phase(2400.0, 10e9, 0.0))
 PACKING_DT_SAFETY = 0.5
+# The packing DEM's neighbour list reaches this fraction of the smallest radius
+# beyond contact (the core's verlet_skin_ratio is 0.3): its particles move
+# fast, and a list rebuilt every few dozen steps cost half its time. A wider
+# list changes no number: every pair in contact is in both lists, one out of
+# contact adds an exact zero, and the time step still counts the candidates of
+# the core's skin (`Simulation.critical_time_step`).
+PACKING_LIST_SKIN_RATIO = 1.0
+# Frictionless and unbonded, the packing DEM's forces all lie along contact
+# normals: its steps skip the rotations, which cannot move a particle
+# (`Simulation` translation_only; the same positions bit for bit).
+PACKING_TRANSLATION_ONLY = True
 
 
 def pack_cylinder(diameter: float, height: float, grading: Grading, seed: int,
@@ -237,7 +248,8 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
                           dt_safety=PACKING_DT_SAFETY)
     sim = Simulation(x, r0, phase, BondSet.empty(), prm,
                      platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
-                     threads=threads)
+                     threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
+                     translation_only=PACKING_TRANSLATION_ONLY)
     scales = start * (1.0 / start) ** (np.arange(1, growth_stages + 1) / growth_stages)
     current = start
     for s in scales:
@@ -273,7 +285,8 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
         radius, phase = radius[keep], phase[keep]
         sim = Simulation(sim.x[keep], radius.copy(), phase, BondSet.empty(), prm,
                          platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
-                         threads=threads)
+                         threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
+                         translation_only=PACKING_TRANSLATION_ONLY)
     mean, worst = overlap_ratios(sim)
     residual_ke = sim.kinetic_energy()
     # frictionless rattlers keep drifting (local damping acts on forces, and a

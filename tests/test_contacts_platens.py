@@ -208,9 +208,13 @@ def frictionless_scene(translation_only, threads=1):
     x, radius, phase = lattice((4, 4, 5), jitter=0.02, seed=5, aggregate_fraction=0.3)
     radius = radius * np.random.default_rng(2).uniform(1.0, 1.08, len(radius))
     x[:, :2] -= 4.2e-3
-    return Simulation(x, radius, phase, BondSet.empty(), prm,
+    # in random order and in chunks of 16, as a packing's spheres are placed: the
+    # force sums run over five chunks whose pairs reach into each other's
+    order = np.random.default_rng(3).permutation(len(radius))
+    return Simulation(x[order], radius[order], phase[order], BondSet.empty(), prm,
                       platens=Platens(0.0, 11.5e-3, 0.0, 0.0, wall_radius=5.2e-3),
-                      threads=threads, list_skin_ratio=1.0, translation_only=translation_only)
+                      threads=threads, list_skin_ratio=1.0, translation_only=translation_only,
+                      chunk_particles=16)
 
 
 def test_normal_forces_of_two_overlapping_spheres_by_hand():
@@ -223,8 +227,8 @@ def test_normal_forces_of_two_overlapping_spheres_by_hand():
     sim = Simulation(x, np.array([1e-3, 2e-3]), np.array([MORTAR, 1], dtype=np.int8),
                      BondSet.empty(), prm, threads=1, translation_only=True)
     sim.force[:] = 0.0
-    kernels.normal_forces(sim._particles(), sim._pairs(), sim._chunks(), sim._platen_state(),
-                          sim._law())
+    kernels.normal_forces(sim._particles(), sim._pairs(), sim.chunk_first, sim._normal_slots(),
+                          sim._platen_state(), sim._law())
     f = math.pi * 1e-6 / (1e-3 / 20e9 + 2e-3 / 50e9) * 1e-6
     assert f == pytest.approx(34.907, rel=1e-4)
     np.testing.assert_allclose(sim.force, [[-0.6 * f, -0.8 * f, 0.0], [0.6 * f, 0.8 * f, 0.0]],

@@ -1200,23 +1200,78 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
 # bit for bit (the same operations in the same order; a candidate out of
 # contact, which adds exact zeros there, is skipped here).
 # --------------------------------------------------------------------------
+NormalSlots = namedtuple("NormalSlots", [
+    "pair_slot",       # (P,) slot of each pair's j in its chunk's sums
+    "owner_slot",      # (N,) slot of each particle's own sums in its chunk (-1: none)
+    "chunk_slots",     # (C + 1,) chunk c's slots are chunk_slots[c]:chunk_slots[c + 1]
+    "particle_start",  # (N + 1,) the slots of particle p are particle_slots[start[p]:start[p + 1]]
+    "particle_slots",  # (S,) slot numbers, each particle's in chunk order
+    "buffer",          # (S, 3) the sums of force [N]
+])
+
+
+@njit(cache=True)
+def normal_slots(pair_i, pair_j, pair_start, chunk_first, n):
+    """The slots of `normal_forces`: one per particle that chunk c's pairs
+    touch (as i or as j), numbered chunk by chunk. In `interaction_forces`
+    chunk c's buffer has a row for every particle up to its largest j; rows no
+    pair touches only ever hold zeros, which the sums over chunks add exactly,
+    so one slot per touched row gives the same sums in the same order; in a
+    packing whose particles lie in random order those rows were nearly all of
+    them, in every chunk. Returns (pair_slot, owner_slot, chunk_slots,
+    particle_start, particle_slots)."""
+    n_chunks = chunk_first.shape[0] - 1
+    mark = np.full(n, -1, dtype=np.int64)
+    slot_of = np.empty(n, dtype=np.int64)
+    pair_slot = np.empty(pair_j.shape[0], dtype=np.int64)
+    owner_slot = np.full(n, -1, dtype=np.int64)
+    chunk_slots = np.zeros(n_chunks + 1, dtype=np.int64)
+    particle_of = np.empty(2 * pair_j.shape[0] + 1, dtype=np.int64)
+    m = 0
+    for c in range(n_chunks):
+        for q in range(pair_start[chunk_first[c]], pair_start[chunk_first[c + 1]]):
+            i = pair_i[q]
+            j = pair_j[q]
+            if mark[j] != c:
+                mark[j] = c
+                slot_of[j] = m
+                particle_of[m] = j
+                m += 1
+            pair_slot[q] = slot_of[j]
+            if mark[i] != c:
+                mark[i] = c
+                slot_of[i] = m
+                particle_of[m] = i
+                m += 1
+            owner_slot[i] = slot_of[i]
+        chunk_slots[c + 1] = m
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        counts[particle_of[t] + 1] += 1
+    particle_start = np.cumsum(counts)
+    fill = particle_start[:-1].copy()
+    particle_slots = np.empty(m, dtype=np.int64)
+    for t in range(m):  # slots ascend chunk by chunk: each particle's in chunk order
+        p = particle_of[t]
+        particle_slots[fill[p]] = t
+        fill[p] += 1
+    return pair_slot, owner_slot, chunk_slots, particle_start, particle_slots
+
+
 @njit(cache=True, error_model="numpy")
-def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunks):
-    """Chunk c's contact forces into columns 0-2 of its buffer, summed as
-    `_chunk_forces` sums them (the owner's in registers, added once; those on
-    j one by one), with k_t = 0."""
+def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunk_first, slots):
+    """Chunk c's contact forces into its slots, summed as `_chunk_forces` sums
+    them (the owner's in registers, added once; those on j one by one), with
+    k_t = 0."""
     pair_i, pair_j, pair_start = pairs.i, pairs.j, pairs.start
-    chunk_first, chunk_offset, buf = chunks.first, chunks.offset, chunks.buffer
-    p0 = chunk_first[c]
-    p1 = chunk_first[c + 1]
-    base = chunk_offset[c] - p0
-    for s in range(chunk_offset[c], chunk_offset[c + 1]):
+    pair_slot, owner_slot, buf = slots.pair_slot, slots.owner_slot, slots.buffer
+    for s in range(slots.chunk_slots[c], slots.chunk_slots[c + 1]):
         buf[s, 0] = 0.0
         buf[s, 1] = 0.0
         buf[s, 2] = 0.0
     owner = -1
     fx = fy = fz = 0.0
-    for q in range(pair_start[p0], pair_start[p1]):
+    for q in range(pair_start[chunk_first[c]], pair_start[chunk_first[c + 1]]):
         i = pair_i[q]
         j = pair_j[q]
         ri = radius[i]
@@ -1237,46 +1292,47 @@ def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunks):
         fjz = fn * (dz * inv)
         if i != owner:
             if owner >= 0:
-                buf[base + owner, 0] += fx
-                buf[base + owner, 1] += fy
-                buf[base + owner, 2] += fz
+                s = owner_slot[owner]
+                buf[s, 0] += fx
+                buf[s, 1] += fy
+                buf[s, 2] += fz
             owner = i
             fx = fy = fz = 0.0
         fx -= fjx
         fy -= fjy
         fz -= fjz
-        buf[base + j, 0] += fjx
-        buf[base + j, 1] += fjy
-        buf[base + j, 2] += fjz
+        s = pair_slot[q]
+        buf[s, 0] += fjx
+        buf[s, 1] += fjy
+        buf[s, 2] += fjz
     if owner >= 0:
-        buf[base + owner, 0] += fx
-        buf[base + owner, 1] += fy
-        buf[base + owner, 2] += fz
+        s = owner_slot[owner]
+        buf[s, 0] += fx
+        buf[s, 1] += fy
+        buf[s, 2] += fz
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def normal_forces(particles, pairs, chunks, platens, law):
+def normal_forces(particles, pairs, chunk_first, slots, platens, law):
     """The forces of `all_forces` on a frictionless, unbonded scene into
-    ``particles.force`` (torques untouched): contacts (chunk sums in the order
-    of `interaction_forces`), then the platens, then the wall."""
+    ``particles.force`` (torques untouched): contacts (per chunk of
+    ``chunk_first``, summed over the chunks in the order of
+    `interaction_forces`, `normal_slots`), then the platens, then the wall."""
     x, radius, phase, force = particles.x, particles.radius, particles.phase, particles.force
-    chunk_first, chunk_end, chunk_cover = chunks.first, chunks.end, chunks.cover
-    chunk_offset, buf = chunks.offset, chunks.buffer
-    n_chunks = chunk_end.shape[0]
+    n_chunks = chunk_first.shape[0] - 1
     for c in prange(n_chunks):
-        _chunk_normal_forces(c, x, radius, phase, law.phase_modulus, pairs, chunks)
-    for c in prange(n_chunks):
-        for p in range(chunk_first[c], chunk_first[c + 1]):
-            fx = fy = fz = 0.0
-            for e in range(chunk_cover[c], c + 1):
-                if p < chunk_end[e]:
-                    s = chunk_offset[e] + p - chunk_first[e]
-                    fx += buf[s, 0]
-                    fy += buf[s, 1]
-                    fz += buf[s, 2]
-            force[p, 0] = fx
-            force[p, 1] = fy
-            force[p, 2] = fz
+        _chunk_normal_forces(c, x, radius, phase, law.phase_modulus, pairs, chunk_first, slots)
+    start, particle_slots, buf = slots.particle_start, slots.particle_slots, slots.buffer
+    for p in prange(x.shape[0]):
+        fx = fy = fz = 0.0
+        for e in range(start[p], start[p + 1]):
+            s = particle_slots[e]
+            fx += buf[s, 0]
+            fy += buf[s, 1]
+            fz += buf[s, 2]
+        force[p, 0] = fx
+        force[p, 1] = fy
+        force[p, 2] = fz
     platen = platens.slots
     v, w, torque = particles.v, particles.w, particles.torque
     platen[PLATEN_FORCE_BOTTOM] = platen_forces(
@@ -1325,7 +1381,7 @@ def kick_drift_translation(particles, damping, dt, half_skin, do_kick, do_drift)
 
 @njit(cache=True)
 def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, particles,
-                     pairs, chunks, platens, law):
+                     pairs, chunk_first, slots, platens, law):
     """`run_chunk` on a frictionless, unbonded scene (`normal_forces`,
     `kick_drift_translation`): returns (steps done, CHUNK_DONE or
     CHUNK_NEEDS_REBUILD), with the same rebuild protocol."""
@@ -1342,7 +1398,7 @@ def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, 
                 or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
             return s, CHUNK_NEEDS_REBUILD
         reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
-        normal_forces(particles, pairs, chunks, platens, law)
+        normal_forces(particles, pairs, chunk_first, slots, platens, law)
         platen[PLATEN_WORK] += 0.5 * (reaction + platen[PLATEN_FORCE_BOTTOM]
                                       + platen[PLATEN_FORCE_TOP]) * dz
         last = s == n_steps - 1
@@ -1465,45 +1521,46 @@ def _cell_grid(x, cell_size, max_cells):
 
 
 @njit(cache=True)
-def _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
-                  out_i, out_j, n_out, write):
-    """Visit the particles q within scale (r_p + r_q) + skin of p that are
-    smaller than p ((r_q, q) < (r_p, p)): each pair is found once, by its
-    larger particle, which need look no further than scale 2 r_p + skin. Count
-    them, and store each as (min(p, q), max(p, q)) in ``out_i``/``out_j`` from
-    ``n_out`` if ``write``. The test is that of the pair (i, j), i < j, with
-    x_j - x_i, exactly (a difference only changes sign when swapped)."""
-    p = np.int64(p)  # a prange index may be unsigned: min(p, q) would be a float
+def _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start, out_i, out_j, n_out,
+                  write):
+    """Visit the particles q within scale (r_p + r_q) + skin of the particle p
+    in slot k of the cell-ordered copy ``xs`` (rows x, y, z, r; ``ids`` their
+    indices) that are smaller than p ((r_q, q) < (r_p, p)): each pair is found
+    once, by its larger particle, which need look no further than
+    scale 2 r_p + skin. Count them, and store each as (min(p, q), max(p, q)) in
+    ``out_i``/``out_j`` from ``n_out`` if ``write``. The test is that of the
+    pair (i, j), i < j, exactly: swapping i and j only changes the signs of the
+    differences, not their squares, nor r_i + r_j."""
+    p = ids[k]
+    rp = xs[k, 3]
     # (a hair wider than the largest cut, so that no rounding loses a pair)
-    reach = (scale * 2.0 * radius[p] + skin) * (1.0 + 1e-9)
-    c0 = np.empty(3, dtype=np.int64)
-    c1 = np.empty(3, dtype=np.int64)
-    for k in range(3):
-        c0[k] = _cell_index(x[p, k] - reach, lo[k], size, dims[k])
-        c1[k] = _cell_index(x[p, k] + reach, lo[k], size, dims[k])
+    reach = (scale * 2.0 * rp + skin) * (1.0 + 1e-9)
+    c0x = _cell_index(xs[k, 0] - reach, lo[0], size, dims[0])
+    c1x = _cell_index(xs[k, 0] + reach, lo[0], size, dims[0])
+    c0y = _cell_index(xs[k, 1] - reach, lo[1], size, dims[1])
+    c1y = _cell_index(xs[k, 1] + reach, lo[1], size, dims[1])
+    c0z = _cell_index(xs[k, 2] - reach, lo[2], size, dims[2])
+    c1z = _cell_index(xs[k, 2] + reach, lo[2], size, dims[2])
     count = 0
-    rp = radius[p]
-    for iz in range(c0[2], c1[2] + 1):
-        for iy in range(c0[1], c1[1] + 1):
-            for ix in range(c0[0], c1[0] + 1):
-                c = (iz * dims[1] + iy) * dims[0] + ix
-                for e in range(cell_start[c], cell_start[c + 1]):
-                    q = cell_particles[e]
-                    rq = radius[q]
-                    if not (rq < rp or (rq == rp and q < p)):
-                        continue
-                    i = min(p, q)
-                    j = max(p, q)
-                    dx = x[j, 0] - x[i, 0]
-                    dy = x[j, 1] - x[i, 1]
-                    dz = x[j, 2] - x[i, 2]
-                    cut = scale * (radius[i] + radius[j]) + skin
-                    if dx * dx + dy * dy + dz * dz > cut * cut:
-                        continue
-                    if write:
-                        out_i[n_out + count] = i
-                        out_j[n_out + count] = j
-                    count += 1
+    for iz in range(c0z, c1z + 1):
+        for iy in range(c0y, c1y + 1):
+            row = (iz * dims[1] + iy) * dims[0]
+            # the cells of a row of x are contiguous in the cell order
+            for e in range(cell_start[row + c0x], cell_start[row + c1x + 1]):
+                rq = xs[e, 3]
+                q = ids[e]
+                if not (rq < rp or (rq == rp and q < p)):
+                    continue
+                dx = xs[e, 0] - xs[k, 0]
+                dy = xs[e, 1] - xs[k, 1]
+                dz = xs[e, 2] - xs[k, 2]
+                cut = scale * (rp + rq) + skin
+                if dx * dx + dy * dy + dz * dz > cut * cut:
+                    continue
+                if write:
+                    out_i[n_out + count] = min(p, q)
+                    out_j[n_out + count] = max(p, q)
+                count += 1
     return count
 
 
@@ -1532,18 +1589,27 @@ def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
     r_min = radius.min()
     lo, size, dims, cell_start, cell_particles = _cell_grid(
         x, 2.0 * scale * r_min + skin, 4 * n + 64)
+    # the particles copied in cell order: a search reads its neighbours in a row
+    ids = cell_particles
+    xs = np.empty((n, 4))
+    for k in prange(n):
+        q = ids[k]
+        xs[k, 0] = x[q, 0]
+        xs[k, 1] = x[q, 1]
+        xs[k, 2] = x[q, 2]
+        xs[k, 3] = radius[q]
     found = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
-    for p in prange(n):
-        found[p + 1] = _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start,
-                                     cell_particles, dummy, dummy, 0, False)
+    for k in prange(n):
+        found[k + 1] = _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start,
+                                     dummy, dummy, 0, False)
     found_start = np.cumsum(found)
     m = found_start[n]
     found_i = np.empty(m, dtype=np.int64)
     found_j = np.empty(m, dtype=np.int64)
-    for p in prange(n):
-        _scan_smaller(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
-                      found_i, found_j, found_start[p], True)
+    for k in prange(n):
+        _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start, found_i, found_j,
+                      found_start[k], True)
     counts = np.zeros(n + 1, dtype=np.int64)
     keep = np.empty(m, dtype=np.bool_)
     for e in prange(m):

@@ -177,6 +177,7 @@ class Simulation:
             raise ValueError("translation_only is for a scene without bonds and with "
                              "frictionless contacts (contact_shear_ratio 0)")
         self.translation_only = bool(translation_only)
+        self._slots, self._slots_built, self._slot_buffer = None, -1, np.zeros((0, 3))
         self.skin = 0.0
         self.time_step_skin = 0.0
         self._set_skin()
@@ -587,14 +588,27 @@ class Simulation:
         while remaining > 0:
             done, code = kernels.run_chunk_normal(
                 remaining, self._drifted, self.dt, self.params.local_damping, 0.5 * self.skin,
-                self.platen_speed, self._particles(), self._pairs(), self._chunks(),
-                self._platen_state(), self._law())
+                self.platen_speed, self._particles(), self._pairs(), self.chunk_first,
+                self._normal_slots(), self._platen_state(), self._law())
             self._drifted = False
             self.step_count += done
             remaining -= done
             if code == kernels.CHUNK_NEEDS_REBUILD:
                 self.rebuild()
                 self._drifted = True
+
+    def _normal_slots(self) -> kernels.NormalSlots:
+        """The slots of `kernels.normal_forces` for the current neighbour list
+        (made at the first call after each rebuild)."""
+        if self._slots_built != self.n_rebuilds:
+            *index, = kernels.normal_slots(self.pair_i, self.pair_j, self.pair_start,
+                                           self.chunk_first, self.n)
+            rows = int(index[2][-1])
+            if self._slot_buffer.shape[0] < rows:
+                self._slot_buffer = np.zeros((max(rows, 2 * self._slot_buffer.shape[0]), 3))
+            self._slots = kernels.NormalSlots(*index, self._slot_buffer)
+            self._slots_built = self.n_rebuilds
+        return self._slots
 
     def _drain_log(self) -> None:
         k = self.n_logged

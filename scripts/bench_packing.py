@@ -4,17 +4,19 @@
 For each case (preparation, diameter, aspect ratio) and seed: makes the packing
 uncached, as a run that finds no packing in the cache does (`make_packing`,
 one thread, then the CSV written and read back as `cached_packing` does), and
-prints its wall time, its particles (the specimen's and the packing DEM's:
+prints its CPU and wall time (on a shared machine the CPU time is the figure
+to compare), its particles (the specimen's and the packing DEM's:
 the mould's for a cored specimen), its DEM steps and neighbour-list rebuilds,
 a SHA-256 of its positions, radii and phases (the same seed must give the
 same packing bit for bit), and its share of the run's time:
 
     share = packing / (packing + loading)
 
-with the loading estimated as `dem-size plan` does (`config.study.estimated_cost`
-particles x steps, `batch.estimate.size_factor`) over this machine's one-thread
-throughput measured at the start (`batch.estimate.measure_throughput`), both as
-one process (no IN_STUDY_EFFICIENCY: it would slow both alike).
+in CPU seconds, with the loading estimated as `dem-size plan` does
+(`config.study.estimated_cost` particles x steps, `batch.estimate.size_factor`)
+over this machine's one-thread throughput measured at the start
+(`batch.estimate.measure_throughput`, timed in CPU seconds here), both as one
+process (no IN_STUDY_EFFICIENCY: it would slow both alike).
 
     python scripts/bench_packing.py --case cast:45:2 --case cored:45:2 --seeds 0 1
     python scripts/bench_packing.py --case cast:45:2 --profile 25   # cProfile, top 25
@@ -34,6 +36,7 @@ import pstats
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 
@@ -87,16 +90,25 @@ def main(argv=None) -> int:
     material = load_material()
     grading = material.grading()
     if args.throughput is None:
-        tp = measure_throughput()
+        # timed in CPU seconds, as the packings are: the machine's load then
+        # slows neither figure
+        from dem_size.batch import estimate
+
+        estimate.time = types.SimpleNamespace(perf_counter=time.process_time,
+                                              strftime=time.strftime, gmtime=time.gmtime)
+        try:
+            tp = measure_throughput()
+        finally:
+            estimate.time = time
         rate = tp.particle_steps_per_s
-        print(f"throughput {rate / 1e6:.2f} M particle-steps/s (one thread, "
-              f"{tp.bench_particles} particles, load {tp.load_average})")
+        print(f"throughput {rate / 1e6:.2f} M particle-steps/s per CPU second (one thread, "
+              f"{tp.bench_particles} particles, load {tp.load_average:.2f})")
     else:
         rate = args.throughput
     rebuilds = count_rebuilds()
     print(f"load {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
-    print("case           seed  particles  dem_particles  steps  rebuilds  packing_s  "
-          "loading_s  share   hash")
+    print("case           seed  particles  dem_particles  steps  rebuilds  cpu_s   wall_s  "
+          "loading_cpu_s  share   hash")
     for case in cases:
         prep, d_mm, ratio = case.split(":")
         d_mm, ratio = float(d_mm), float(ratio)
@@ -108,6 +120,7 @@ def main(argv=None) -> int:
             rebuilds["n"] = 0
             prof = cProfile.Profile() if args.profile else None
             with tempfile.TemporaryDirectory() as tmp:
+                c0 = time.process_time()
                 t0 = time.perf_counter()
                 if prof:
                     prof.enable()
@@ -119,17 +132,18 @@ def main(argv=None) -> int:
                 write_packing_csv(packing, csv)
                 read_packing_csv(csv)
                 t2 = time.perf_counter()
-            seconds = t2 - t0
-            share = seconds / (seconds + loading)
+                cpu = time.process_time() - c0
+            share = cpu / (cpu + loading)
             print(f"{case:<14} {seed:>4}  {len(packing):>9}  "
                   f"{packing_particles(spec, material):>13}  {report.steps:>5}  "
-                  f"{rebuilds['n']:>8}  {seconds:>9.1f}  {loading:>9.1f}  {100 * share:>4.1f} %  "
-                  f"{packing_hash(packing)}", flush=True)
+                  f"{rebuilds['n']:>8}  {cpu:>6.1f}  {t2 - t0:>6.1f}  {loading:>13.1f}  "
+                  f"{100 * share:>4.1f} %  {packing_hash(packing)}", flush=True)
             if args.json:
                 print(json.dumps({"case": case, "seed": seed, "particles": len(packing),
                                   "steps": report.steps, "rebuilds": rebuilds["n"],
                                   "generate_s": t1 - t0, "csv_s": t2 - t1,
-                                  "packing_s": seconds, "loading_s": loading,
+                                  "cpu_s": cpu, "loading_cpu_s": loading,
+                                  "load": os.getloadavg()[0],
                                   "share": share, "hash": packing_hash(packing),
                                   "solid_fraction": report.solid_fraction,
                                   "mean_overlap_ratio": report.mean_overlap_ratio,

@@ -1262,6 +1262,223 @@ def run_chunk(n_steps, step0, drifted, dt, damping, half_skin, platen_velocity,
 
 
 # --------------------------------------------------------------------------
+# The packing DEM's step: frictionless contacts only (no bonds, no friction
+# with the particles, the platens or the wall). Every force is then along a
+# contact normal, so the rotations never act on the positions: these kernels
+# skip them and give the positions, velocities and forces of `run_chunk`
+# bit for bit (the same operations in the same order; a candidate out of
+# contact, which adds exact zeros there, is skipped here).
+# --------------------------------------------------------------------------
+NormalSlots = namedtuple("NormalSlots", [
+    "pair_slot",       # (P,) slot of each pair's j in its chunk's sums
+    "owner_slot",      # (N,) slot of each particle's own sums in its chunk (-1: none)
+    "chunk_slots",     # (C + 1,) chunk c's slots are chunk_slots[c]:chunk_slots[c + 1]
+    "particle_start",  # (N + 1,) the slots of particle p are particle_slots[start[p]:start[p + 1]]
+    "particle_slots",  # (S,) slot numbers, each particle's in chunk order
+    "buffer",          # (S, 3) the sums of force [N]
+])
+
+
+@njit(cache=True)
+def normal_slots(pair_i, pair_j, pair_start, chunk_first, n):
+    """The slots of `normal_forces`: one per particle that chunk c's pairs
+    touch (as i or as j), numbered chunk by chunk. In `interaction_forces`
+    chunk c's buffer has a row for every particle up to its largest j; rows no
+    pair touches only ever hold zeros, which the sums over chunks add exactly,
+    so one slot per touched row gives the same sums in the same order; in a
+    packing whose particles lie in random order those rows were nearly all of
+    them, in every chunk. Returns (pair_slot, owner_slot, chunk_slots,
+    particle_start, particle_slots)."""
+    n_chunks = chunk_first.shape[0] - 1
+    mark = np.full(n, -1, dtype=np.int64)
+    slot_of = np.empty(n, dtype=np.int64)
+    pair_slot = np.empty(pair_j.shape[0], dtype=np.int64)
+    owner_slot = np.full(n, -1, dtype=np.int64)
+    chunk_slots = np.zeros(n_chunks + 1, dtype=np.int64)
+    particle_of = np.empty(2 * pair_j.shape[0] + 1, dtype=np.int64)
+    m = 0
+    for c in range(n_chunks):
+        for q in range(pair_start[chunk_first[c]], pair_start[chunk_first[c + 1]]):
+            i = pair_i[q]
+            j = pair_j[q]
+            if mark[j] != c:
+                mark[j] = c
+                slot_of[j] = m
+                particle_of[m] = j
+                m += 1
+            pair_slot[q] = slot_of[j]
+            if mark[i] != c:
+                mark[i] = c
+                slot_of[i] = m
+                particle_of[m] = i
+                m += 1
+            owner_slot[i] = slot_of[i]
+        chunk_slots[c + 1] = m
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for t in range(m):
+        counts[particle_of[t] + 1] += 1
+    particle_start = np.cumsum(counts)
+    fill = particle_start[:-1].copy()
+    particle_slots = np.empty(m, dtype=np.int64)
+    for t in range(m):  # slots ascend chunk by chunk: each particle's in chunk order
+        p = particle_of[t]
+        particle_slots[fill[p]] = t
+        fill[p] += 1
+    return pair_slot, owner_slot, chunk_slots, particle_start, particle_slots
+
+
+@njit(cache=True, error_model="numpy")
+def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunk_first, slots):
+    """Chunk c's contact forces into its slots, summed as `_chunk_forces` sums
+    them (the owner's in registers, added once; those on j one by one), with
+    k_t = 0."""
+    pair_i, pair_j, pair_start = pairs.i, pairs.j, pairs.start
+    pair_slot, owner_slot, buf = slots.pair_slot, slots.owner_slot, slots.buffer
+    for s in range(slots.chunk_slots[c], slots.chunk_slots[c + 1]):
+        buf[s, 0] = 0.0
+        buf[s, 1] = 0.0
+        buf[s, 2] = 0.0
+    owner = -1
+    fx = fy = fz = 0.0
+    for q in range(pair_start[chunk_first[c]], pair_start[chunk_first[c + 1]]):
+        i = pair_i[q]
+        j = pair_j[q]
+        ri = radius[i]
+        rj = radius[j]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        reach = ri + rj
+        if d2 >= reach * reach:
+            continue
+        dist = math.sqrt(d2)
+        delta = reach - dist
+        inv = 1.0 / dist
+        fn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]]) * delta
+        fjx = fn * (dx * inv)
+        fjy = fn * (dy * inv)
+        fjz = fn * (dz * inv)
+        if i != owner:
+            if owner >= 0:
+                s = owner_slot[owner]
+                buf[s, 0] += fx
+                buf[s, 1] += fy
+                buf[s, 2] += fz
+            owner = i
+            fx = fy = fz = 0.0
+        fx -= fjx
+        fy -= fjy
+        fz -= fjz
+        s = pair_slot[q]
+        buf[s, 0] += fjx
+        buf[s, 1] += fjy
+        buf[s, 2] += fjz
+    if owner >= 0:
+        s = owner_slot[owner]
+        buf[s, 0] += fx
+        buf[s, 1] += fy
+        buf[s, 2] += fz
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def normal_forces(particles, pairs, chunk_first, slots, platens, law):
+    """The forces of `all_forces` on a frictionless, unbonded scene into
+    ``particles.force`` (torques untouched): contacts (per chunk of
+    ``chunk_first``, summed over the chunks in the order of
+    `interaction_forces`, `normal_slots`), then the platens, then the wall."""
+    x, radius, phase, force = particles.x, particles.radius, particles.phase, particles.force
+    n_chunks = chunk_first.shape[0] - 1
+    for c in prange(n_chunks):
+        _chunk_normal_forces(c, x, radius, phase, law.phase_modulus, pairs, chunk_first, slots)
+    start, particle_slots, buf = slots.particle_start, slots.particle_slots, slots.buffer
+    for p in prange(x.shape[0]):
+        fx = fy = fz = 0.0
+        for e in range(start[p], start[p + 1]):
+            s = particle_slots[e]
+            fx += buf[s, 0]
+            fy += buf[s, 1]
+            fz += buf[s, 2]
+        force[p, 0] = fx
+        force[p, 1] = fy
+        force[p, 2] = fz
+    platen = platens.slots
+    v, w, torque = particles.v, particles.w, particles.torque
+    platen[PLATEN_FORCE_BOTTOM] = platen_forces(
+        x, v, w, radius, law.phase_modulus, phase, 0.0, 0.0, 0.0, platens.bottom, 1,
+        platen[PLATEN_Z_BOTTOM], platens.us, force, torque)[0]
+    platen[PLATEN_FORCE_TOP] = platen_forces(
+        x, v, w, radius, law.phase_modulus, phase, 0.0, 0.0, 0.0, platens.top, -1,
+        platen[PLATEN_Z_TOP], platens.us, force, torque)[0]
+    wall_forces(x, radius, law.phase_modulus, phase, platens.wall, platen[PLATEN_WALL_RADIUS],
+                force)
+
+
+@njit(cache=True, parallel=True)
+def kick_drift_translation(particles, damping, dt, half_skin, do_kick, do_drift):
+    """`kick_drift` of the velocities and positions only (no particle held):
+    the same damped kick and drift, the damping's work on the translation
+    alone into ``damping_work``. Returns how many particles are more than half
+    the skin from where the neighbour list was built."""
+    x, v, force, x_ref = particles.x, particles.v, particles.force, particles.x_ref
+    inv_mass, damping_work = particles.inv_mass, particles.damping_work
+    half = 0.5 * dt
+    limit = half_skin * half_skin
+    n_moved = 0
+    for p in prange(x.shape[0]):
+        if do_kick:
+            im = inv_mass[p]
+            lost = 0.0
+            for k in range(3):
+                f0 = force[p, k]
+                v0 = v[p, k]
+                f, v1 = _kick(f0, v0, im, damping, half, dt)
+                force[p, k] = f
+                v[p, k] = v1
+                lost += (f0 - f) * (v0 + v1)
+            damping_work[p] += half * lost
+        if do_drift:
+            d2 = 0.0
+            for k in range(3):
+                x[p, k] += dt * v[p, k]
+                d = x[p, k] - x_ref[p, k]
+                d2 += d * d
+            if not d2 <= limit:
+                n_moved += 1
+    return n_moved
+
+
+@njit(cache=True)
+def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, particles,
+                     pairs, chunk_first, slots, platens, law):
+    """`run_chunk` on a frictionless, unbonded scene (`normal_forces`,
+    `kick_drift_translation`): returns (steps done, CHUNK_DONE or
+    CHUNK_NEEDS_REBUILD), with the same rebuild protocol."""
+    platen = platens.slots
+    dz = platen_velocity * dt
+    n_moved = 0
+    if not drifted:
+        n_moved = kick_drift_translation(particles, damping, dt, half_skin, False, True)
+        platen[PLATEN_Z_BOTTOM] += dz
+        platen[PLATEN_Z_TOP] -= dz
+    for s in range(n_steps):
+        if (n_moved > 0
+                or abs(platen[PLATEN_Z_BOTTOM] - platen[PLATEN_Z_BOTTOM_AT_BUILD]) > half_skin
+                or abs(platen[PLATEN_Z_TOP] - platen[PLATEN_Z_TOP_AT_BUILD]) > half_skin):
+            return s, CHUNK_NEEDS_REBUILD
+        reaction = platen[PLATEN_FORCE_BOTTOM] + platen[PLATEN_FORCE_TOP]
+        normal_forces(particles, pairs, chunk_first, slots, platens, law)
+        platen[PLATEN_WORK] += 0.5 * (reaction + platen[PLATEN_FORCE_BOTTOM]
+                                      + platen[PLATEN_FORCE_TOP]) * dz
+        last = s == n_steps - 1
+        n_moved = kick_drift_translation(particles, damping, dt, half_skin, True, not last)
+        if not last:
+            platen[PLATEN_Z_BOTTOM] += dz
+            platen[PLATEN_Z_TOP] -= dz
+    return n_steps, CHUNK_DONE
+
+
+# --------------------------------------------------------------------------
 # Timing probe of the step's kernels (scripts/roofline.py)
 # --------------------------------------------------------------------------
 PROBE_INTERACTIONS = 0  # interaction_forces: bonds, contacts, the chunk sums
@@ -1373,39 +1590,55 @@ def _cell_grid(x, cell_size, max_cells):
 
 
 @njit(cache=True)
-def _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start, cell_particles,
-                     bond_start, bond_j, out, n_out, write):
-    """Visit the particles j > p within scale (r_p + r_j) + skin of p that are not
-    bonded to p; count them, and store them in ``out[n_out:]`` if ``write``."""
-    cx = _cell_index(x[p, 0], lo[0], size, dims[0])
-    cy = _cell_index(x[p, 1], lo[1], size, dims[1])
-    cz = _cell_index(x[p, 2], lo[2], size, dims[2])
+def _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start, out_i, out_j, n_out,
+                  write):
+    """Visit the particles q within scale (r_p + r_q) + skin of the particle p
+    in slot k of the cell-ordered copy ``xs`` (rows x, y, z, r; ``ids`` their
+    indices) that are smaller than p ((r_q, q) < (r_p, p)): each pair is found
+    once, by its larger particle, which need look no further than
+    scale 2 r_p + skin. Count them, and store each as (min(p, q), max(p, q)) in
+    ``out_i``/``out_j`` from ``n_out`` if ``write``. The test is that of the
+    pair (i, j), i < j, exactly: swapping i and j only changes the signs of the
+    differences, not their squares, nor r_i + r_j."""
+    p = ids[k]
+    rp = xs[k, 3]
+    # (a hair wider than the largest cut, so that no rounding loses a pair)
+    reach = (scale * 2.0 * rp + skin) * (1.0 + 1e-9)
+    c0x = _cell_index(xs[k, 0] - reach, lo[0], size, dims[0])
+    c1x = _cell_index(xs[k, 0] + reach, lo[0], size, dims[0])
+    c0y = _cell_index(xs[k, 1] - reach, lo[1], size, dims[1])
+    c1y = _cell_index(xs[k, 1] + reach, lo[1], size, dims[1])
+    c0z = _cell_index(xs[k, 2] - reach, lo[2], size, dims[2])
+    c1z = _cell_index(xs[k, 2] + reach, lo[2], size, dims[2])
     count = 0
-    for iz in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-        for iy in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-            for ix in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-                c = (iz * dims[1] + iy) * dims[0] + ix
-                for e in range(cell_start[c], cell_start[c + 1]):
-                    q = cell_particles[e]
-                    if q <= p:
-                        continue
-                    dx = x[q, 0] - x[p, 0]
-                    dy = x[q, 1] - x[p, 1]
-                    dz = x[q, 2] - x[p, 2]
-                    cut = scale * (radius[p] + radius[q]) + skin
-                    if dx * dx + dy * dy + dz * dz > cut * cut:
-                        continue
-                    bonded = False
-                    for b in range(bond_start[p], bond_start[p + 1]):
-                        if bond_j[b] == q:
-                            bonded = True
-                            break
-                    if bonded:
-                        continue
-                    if write:
-                        out[n_out + count] = q
-                    count += 1
+    for iz in range(c0z, c1z + 1):
+        for iy in range(c0y, c1y + 1):
+            row = (iz * dims[1] + iy) * dims[0]
+            # the cells of a row of x are contiguous in the cell order
+            for e in range(cell_start[row + c0x], cell_start[row + c1x + 1]):
+                rq = xs[e, 3]
+                q = ids[e]
+                if not (rq < rp or (rq == rp and q < p)):
+                    continue
+                dx = xs[e, 0] - xs[k, 0]
+                dy = xs[e, 1] - xs[k, 1]
+                dz = xs[e, 2] - xs[k, 2]
+                cut = scale * (rp + rq) + skin
+                if dx * dx + dy * dy + dz * dz > cut * cut:
+                    continue
+                if write:
+                    out_i[n_out + count] = min(p, q)
+                    out_j[n_out + count] = max(p, q)
+                count += 1
     return count
+
+
+@njit(cache=True)
+def _bonded(i, j, bond_start, bond_j):
+    for b in range(bond_start[i], bond_start[i + 1]):
+        if bond_j[b] == j:
+            return True
+    return False
 
 
 @njit(cache=True, parallel=True)
@@ -1413,24 +1646,55 @@ def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
     """Pairs (i < j) with |x_j - x_i| <= scale (r_i + r_j) + skin that are not
     bonded, grouped by i: returns (pair_start (N+1,), pair_j (P,)) with the
     partners of i in ``pair_j[pair_start[i]:pair_start[i + 1]]``, each group in
-    increasing cell order. ``bond_start``/``bond_j`` give the pairs to exclude
-    (pass an empty bond list to exclude nothing)."""
+    increasing order of j. ``bond_start``/``bond_j`` give the pairs to exclude
+    (pass an empty bond list to exclude nothing), each pair under its i.
+
+    The cells are as small as the smallest pair's reach (scale 2 r_min + skin)
+    and each pair is looked for by its larger particle only (`_scan_smaller`):
+    in a graded packing most particles are small, and a grid sized for the
+    largest made each look through hundreds of particles for its ten
+    neighbours."""
     n = x.shape[0]
-    r_max = radius.max()
+    r_min = radius.min()
     lo, size, dims, cell_start, cell_particles = _cell_grid(
-        x, 2.0 * scale * r_max + skin, 4 * n + 64)
-    counts = np.zeros(n + 1, dtype=np.int64)
+        x, 2.0 * scale * r_min + skin, 4 * n + 64)
+    # the particles copied in cell order: a search reads its neighbours in a row
+    ids = cell_particles
+    xs = np.empty((n, 4))
+    for k in prange(n):
+        q = ids[k]
+        xs[k, 0] = x[q, 0]
+        xs[k, 1] = x[q, 1]
+        xs[k, 2] = x[q, 2]
+        xs[k, 3] = radius[q]
+    found = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
-    for p in prange(n):
-        counts[p + 1] = _scan_neighbours(p, x, radius, scale, skin, lo, size, dims,
-                                         cell_start, cell_particles, bond_start, bond_j,
-                                         dummy, 0, False)
+    for k in prange(n):
+        found[k + 1] = _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start,
+                                     dummy, dummy, 0, False)
+    found_start = np.cumsum(found)
+    m = found_start[n]
+    found_i = np.empty(m, dtype=np.int64)
+    found_j = np.empty(m, dtype=np.int64)
+    for k in prange(n):
+        _scan_smaller(k, xs, ids, scale, skin, lo, size, dims, cell_start, found_i, found_j,
+                      found_start[k], True)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    keep = np.empty(m, dtype=np.bool_)
+    for e in prange(m):
+        keep[e] = not _bonded(found_i[e], found_j[e], bond_start, bond_j)
+    for e in range(m):
+        if keep[e]:
+            counts[found_i[e] + 1] += 1
     pair_start = np.cumsum(counts)
+    fill = pair_start[:-1].copy()
     pair_j = np.empty(pair_start[n], dtype=np.int64)
-    for p in prange(n):
-        _scan_neighbours(p, x, radius, scale, skin, lo, size, dims, cell_start,
-                         cell_particles, bond_start, bond_j, pair_j, pair_start[p], True)
-    # sort each group so the list does not depend on the grid
+    for e in range(m):
+        if keep[e]:
+            i = found_i[e]
+            pair_j[fill[i]] = found_j[e]
+            fill[i] += 1
+    # sort each group so the list does not depend on the grid or the search order
     for p in prange(n):
         pair_j[pair_start[p]:pair_start[p + 1]].sort()
     return pair_start, pair_j

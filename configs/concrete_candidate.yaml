@@ -5,7 +5,9 @@
 # (the default: 7.9), f(H/D 1) / f(H/D 2) 1.12 under steel platens (1.46),
 # f_c / f_t 9.4 and nu 0.223; replicated on 3 packings at D 30 in
 # docs/calibration.md. Not yet calibrated on the 100 x 200 mm cylinder: the
-# default stays configs/concrete.yaml until it is.
+# default stays configs/concrete.yaml until it is. On the 100 x 200 mm cylinder
+# (seed 0) it gave 44.91 MPa, 31.3 GPa, nu 0.186 and a gauge peak strain of
+# 0.00184: too strong and too brittle there (docs/calibration.md).
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,

@@ -330,7 +330,8 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
     bonds.strength = strength_factors(
         bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed,
-        points=0.5 * (packing.x[bonds.i] + packing.x[bonds.j]),
+        points=(0.5 * (packing.x[bonds.i] + packing.x[bonds.j])
+                if params.strength_correlation_length > 0 else None),
         correlation_length=params.strength_correlation_length)
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)

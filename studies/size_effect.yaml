@@ -1,16 +1,17 @@
-# The size-effect study (issue 7): three diameters spanning a factor of 2, the
-# four usual aspect ratios, lubricated (teflon-like) and unlubricated (steel)
-# platens, three packings each: 3 x 4 x 2 x 3 = 72 runs of one material and
-# one grading. `dem-size plan studies/size_effect.yaml` gives the cost.
-# The diameters are 3 to 6 times the largest aggregate (10 mm; ASTM C31 asks
-# for 3): a run costs about D^4 (H/D)^2, and 50/75/100 mm would take 7.7 times
-# as long, about 16 h on 2 cores, against the 2.0 h these took (measured,
-# README.md; results in docs/results/size_effect/).
+# The size-effect study at laboratory sizes (issue 18): diameters 50, 75 and
+# 100 mm (5 to 10 times the largest aggregate, the range laboratories test), the
+# four usual aspect ratios, lubricated (teflon-like) and steel platens, three
+# packings each: 3 x 4 x 2 x 3 = 72 runs of the default concrete, cast in the
+# mould (the preparation the calibration used). `dem-size plan
+# studies/size_effect.yaml` gives the cost (a run costs about D^4 (H/D)^2);
+# studies/size_effect_cored.yaml is its companion with cored specimens, and
+# studies/size_effect_30_60.yaml the first study at 30-60 mm.
 name: size_effect
 material: ../configs/concrete.yaml
 specimen:
-  diameter_mm: [30, 45, 60]
+  diameter_mm: [50, 75, 100]
   aspect_ratio: [1.0, 1.5, 2.0, 2.5]
+  preparation: [cast]
 loading:
   end_friction: [0.02, 0.2]           # lubricated, steel
   transits_to_peak: 240               # the default: peak stress within 2 % of converged

@@ -56,7 +56,7 @@ BENCH_PARTICLES = 6000
 BENCH_STEPS, BENCH_REPEATS = 300, 3
 #: a study's run per process over the bench at the same size: its loading
 #: alone ran at about 3.5-3.85 M particle-steps/s against 4.9 M for the bench at
-#: 17,000 particles on one thread (docs/results/size_effect, D 60 H/D 2, the
+#: 17,000 particles on one thread (docs/results/size_effect_30_60, D 60 H/D 2, the
 #: runs that found their packing made; two processes on two cores: sampling,
 #: the break log, the broken contacts and the shared memory system)
 IN_STUDY_EFFICIENCY = 0.75

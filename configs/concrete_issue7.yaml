@@ -1,0 +1,73 @@
+# The default concrete of dem-size: the one parameter set that every sample of a
+# study uses (MODEL.md). Every key carries its unit in its name; numbers without a
+# unit are ratios. A study (`overrides:`) or a command (`--set KEY=VALUE`, dotted
+# keys) can change any key. The values are fitted to a normal-strength concrete
+# (40 MPa, 30 GPa, peak strain 0.002-0.003, f_c / f_t about 11) on the 100 x 200
+# mm cylinder: the bonds' moment factor 0, softening ratio 1 and shear ratio 0.15
+# give the ductility, their friction angle 15 deg keeps short restrained cylinders
+# from hardening, and the two scalings of `dem-size calibrate` set the strength and
+# the modulus (docs/calibration.md, with every run it took).
+
+grading:
+  # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,
+  # placed first up to their share of the solid volume
+  aggregate_diameters_mm: [4.0, 10.0]     # smallest and largest aggregate diameter
+  fuller_exponent: 0.5                    # passing fraction P(d) = (d / d_max)^n
+  aggregate_volume_fraction: 0.35         # aggregate volume / solid volume, in (0, 1)
+  # mortar particles fill the rest, diameters uniform between these two
+  mortar_diameters_mm: [2.0, 3.0]
+
+phases:
+  mortar:
+    density_kg_m3: 2200
+    contact_modulus_gpa: 21.49            # E of the contact law (in series for two particles)
+    friction: 0.5                         # particle-particle Coulomb coefficient
+  aggregate:
+    density_kg_m3: 2700
+    contact_modulus_gpa: 51.62
+    friction: 0.5
+
+bonds:
+  gamma: 0.5                              # bond distance factor of Eq. 1, > 0
+  rotational_stiffness_factor: 1.0        # scales k_b and k_t; 0 = no bending/twisting springs
+  # the bonds' Weibull strength factors (strength_weibull_modulus below) come from a
+  # Gaussian random field of this correlation length, so that weak bonds come in weak
+  # regions about this large; 0 = each bond's factor independent of its neighbours'
+  strength_correlation_length_mm: 0
+  mm:                                     # mortar-mortar bonds
+    modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
+    shear_ratio: 0.15                     # alpha = k_s / k_n (also scales k_t)
+    tensile_strength_mpa: 5.782           # sigma_t, onset of tension softening
+    cohesion_mpa: 13.89                   # c of tau_c = c - (F_n / A) tan(phi)
+    friction_angle_deg: 15.0              # phi
+    softening_ratio: 1.0                  # opening at full damage / onset opening - 1 (0 = brittle)
+    moment_factor: 0.0                    # beta in [0, 1]: weight of the moments in sigma and tau
+    strength_weibull_modulus: 0           # m of each bond's strength factor (mean 1); 0 = uniform, else > 1
+  itz:                                    # mortar-aggregate bonds (interfacial transition zone)
+    modulus_gpa: 21.49
+    shear_ratio: 0.15
+    tensile_strength_mpa: 2.8
+    cohesion_mpa: 6.44
+    friction_angle_deg: 15.0
+    softening_ratio: 1.0
+    moment_factor: 0.0
+    strength_weibull_modulus: 0
+
+contacts:
+  shear_ratio: 0.3                        # k_t / k_n of particle and platen contacts
+
+numerics:
+  local_damping: 0.4                      # alpha_d of the local non-viscous damping, in [0, 1)
+  # dt = dt_safety * dt_crit (dt_crit is computed). Measured stable up to 2.0 on
+  # the smallest specimens a study can hold (D and H at least twice the largest
+  # aggregate: D 20 mm, H/D 1-2.5, seeds 0-4; D 30 mm, H/D 1 and 2), 2.5 is not
+  # (BENCHMARKS.md); benchmarks/dt_safety_small_specimens.txt. A 15 mm cylinder
+  # of this grading is no specimen (seed 2 is unstable at 2, 1 and 0.5 alike):
+  # `simulate` refuses it, as studies do.
+  dt_safety: 1.0
+  verlet_skin_ratio: 0.3                  # Verlet skin / smallest radius
+  # the adaptive loading rate (`--rate adaptive`, a study's `loading.rate`) moves
+  # the platens as fast as the specimen stays within this unbalanced-force ratio
+  # (mean force on a particle / mean interaction force, YADE's unbalancedForce);
+  # the fixed rate (the default) does not read it. BENCHMARKS.md, Adaptive loading
+  unbalanced_force_tolerance: 0.01

@@ -1,12 +1,13 @@
 # The default concrete of dem-size: the one parameter set that every sample of a
 # study uses (MODEL.md). Every key carries its unit in its name; numbers without a
 # unit are ratios. A study (`overrides:`) or a command (`--set KEY=VALUE`, dotted
-# keys) can change any key. The values are fitted to a normal-strength concrete
-# (40 MPa, 30 GPa, peak strain 0.002-0.003, f_c / f_t about 11) on the 100 x 200
-# mm cylinder: the bonds' moment factor 0, softening ratio 1 and shear ratio 0.15
-# give the ductility, their friction angle 15 deg keeps short restrained cylinders
-# from hardening, and the two scalings of `dem-size calibrate` set the strength and
-# the modulus (docs/calibration.md, with every run it took).
+# keys) can change any key. Calibrated for issue 18 (docs/calibration.md, "The
+# default of issue 18") on the 100 x 200 mm cylinder under steel platens (seed 0):
+# 39.63 MPa, 29.8 GPa (gauge chord), gauge peak strain 0.00200, Poisson's ratio
+# 0.204. It is the candidate of the lever search (bond friction angle 0, which
+# keeps the triaxial k near 4; rotational stiffness 2) with the bonds' shear ratio
+# lowered from 0.23 to 0.18 for pre-peak ductility and the strengths scaled to
+# 40 MPa. The concrete of issue 7, the default before, is concrete_issue7.yaml.
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,
@@ -29,26 +30,26 @@ phases:
 
 bonds:
   gamma: 0.5                              # bond distance factor of Eq. 1, > 0
-  rotational_stiffness_factor: 1.0        # scales k_b and k_t; 0 = no bending/twisting springs
+  rotational_stiffness_factor: 2.0        # scales k_b and k_t; 0 = no bending/twisting springs
   # the bonds' Weibull strength factors (strength_weibull_modulus below) come from a
   # Gaussian random field of this correlation length, so that weak bonds come in weak
   # regions about this large; 0 = each bond's factor independent of its neighbours'
   strength_correlation_length_mm: 0
   mm:                                     # mortar-mortar bonds
     modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
-    shear_ratio: 0.15                     # alpha = k_s / k_n (also scales k_t)
-    tensile_strength_mpa: 5.782           # sigma_t, onset of tension softening
-    cohesion_mpa: 13.89                   # c of tau_c = c - (F_n / A) tan(phi)
-    friction_angle_deg: 15.0              # phi
+    shear_ratio: 0.18                     # alpha = k_s / k_n (also scales k_t)
+    tensile_strength_mpa: 6.4             # sigma_t, onset of tension softening
+    cohesion_mpa: 20.5                    # c of tau_c = c - (F_n / A) tan(phi)
+    friction_angle_deg: 0.0               # phi
     softening_ratio: 1.0                  # opening at full damage / onset opening - 1 (0 = brittle)
     moment_factor: 0.0                    # beta in [0, 1]: weight of the moments in sigma and tau
     strength_weibull_modulus: 0           # m of each bond's strength factor (mean 1); 0 = uniform, else > 1
   itz:                                    # mortar-aggregate bonds (interfacial transition zone)
     modulus_gpa: 21.49
-    shear_ratio: 0.15
-    tensile_strength_mpa: 2.8
-    cohesion_mpa: 6.44
-    friction_angle_deg: 15.0
+    shear_ratio: 0.18
+    tensile_strength_mpa: 3.1
+    cohesion_mpa: 9.505
+    friction_angle_deg: 0.0
     softening_ratio: 1.0
     moment_factor: 0.0
     strength_weibull_modulus: 0

@@ -104,11 +104,12 @@ def _default_phases() -> tuple[Phase, Phase]:
 
 
 def _default_families() -> tuple[BondFamily, BondFamily]:
-    return (BondFamily(modulus=25.81e9, shear_ratio=0.15, tensile_strength=5.782e6,
-                       cohesion=13.89e6, friction_angle_deg=15.0, softening_ratio=1.0,
+    # configs/concrete.yaml (issue 18's calibration, docs/calibration.md)
+    return (BondFamily(modulus=25.81e9, shear_ratio=0.18, tensile_strength=6.4e6,
+                       cohesion=20.5e6, friction_angle_deg=0.0, softening_ratio=1.0,
                        moment_factor=0.0),
-            BondFamily(modulus=21.49e9, shear_ratio=0.15, tensile_strength=2.8e6,
-                       cohesion=6.44e6, friction_angle_deg=15.0, softening_ratio=1.0,
+            BondFamily(modulus=21.49e9, shear_ratio=0.18, tensile_strength=3.1e6,
+                       cohesion=9.505e6, friction_angle_deg=0.0, softening_ratio=1.0,
                        moment_factor=0.0))
 
 
@@ -137,7 +138,7 @@ class ModelParameters:
     contact_shear_ratio: float = 0.3
     local_damping: float = 0.4
     dt_safety: float = 1.0
-    rotational_stiffness_factor: float = 1.0
+    rotational_stiffness_factor: float = 2.0
     verlet_skin_ratio: float = 0.3
     strength_correlation_length: float = 0.0
     unbalanced_force_tolerance: float = 0.01

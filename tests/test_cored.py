@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from dem_size.cli import main
-from dem_size.config import ConfigError, Grading
+from dem_size.config import ConfigError, Grading, load_material
 from dem_size.config.study import RunSpec, load_study
 from dem_size.core.params import AGGREGATE, MORTAR
 from dem_size.specimen.cache import cache_paths, packing_key
@@ -86,10 +86,16 @@ def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
     study = load_study(ROOT / "studies" / "quick.yaml")
     # the ids of studies/quick.yaml at model version 4 with the bonds'
     # strength_weibull_modulus, pinned: a cast run's id has no preparation in it,
-    # so it must not move when preparations are added or changed
-    assert [r.run_id(study.material) for r in study.runs] == [
+    # so it must not move when preparations are added or changed. Against the
+    # concrete of issue 7 (the default when they were pinned) ...
+    issue7 = load_material(ROOT / "configs" / "concrete_issue7.yaml")
+    assert [r.run_id(issue7) for r in study.runs] == [
         "4eee9cd7f99ced7e", "66aab64c79850435", "d0c7695a91596d6d", "cfa33aaf6b333fc8",
         "2ed8ba24286b5915", "d026581d35382a32", "f47fd23847956f56", "855635149e94e03a"]
+    # ... and against today's default (issue 18's calibration), a new material
+    assert [r.run_id(study.material) for r in study.runs] == [
+        "675a485112844737", "a5f1ad5c28282230", "0884bd01b3d3e63f", "ec7323d98e881247",
+        "d88eb6165ab3ff2e", "8938b0bd089e714c", "e045aaa950304609", "ba18d9840a6c60b6"]
     run = study.runs[0]
     assert run.preparation == "cast"
     assert "preparation" not in run.resolved(study.material)["specimen"]

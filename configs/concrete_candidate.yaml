@@ -1,13 +1,14 @@
 # A candidate concrete for issue 18 (docs/calibration.md, The lever search of
-# issue 18): the default concrete with its bonds' friction angle 0 (was 15 deg),
+# issue 18): the concrete of issue 7 (concrete_issue7.yaml) with its bonds' friction angle 0 (was 15 deg),
 # shear ratio 0.23 (0.15), rotational stiffness factor 2 (1), tensile strengths
 # x 1.2 and cohesions x 1.6. On one 30 mm packing it gave a triaxial k of 4.6
-# (the default: 7.9), f(H/D 1) / f(H/D 2) 1.12 under steel platens (1.46),
+# (issue 7's: 7.9), f(H/D 1) / f(H/D 2) 1.12 under steel platens (1.46),
 # f_c / f_t 9.4 and nu 0.223; replicated on 3 packings at D 30 in
-# docs/calibration.md. Not yet calibrated on the 100 x 200 mm cylinder: the
-# default stays configs/concrete.yaml until it is. On the 100 x 200 mm cylinder
+# docs/calibration.md. On the 100 x 200 mm cylinder
 # (seed 0) it gave 44.91 MPa, 31.3 GPa, nu 0.186 and a gauge peak strain of
-# 0.00184: too strong and too brittle there (docs/calibration.md).
+# 0.00184: too strong and too brittle there (docs/calibration.md). The default
+# (configs/concrete.yaml) is this file with shear ratio 0.18 and the strengths
+# scaled to 40 MPa.
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,

@@ -75,7 +75,8 @@ def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
     cored = packing_key(0.03, 0.06, SMALL, 0, "cored")
     assert "preparation" not in cast and cored["preparation"] == "cored"
     assert cache_paths(cast)[0] != cache_paths(cored)[0]
-    # the default concrete's D 30 x 60 mm seed 0 packing, as keyed before there
+    # the D 30 x 60 mm seed 0 packing of the default grading (every material file
+    # here has the same), as keyed before there
     # was a preparation (computed on commit aa1c0d3): cast runs find it again
     study = load_study(ROOT / "studies" / "size_effect_30_60.yaml")
     key = packing_key(0.03, 0.06, study.material.grading(), 0)

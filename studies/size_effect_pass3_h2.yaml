@@ -1,0 +1,15 @@
+# A third pass of studies/size_effect.yaml (issue 18): seeds 1 and 2 of D 75 and
+# D 100, H/D 2, both frictions, so that the diameter trend at H/D 2 is read on
+# the mean of three packings at every diameter (issue 18's target). Its runs are
+# runs of the full study (the same ids).
+name: size_effect
+material: ../configs/concrete.yaml
+specimen:
+  diameter_mm: [75, 100]
+  aspect_ratio: [2.0]
+  preparation: [cast]
+loading:
+  end_friction: [0.02, 0.2]
+  transits_to_peak: 240
+replicates: 2
+first_seed: 1

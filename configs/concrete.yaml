@@ -56,6 +56,10 @@ bonds:
 
 contacts:
   shear_ratio: 0.3                        # k_t / k_n of particle and platen contacts
+  # eta of a rolling and twisting resistance of the particle contacts (and of a
+  # broken bond's): springs k_t Rbar^2, capped at eta Rbar F_n (Rbar = r_i r_j /
+  # (r_i + r_j)); 0: none (docs/calibration.md, "Rolling resistance")
+  rolling_friction: 0
 
 numerics:
   local_damping: 0.4                      # alpha_d of the local non-viscous damping, in [0, 1)

@@ -281,7 +281,8 @@ def dispatch_each_kernel(sim):
                             law.family_params, law.rotational_factor, tin, tout)
     us = np.zeros((1, 3))
     kernels._contact_law(0, 1, p.x, p.v, p.w, p.radius, law.phase_modulus, law.phase_friction,
-                         p.phase, law.contact_shear_ratio, sim.dt, us, 0)
+                         p.phase, law.contact_shear_ratio, sim.dt, us, 0,
+                         np.zeros((0, kernels.N_ROLL)), 0.0)
     none = np.zeros(0, dtype=np.int64)
     kernels.platen_forces(p.x, p.v, p.w, p.radius, law.phase_modulus, p.phase,
                           law.contact_shear_ratio, law.end_friction, sim.dt, none, 1, 0.0,
@@ -295,13 +296,15 @@ def empty_bonds(sim):
     z = np.zeros(0, dtype=np.int64)
     geom = np.zeros((kernels.N_GEOM, 0))
     return kernels.Bonds(z, z.copy(), geom, np.zeros(0, np.int8), np.zeros(0),
-                         np.zeros(0, np.int8), np.zeros(n + 1, np.int64), np.zeros(0))
+                         np.zeros(0, np.int8), np.zeros(n + 1, np.int64), np.zeros(0),
+                         np.zeros((0, kernels.N_ROLL)))
 
 
 def empty_pairs(sim):
     from dem_size.core import kernels
     z = np.zeros(0, dtype=np.int64)
-    return kernels.Pairs(z, z.copy(), np.zeros((0, 3)), np.zeros(sim.n + 1, np.int64))
+    return kernels.Pairs(z, z.copy(), np.zeros((0, 3)), np.zeros(sim.n + 1, np.int64),
+                         np.zeros((0, kernels.N_ROLL)))
 
 
 def time_part(sim, part, repeats, rounds, bonds=None, pairs=None):

@@ -82,13 +82,13 @@ def bond_stiffness(prm: ModelParameters, rb: float, l0: float, f: int = 0):
     return kn, ks, kb, kt
 
 
-def breaking_block(threads=1, chunk_particles=50, platen_rate=100.0) -> Simulation:
+def breaking_block(threads=1, chunk_particles=50, platen_rate=100.0, **kw) -> Simulation:
     """A 6 x 6 x 10 lattice of weak bonds with aggregates between frictional
     platens approaching at ``platen_rate`` times the height per second, not yet
     run: at the default rate many bonds break and become contacts in 4000
-    steps, over several chunks."""
+    steps, over several chunks. ``kw``: further model parameters."""
     weak = family(tensile_strength=0.5e6, cohesion=1.0e6, softening_ratio=1.0, moment_factor=0.5)
-    prm = params(families=(weak, weak), local_damping=0.2)
+    prm = params(families=(weak, weak), local_damping=0.2, **kw)
     x, radius, phase = lattice((6, 6, 10), jitter=0.02, seed=5, aggregate_fraction=0.3)
     bonds = create_bonds(x, radius, phase, prm.gamma)
     zb, zt = float((x[:, 2] - radius).min()), float((x[:, 2] + radius).max())

@@ -87,7 +87,7 @@ SCHEMA: dict = {
         "mm": _family_schema(),
         "itz": _family_schema(),
     },
-    "contacts": {"shear_ratio": NON_NEGATIVE},
+    "contacts": {"shear_ratio": NON_NEGATIVE, "rolling_friction": NON_NEGATIVE},
     "numerics": {
         "local_damping": number(lambda v: 0 <= v < 1, "a number in [0, 1)"),
         "dt_safety": POSITIVE,
@@ -238,7 +238,8 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
               ("bonds", "itz", "strength_weibull_modulus"): 0,
               ("bonds", "strength_correlation_length_mm"): 0,
-              ("numerics", "unbalanced_force_tolerance"): 0.01}
+              ("numerics", "unbalanced_force_tolerance"): 0.01,
+              ("contacts", "rolling_friction"): 0}
 
 
 def fill_later_keys(data: Any) -> Any:
@@ -288,6 +289,7 @@ class Material:
         n = d["numerics"]
         return ModelParameters(phases=phases, families=families, gamma=d["bonds"]["gamma"],
                                contact_shear_ratio=d["contacts"]["shear_ratio"],
+                               rolling_friction=d["contacts"]["rolling_friction"],
                                local_damping=n["local_damping"], dt_safety=n["dt_safety"],
                                rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
                                verlet_skin_ratio=n["verlet_skin_ratio"],

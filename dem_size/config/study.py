@@ -115,13 +115,14 @@ class RunSpec:
 
 def _id_material(data: dict) -> dict:
     """The material as a run id hashes it: without a strength correlation length
-    of 0 (the key came later, and 0 is what every earlier run did), so that the
-    runs before it keep their ids."""
-    bonds = data.get("bonds", {})
-    if bonds.get("strength_correlation_length_mm", 0) != 0:
-        return data
-    return {**data, "bonds": {k: v for k, v in bonds.items()
-                              if k != "strength_correlation_length_mm"}}
+    of 0 nor a contact rolling friction of 0 (the keys came later, and 0 is what
+    every earlier run did), so that the runs before them keep their ids."""
+    for section, key in (("bonds", "strength_correlation_length_mm"),
+                         ("contacts", "rolling_friction")):
+        node = data.get(section, {})
+        if key in node and node[key] == 0:
+            data = {**data, section: {k: v for k, v in node.items() if k != key}}
+    return data
 
 
 @dataclass(frozen=True)

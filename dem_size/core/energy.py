@@ -34,12 +34,14 @@ def elastic_energy(sim: Simulation) -> float:
                                     sim._live_kappa, state, sim.family_params,
                                     sim.params.rotational_stiffness_factor)
     e += kernels.contact_elastic_energy(sim.x, sim.radius, sim.phase_modulus, sim.phase,
-                                        shear_ratio, sim.pair_i, sim.pair_j, sim.pair_us)
+                                        shear_ratio, sim.pair_i, sim.pair_j, sim.pair_us,
+                                        sim.pair_roll)
     broken = np.flatnonzero(state)
     if broken.shape[0]:  # broken live bonds are contacts, their history in the geometry
         e += kernels.contact_elastic_energy(
             sim.x, sim.radius, sim.phase_modulus, sim.phase, shear_ratio, bi[broken],
-            bj[broken], np.ascontiguousarray(geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]))
+            bj[broken], np.ascontiguousarray(geom[broken, kernels.GEOM_D0:kernels.GEOM_D0 + 3]),
+            sim._live_roll[broken] if sim.rolling else sim._live_roll)
     for cand, side, z in ((sim.bottom_candidates, 1, sim.platen_z_bottom),
                           (sim.top_candidates, -1, sim.platen_z_top)):
         e += kernels.platen_elastic_energy(sim.x, sim.radius, sim.phase_modulus, sim.phase,

@@ -101,11 +101,15 @@ Bonds = namedtuple("Bonds", [
     "state",    # (B,) int8 BOND_*
     "start",    # (N + 1,) int64: the bonds of particle p are start[p]:start[p + 1]
     "strength",  # (B,) strength factor f: sigma_t (in GEOM_U0) and c are f times the family's
+    "roll",     # (B, N_ROLL) rolling history of the contact a broken bond became (ROLL_*);
+                # (0, N_ROLL) when the law has no rolling resistance
 ])
 Pairs = namedtuple("Pairs", [
     "i", "j",   # (P,) int64 candidate contacts of unbonded particles, i < j, sorted by i
     "us",       # (P, 3) tangential spring of each [m]
     "start",    # (N + 1,) int64: the pairs of particle p are start[p]:start[p + 1]
+    "roll",     # (P, N_ROLL) rolling history of each (ROLL_*); (0, N_ROLL) without
+                # rolling resistance
 ])
 Chunks = namedtuple("Chunks", [
     "first",        # (C + 1,) int64: chunk c owns particles first[c]..first[c + 1] - 1
@@ -136,7 +140,16 @@ Law = namedtuple("Law", [
     "contact_shear_ratio",  # k_t / k_n of the contacts [-]
     "rotational_factor",    # scale of k_b and k_t of the bonds [-]
     "end_friction",         # Coulomb coefficient of the platen contacts (inf: no slip)
+    "rolling_friction",     # eta of the contacts' rolling/twisting resistance (0: none) [-]
 ])
+
+# Columns of a contact's rolling history (``Pairs.roll``, ``Bonds.roll``): the
+# relative rotation theta_j - theta_i accumulated while the spheres touch, split
+# into its bending part (in the tangent plane, carried into the current one
+# like the tangential spring) and its twist about the normal.
+ROLL_BEND = 0  # 3 columns [rad]
+ROLL_TWIST = 3  # [rad]
+N_ROLL = 4
 
 
 # --------------------------------------------------------------------------
@@ -486,7 +499,7 @@ def _platen_stiffness(r, e):
 
 @njit(cache=True, error_model="numpy")
 def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
-                 us_hist, p):
+                 us_hist, p, roll_hist, rolling):
     """Linear spring-Coulomb contact between spheres i and j.
 
     Normal force k_n delta (no tension), k_n = pi Rb^2 / (r_i / E_i + r_j / E_j);
@@ -494,6 +507,8 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
     displacement ``us_hist[p]`` (updated here), carried into the current tangent
     plane with its length kept, and capped at mu |F_n|, mu the smaller friction
     of the two phases. Contact-point arms as for bonds (Eq. 2).
+    With ``rolling`` = eta > 0, a rolling/twisting resistance acts besides
+    (`_rolling_moment`, its history in ``roll_hist[p]``).
     Returns (F_j, T_i, T_j) as 9 numbers, like the bond law, and the energy
     dissipated by slip in this step (see `_slip_dissipation`)."""
     ri = radius[i]
@@ -507,6 +522,9 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
         us_hist[p, 0] = 0.0
         us_hist[p, 1] = 0.0
         us_hist[p, 2] = 0.0
+        if rolling > 0.0:
+            for k in range(N_ROLL):
+                roll_hist[p, k] = 0.0
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(d2)
     delta = reach - dist
@@ -556,16 +574,84 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
     fjx = fn * nx - kt * sx
     fjy = fn * ny - kt * sy
     fjz = fn * nz - kt * sz
+    mx = my = mz = 0.0
+    if rolling > 0.0:
+        mx, my, mz, roll_slip = _rolling_moment(
+            w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2], nx, ny, nz,
+            kt * (ri * rj / reach) ** 2, rolling * (ri * rj / reach) * fn, dt, roll_hist, p)
+        slip += roll_slip
     return (fjx, fjy, fjz,
-            -(aiy * fjz - aiz * fjy), -(aiz * fjx - aix * fjz), -(aix * fjy - aiy * fjx),
-            ajy * fjz - ajz * fjy, ajz * fjx - ajx * fjz, ajx * fjy - ajy * fjx, slip)
+            -(aiy * fjz - aiz * fjy) + mx, -(aiz * fjx - aix * fjz) + my,
+            -(aix * fjy - aiy * fjx) + mz,
+            ajy * fjz - ajz * fjy - mx, ajz * fjx - ajx * fjz - my, ajx * fjy - ajy * fjx - mz,
+            slip)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rolling_moment(dwx, dwy, dwz, nx, ny, nz, kr, m_max, dt, roll_hist, p):
+    """Rolling and twisting resistance of a touching contact (elastic-plastic,
+    as PFC's rolling-resistance linear model and YADE's CohFrictPhys with
+    etaRoll = etaTwist): the relative rotation theta_j - theta_i since the
+    spheres touched is accumulated from the relative angular velocity (dw =
+    w_j - w_i, times dt) in ``roll_hist[p]``, its bending part (ROLL_BEND, in
+    the tangent plane, carried into the current one with its length kept, like
+    the tangential spring) and its twist about n (ROLL_TWIST) each on a spring
+    k_r = k_t Rbar^2 (Rbar = r_i r_j / (r_i + r_j)), each moment capped at
+    m_max = eta Rbar F_n. Returns the moment M (on i +M, on j -M, as for the
+    bonds' bending and twisting springs) and the energy the caps dissipated in
+    this step (`_slip_dissipation`'s form, for each spring)."""
+    bx = roll_hist[p, ROLL_BEND]
+    by = roll_hist[p, ROLL_BEND + 1]
+    bz = roll_hist[p, ROLL_BEND + 2]
+    b2 = bx * bx + by * by + bz * bz
+    if b2 > 0.0:
+        bn = bx * nx + by * ny + bz * nz
+        bx -= bn * nx
+        by -= bn * ny
+        bz -= bn * nz
+        bt2 = bx * bx + by * by + bz * bz
+        if bt2 > 0.0:
+            scale = math.sqrt(b2 / bt2)
+            bx *= scale
+            by *= scale
+            bz *= scale
+    px = bx
+    py = by
+    pz = bz
+    dwn = dwx * nx + dwy * ny + dwz * nz
+    bx += (dwx - dwn * nx) * dt
+    by += (dwy - dwn * ny) * dt
+    bz += (dwz - dwn * nz) * dt
+    t_prev = roll_hist[p, ROLL_TWIST]
+    t = t_prev + dwn * dt
+    diss = 0.0
+    mb = kr * math.sqrt(bx * bx + by * by + bz * bz)
+    if mb > m_max:
+        scale = m_max / mb
+        diss += _slip_dissipation(kr, scale, bx, by, bz, px, py, pz)
+        bx *= scale
+        by *= scale
+        bz *= scale
+    mt = kr * abs(t)
+    if mt > m_max:
+        scale = m_max / mt
+        diss += 0.5 * kr * (1.0 - scale) * t * (t_prev + scale * t)
+        t *= scale
+    roll_hist[p, ROLL_BEND] = bx
+    roll_hist[p, ROLL_BEND + 1] = by
+    roll_hist[p, ROLL_BEND + 2] = bz
+    roll_hist[p, ROLL_TWIST] = t
+    return kr * (bx + t * nx), kr * (by + t * ny), kr * (bz + t * nz), diss
 
 
 @njit(cache=True, error_model="numpy")
 def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i, pair_j,
-                           pair_us):
-    """Elastic energy of the contact springs [J]: (k_n delta^2 + k_t |u_s|^2) / 2."""
+                           pair_us, pair_roll):
+    """Elastic energy of the contact springs [J]: (k_n delta^2 + k_t |u_s|^2) / 2,
+    plus k_r (|bend|^2 + twist^2) / 2 of the rolling springs where ``pair_roll``
+    has rows (k_r = k_t Rbar^2, `_rolling_moment`)."""
     energy = 0.0
+    rolling = pair_roll.shape[0] > 0
     for p in range(pair_i.shape[0]):
         i = pair_i[p]
         j = pair_j[p]
@@ -576,6 +662,12 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
         kn = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
                                 phase_modulus[phase[j]])
         energy += 0.5 * kn * (delta * delta + shear_ratio * _dot(pair_us[p], pair_us[p]))
+        if rolling:
+            rbar = radius[i] * radius[j] / (radius[i] + radius[j])
+            r2 = 0.0
+            for k in range(N_ROLL):
+                r2 += pair_roll[p, k] * pair_roll[p, k]
+            energy += 0.5 * shear_ratio * kn * rbar * rbar * r2
     return energy
 
 
@@ -593,7 +685,8 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
 
 @njit(cache=True, error_model="numpy")
 def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
-                 contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us):
+                 contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us, bond_roll,
+                 rolling):
     """The interaction of a bond pair that is broken, or just failed (code != 0):
     mark it broken, and evaluate the contact law instead (a broken bond is a
     contact from that step on). ``bond_us[b, :3]`` holds its tangential
@@ -608,8 +701,11 @@ def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
         bond_us[b, 0] = 0.0
         bond_us[b, 1] = 0.0
         bond_us[b, 2] = 0.0
+        if rolling > 0.0:
+            for k in range(N_ROLL):
+                bond_roll[b, k] = 0.0
     c = _contact_law(bond_i[b], bond_j[b], x, v, w, radius, phase_modulus, phase_friction,
-                     phase, contact_shear_ratio, dt, bond_us, b)
+                     phase, contact_shear_ratio, dt, bond_us, b, bond_roll, rolling)
     return fresh, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
 
 
@@ -752,7 +848,8 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                                  - _contact_normal_energy(i, j, x, radius, phase_modulus, phase))
                 fresh, fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz, sl = _broken_pair(
                     b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
-                    contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us)
+                    contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us, bonds.roll,
+                    law.rolling_friction)
                 n_broken += fresh
                 friction += sl
             owner, fx, fy, fz, tx, ty, tz = _add_interaction(
@@ -765,7 +862,7 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
         i = pair_i[q]
         j = pair_j[q]
         r = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
-                         contact_shear_ratio, dt, pair_us, q)
+                         contact_shear_ratio, dt, pair_us, q, pairs.roll, law.rolling_friction)
         owner, fx, fy, fz, tx, ty, tz = _add_interaction(
             chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
             r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
@@ -1708,12 +1805,10 @@ def carry_history(new_start, new_j, old_start, old_j, old_us, new_us):
     for p in prange(n):
         for e in range(new_start[p], new_start[p + 1]):
             q = new_j[e]
-            new_us[e, 0] = 0.0
-            new_us[e, 1] = 0.0
-            new_us[e, 2] = 0.0
+            for k in range(new_us.shape[1]):
+                new_us[e, k] = 0.0
             for o in range(old_start[p], old_start[p + 1]):
                 if old_j[o] == q:
-                    new_us[e, 0] = old_us[o, 0]
-                    new_us[e, 1] = old_us[o, 1]
-                    new_us[e, 2] = old_us[o, 2]
+                    for k in range(new_us.shape[1]):
+                        new_us[e, k] = old_us[o, k]
                     break

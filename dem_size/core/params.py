@@ -129,7 +129,10 @@ class ModelParameters:
     unbalanced_force_tolerance: the unbalanced-force
     ratio (`Simulation.unbalanced_force_ratio`) that the adaptive loading rate
     holds the specimen to (`experiment.protocol.AdaptiveRate`); the fixed rate
-    does not read it.
+    does not read it. rolling_friction: eta of the particle contacts' rolling and
+    twisting resistance (`kernels._rolling_moment`: springs k_t Rbar^2 capped at
+    eta Rbar F_n, on candidate contacts and broken bonds, not on platens); 0 (the
+    default): none.
     """
 
     phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
@@ -142,6 +145,7 @@ class ModelParameters:
     verlet_skin_ratio: float = 0.3
     strength_correlation_length: float = 0.0
     unbalanced_force_tolerance: float = 0.01
+    rolling_friction: float = 0.0
 
     def __post_init__(self):
         if len(self.phases) != 2 or len(self.families) != 2:
@@ -159,6 +163,7 @@ class ModelParameters:
         require(self.verlet_skin_ratio > 0, "verlet_skin_ratio", self.verlet_skin_ratio, "> 0")
         require(0 < self.unbalanced_force_tolerance < 1, "unbalanced_force_tolerance",
                 self.unbalanced_force_tolerance, "in (0, 1)")
+        require(self.rolling_friction >= 0, "rolling_friction", self.rolling_friction, ">= 0")
 
     def family_table(self) -> np.ndarray:
         return np.ascontiguousarray(np.vstack([f.row() for f in self.families]))

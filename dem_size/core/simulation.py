@@ -165,6 +165,10 @@ class Simulation:
         self._live_strength = self.bond_strength
         self._live_geom, self._live_kappa = self.bond_geom, self.bond_kappa
         self._live_state, self._live_start = self.bond_state, self.bond_start
+        # the rolling histories of the contacts (`kernels.N_ROLL` columns), kept
+        # only where the law has a rolling resistance
+        self.rolling = params.rolling_friction > 0.0
+        self._live_roll = np.zeros((nb if self.rolling else 0, kernels.N_ROLL))
         self.n_compactions = 0
 
         self.phase_modulus = params.phase_modulus()
@@ -206,6 +210,7 @@ class Simulation:
         self.pair_i = np.zeros(0, dtype=np.int64)
         self.pair_j = np.zeros(0, dtype=np.int64)
         self.pair_us = np.zeros((0, 3))
+        self.pair_roll = np.zeros((0, kernels.N_ROLL))
         self.bottom_candidates = np.zeros(0, dtype=np.int64)
         self.top_candidates = np.zeros(0, dtype=np.int64)
         self.wall_candidates = np.zeros(0, dtype=np.int64)
@@ -360,6 +365,7 @@ class Simulation:
         timestep.check_finite_positions(self)
         self._park_escaped()
         old_start, old_j, old_us = self.pair_start, self.pair_j, self.pair_us
+        old_roll = self.pair_roll
         moved = self._compact_bonds()
         if moved is not None:
             # the broken bonds leave the bond loop: from now on the neighbour search
@@ -370,11 +376,17 @@ class Simulation:
             order = np.argsort(old_i, kind="stable")
             old_j = np.concatenate([old_j, moved[1]])[order]
             old_us = np.concatenate([old_us, moved[2]])[order]
+            if self.rolling:
+                old_roll = np.concatenate([old_roll, moved[3]])[order]
             old_start = np.concatenate([[0], np.cumsum(np.bincount(old_i, minlength=n))])
         start, pj, bottom, top, wall = self._candidates(self.skin)
         us = np.empty((pj.shape[0], 3))
         kernels.carry_history(start, pj, old_start, old_j, old_us, us)
         self.pair_start, self.pair_j, self.pair_us = start, pj, us
+        if self.rolling:
+            roll = np.empty((pj.shape[0], kernels.N_ROLL))
+            kernels.carry_history(start, pj, old_start, old_j, old_roll, roll)
+            self.pair_roll = roll
         self.pair_i = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
         self._build_chunks()
         self.x_ref[:] = self.x
@@ -433,8 +445,8 @@ class Simulation:
     def _compact_bonds(self):
         """Drop the broken bonds (those already in the break log) from the live
         bond arrays if they are more than `compact_fraction` of them. Returns
-        their pairs and tangential histories (i, j, us) for the neighbour list,
-        or None if nothing was dropped."""
+        their pairs and tangential and rolling histories (i, j, us, roll) for the
+        neighbour list, or None if nothing was dropped."""
         gone = self._live_state > 0
         n_gone = int(np.count_nonzero(gone))
         if n_gone == 0 or n_gone <= self.compact_fraction * gone.shape[0]:
@@ -443,7 +455,8 @@ class Simulation:
         self._drain_log()  # the log holds live indices: translate them while they hold
         d0 = kernels.GEOM_D0
         moved = (self._live_i[gone], self._live_j[gone],
-                 np.ascontiguousarray(self._live_geom[gone, d0:d0 + 3]))
+                 np.ascontiguousarray(self._live_geom[gone, d0:d0 + 3]),
+                 self._live_roll[gone] if self.rolling else self._live_roll)
         keep = ~gone
         self._live = self._live[keep]
         self._live_i = np.ascontiguousarray(self._live_i[keep])
@@ -453,6 +466,8 @@ class Simulation:
         self._live_geom = np.asfortranarray(self._live_geom[keep])
         self._live_kappa = np.ascontiguousarray(self._live_kappa[keep])
         self._live_state = np.ascontiguousarray(self._live_state[keep])
+        if self.rolling:
+            self._live_roll = np.ascontiguousarray(self._live_roll[keep])
         self._live_start = np.concatenate(
             [[0], np.cumsum(np.bincount(self._live_i, minlength=self.n))]).astype(np.int64)
         self.n_compactions += 1
@@ -509,10 +524,11 @@ class Simulation:
     def _live_bonds(self) -> kernels.Bonds:
         return kernels.Bonds(self._live_i, self._live_j, self._live_geom.T, self._live_family,
                              self._live_kappa, self._live_state, self._live_start,
-                             self._live_strength)
+                             self._live_strength, self._live_roll)
 
     def _pairs(self) -> kernels.Pairs:
-        return kernels.Pairs(self.pair_i, self.pair_j, self.pair_us, self.pair_start)
+        return kernels.Pairs(self.pair_i, self.pair_j, self.pair_us, self.pair_start,
+                             self.pair_roll)
 
     def _chunks(self) -> kernels.Chunks:
         return kernels.Chunks(self.chunk_first, self.chunk_end, self.chunk_cover,
@@ -527,7 +543,7 @@ class Simulation:
         prm = self.params
         return kernels.Law(self.phase_modulus, self.phase_friction, self.family_params,
                            prm.contact_shear_ratio, prm.rotational_stiffness_factor,
-                           self.end_friction)
+                           self.end_friction, prm.rolling_friction)
 
     def _break_records(self) -> kernels.BreakRecords:
         return kernels.BreakRecords(self.log_step, self.log_bond, self.log_position)

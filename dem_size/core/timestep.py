@@ -40,8 +40,8 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
     """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
     section 6), with K_i the sum of the normal stiffnesses of the bonds, the
     candidate contacts and the platen acting on i, and K_i^rot the sum of
-    the bending/twisting stiffnesses and of the shear stiffnesses times the
-    squared arm. ``candidates``: (pair_i, pair_j, bottom, top, wall), the
+    the bending/twisting stiffnesses, of the shear stiffnesses times the
+    squared arm and of the contacts' rolling springs (`kernels._rolling_moment`). ``candidates``: (pair_i, pair_j, bottom, top, wall), the
     candidate contacts to count (default the simulation's neighbour list and
     platen and wall candidates)."""
     if candidates is None:
@@ -75,8 +75,9 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
         ks = prm.contact_shear_ratio * kn
         np.add.at(k_trans, i, kn)
         np.add.at(k_trans, j, kn)
-        np.add.at(k_rot, i, ks * ri ** 2)
-        np.add.at(k_rot, j, ks * rj ** 2)
+        kr = ks * (ri * rj / (ri + rj)) ** 2 if prm.rolling_friction > 0 else 0.0
+        np.add.at(k_rot, i, ks * ri ** 2 + kr)
+        np.add.at(k_rot, j, ks * rj ** 2 + kr)
     for cand in (bottom, top):
         kn = platen_stiffness(sim.radius[cand], e[sim.phase[cand]])
         k_trans[cand] += kn

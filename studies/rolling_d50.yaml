@@ -1,0 +1,17 @@
+# The rolling/twisting resistance of the contacts (issue 18's lever list): the
+# default concrete with contacts.rolling_friction 0.2 on the 50 mm cylinders of
+# studies/size_effect.yaml (H/D 1, 2, 2.5; lubricated and steel ends; seed 0),
+# read against the same packings without it (the lab-size study's runs).
+name: rolling_d50
+material: ../configs/concrete.yaml
+overrides:
+  contacts.rolling_friction: 0.2
+specimen:
+  diameter_mm: [50]
+  aspect_ratio: [1.0, 2.0, 2.5]
+  preparation: [cast]
+loading:
+  end_friction: [0.02, 0.2]
+  transits_to_peak: 240
+replicates: 1
+first_seed: 0

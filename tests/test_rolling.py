@@ -138,7 +138,9 @@ def test_energy_balance_and_threads_of_a_broken_block_with_rolling_resistance():
     assert one.n_compactions >= 1 and one.n_rebuilds > 1
     rolling = np.abs(one.pair_roll).sum(axis=1) > 0
     assert rolling.sum() > 10
-    assert one.energy_budget()["balance_error"] < 0.02
+    # measured 0.0017; the rolling caps dissipate about 1.5 % of the supply,
+    # so a budget without them would not pass
+    assert one.energy_budget()["balance_error"] < 0.005
     for name in ("x", "w", "force", "torque", "bond_state", "pair_roll"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
     assert not np.array_equal(one.torque, free.torque)
@@ -151,6 +153,8 @@ def test_the_material_key_and_run_ids(tmp_path):
     from dem_size.config.study import RunSpec
     import yaml
     here = load_material(None)
+    # a float, as the kernels' warm-up compiles them (an int would compile twice)
+    assert type(here.model_parameters().rolling_friction) is float
     assert here.model_parameters().rolling_friction == 0.0
     data = yaml.safe_load(open(here.source))
     data["contacts"].pop("rolling_friction", None)
@@ -164,9 +168,47 @@ def test_the_material_key_and_run_ids(tmp_path):
     spec = RunSpec(diameter_mm=50.0, aspect_ratio=2.0, end_friction=0.2, seed=0,
                    transits_to_peak=240)
     assert spec.run_id(m_old) == spec.run_id(here)
+    assert "rolling_friction" not in spec.resolved(here)["material"]["contacts"]
+    assert spec.resolved(m_new)["material"]["contacts"]["rolling_friction"] == 0.15
     assert spec.run_id(m_new) != spec.run_id(here)
     data["contacts"]["rolling_friction"] = -0.1
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=r"bad.yaml.*contacts.rolling_friction"):
         load_material(bad)
+
+
+@pytest.mark.parametrize("eta", [0.0, 0.2])
+def test_critical_time_step_counts_the_rolling_spring_of_a_bond_once_broken(eta):
+    """A mortar sphere bonded (itz) to an aggregate, with no bending or
+    twisting stiffness of the bond (rotational_stiffness_factor 0, as YADE's
+    CPM): by hand, K^rot_i = k_r + k_s arm_i^2 with k_r = alpha_c k_n,c Rbar^2
+    the rolling spring of the contact the bond becomes (0 without a rolling
+    resistance), k_s = max(alpha_itz, alpha_c) max(k_n,bond, k_n,c) and arm_i
+    = L0 r_i / (r_i + r_j); K_i = max(k_n,bond, k_n,c); dt_crit the smallest
+    of sqrt(m_i / K_i) and sqrt(0.4 m_i r_i^2 / K^rot_i)."""
+    alpha_c = 0.35
+    prm = params(phases=PHASES, contact_shear_ratio=alpha_c, rolling_friction=eta,
+                 rotational_stiffness_factor=0.0)
+    r = np.array([R_I, R_J])
+    phase = np.array([MORTAR, AGGREGATE], dtype=np.int8)
+    l0 = 1.02 * (R_I + R_J)
+    x = np.array([[0.0, 0.0, 0.0], (l0 * N).tolist()])
+    sim = Simulation(x, r, phase, BondSet.from_pairs(x, r, phase, [0], [1]), prm, threads=1)
+    assert sim.pair_j.shape[0] == 0 and len(sim.bonds) == 1
+    itz = prm.families[1]
+    rb = R_I
+    kn = max(itz.modulus * math.pi * rb ** 2 / l0,
+             math.pi * rb ** 2 / (R_I / E_M + R_J / E_A))
+    kn_c = math.pi * rb ** 2 / (R_I / E_M + R_J / E_A)
+    ks = max(itz.shear_ratio, alpha_c) * kn
+    kr = alpha_c * kn_c * (R_I * R_J / (R_I + R_J)) ** 2 if eta > 0 else 0.0
+    dts = []
+    for p, rho in ((0, PHASES[0].density), (1, PHASES[1].density)):
+        m = 4.0 / 3.0 * math.pi * r[p] ** 3 * rho
+        arm = l0 * r[p] / (R_I + R_J)
+        dts += [math.sqrt(m / kn), math.sqrt(0.4 * m * r[p] ** 2 / (kr + ks * arm ** 2))]
+    assert sim.dt_crit == pytest.approx(min(dts), rel=1e-12)
+    # the mortar sphere's translation governs without the rolling spring, its
+    # rotation with it
+    assert min(dts) == (dts[1] if eta > 0 else dts[0])

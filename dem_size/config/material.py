@@ -289,7 +289,7 @@ class Material:
         n = d["numerics"]
         return ModelParameters(phases=phases, families=families, gamma=d["bonds"]["gamma"],
                                contact_shear_ratio=d["contacts"]["shear_ratio"],
-                               rolling_friction=d["contacts"]["rolling_friction"],
+                               rolling_friction=float(d["contacts"]["rolling_friction"]),
                                local_damping=n["local_damping"], dt_safety=n["dt_safety"],
                                rotational_stiffness_factor=d["bonds"]["rotational_stiffness_factor"],
                                verlet_skin_ratio=n["verlet_skin_ratio"],

@@ -69,8 +69,9 @@ def energy_budget(sim: Simulation) -> dict[str, float]:
     (`Simulation.reset_energy_reference`): the work of the platens and of a
     triaxial test's membrane, and the energy of the initial state
     (``supplied_j``), against what is stored
-    (elastic, kinetic) and what was dissipated by the local damping, by slip
-    (particle contacts, broken bonds and platen contacts) and by the bonds
+    (elastic, kinetic; the rolling springs' included) and what was dissipated
+    by the local damping, by slip (particle contacts, broken bonds and platen
+    contacts, and the caps of a rolling resistance) and by the bonds
     (softening and breakage), and the kinetic energy of the particles parked
     after flying off (``ejected_j``, `Simulation._park_escaped`).
     ``balance_error`` = |supplied - accounted| / supplied (0 when nothing was

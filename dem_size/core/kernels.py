@@ -590,8 +590,8 @@ def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, sh
 @njit(cache=True, error_model="numpy", inline="always")
 def _rolling_moment(dwx, dwy, dwz, nx, ny, nz, kr, m_max, dt, roll_hist, p):
     """Rolling and twisting resistance of a touching contact (elastic-plastic,
-    as PFC's rolling-resistance linear model and YADE's CohFrictPhys with
-    etaRoll = etaTwist): the relative rotation theta_j - theta_i since the
+    as PFC's rolling-resistance linear model, with a twist added; not YADE's
+    CohFrictPhys, whose spring and cap differ): the relative rotation theta_j - theta_i since the
     spheres touched is accumulated from the relative angular velocity (dw =
     w_j - w_i, times dt) in ``roll_hist[p]``, its bending part (ROLL_BEND, in
     the tangent plane, carried into the current one with its length kept, like

@@ -41,7 +41,9 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
     section 6), with K_i the sum of the normal stiffnesses of the bonds, the
     candidate contacts and the platen acting on i, and K_i^rot the sum of
     the bending/twisting stiffnesses, of the shear stiffnesses times the
-    squared arm and of the contacts' rolling springs (`kernels._rolling_moment`). ``candidates``: (pair_i, pair_j, bottom, top, wall), the
+    squared arm and of the rolling springs (`kernels._rolling_moment`) of
+    the contacts and of the bonds once broken. ``candidates``: (pair_i,
+    pair_j, bottom, top, wall), the
     candidate contacts to count (default the simulation's neighbour list and
     platen and wall candidates)."""
     if candidates is None:
@@ -62,6 +64,9 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
                            prm.contact_shear_ratio)
         ks = alpha * kn
         kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
+        if prm.rolling_friction > 0:  # the broken bond's rolling spring, if stiffer
+            kbt = np.maximum(kbt, prm.contact_shear_ratio * kn_contact
+                             * (ri * rj / (ri + rj)) ** 2)
         arm_i = b.l0 * ri / (ri + rj)
         arm_j = b.l0 * rj / (ri + rj)
         np.add.at(k_trans, b.i, kn)

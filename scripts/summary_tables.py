@@ -1,0 +1,65 @@
+"""The report's tables from summary rows alone: the group table, the
+aspect-ratio correction table and the size-effect fit of one or more
+summary.csv files (a study's passes run into different folders, or a study
+whose run files are gone), merged by run id (a run listed twice counts once,
+its first row kept).
+
+    python scripts/summary_tables.py docs/results/size_effect/summary.csv \
+        results/pass3/summary.csv [--aspect-ratio 2]
+
+`dem-size report` needs the run files (for the curves); these tables need
+only the rows. With --aspect-ratio, the group table keeps only that H/D.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pandas as pd
+
+from dem_size.config.loading import end_friction_label
+from dem_size.report import analyses
+from dem_size.report.table import group_summary, markdown_table, with_defaults
+
+
+def merged_rows(paths: list[str]) -> pd.DataFrame:
+    frames = [pd.read_csv(p, dtype={"run_id": str}) for p in paths]
+    rows = pd.concat(frames, ignore_index=True).drop_duplicates("run_id", keep="first")
+    rows["end_friction"] = rows["end_friction"].map(end_friction_label)
+    return with_defaults(rows.reset_index(drop=True))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("summaries", nargs="+", help="summary.csv files")
+    parser.add_argument("--aspect-ratio", type=float, default=None,
+                        help="show only this H/D in the group table")
+    args = parser.parse_args()
+    rows = merged_rows(args.summaries)
+    done = rows[rows["status"] == "done"]
+    print(f"{len(rows)} runs from {len(args.summaries)} file(s), {len(done)} done\n")
+    groups = group_summary(rows)
+    groups = groups[groups["confinement_mpa"] == 0]
+    shown = groups if args.aspect_ratio is None else groups[
+        np.isclose(groups["aspect_ratio"], args.aspect_ratio)]
+    print(markdown_table(shown.reset_index(drop=True)))
+    print()
+    print(analyses.correction_markdown(analyses.correction_table(groups)))
+    print()
+    fits, skipped = analyses.size_law_fits(done)
+    for fit in fits:
+        d = ", ".join(f"{x:g}" for x in fit.diameters_mm)
+        if fit.meaningful:
+            print(f"size-effect law, friction {fit.end_friction}: f_inf {fit.f_inf_mpa:.2f} "
+                  f"± {fit.f_inf_std_mpa:.2f} MPa, D_b {fit.d_b_mm:.3g} ± {fit.d_b_std_mm:.3g} mm, "
+                  f"rms {fit.rms_mpa:.2f} MPa ({fit.n_points} points at D {d} mm)")
+        else:
+            print(f"size-effect law, friction {fit.end_friction}: no fit: {fit.message} "
+                  f"({fit.n_points} points at D {d} mm)")
+    for line in skipped:
+        print(line)
+
+
+if __name__ == "__main__":
+    main()

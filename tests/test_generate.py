@@ -77,6 +77,34 @@ def test_same_seed_same_packing_other_seed_other_packing(small_packing):
     assert other.x.shape != pk.x.shape or not np.array_equal(other.x, pk.x)
 
 
+def test_the_packing_is_the_same_on_every_machine(small_packing):
+    """The packing's bytes, pinned: the generator's powers, cosines and sines
+    are the C library's (`generate._power`), not NumPy's ufuncs, whose AVX-512
+    build (SVML) rounds some results 1 ulp otherwise, and the packing DEM turns
+    one ulp into another packing (a D 50 x 100 mm cylinder had 9978 particles
+    on an Intel Xeon with AVX-512 and 9965 on an AMD EPYC with NumPy's power).
+    The digest is that of an AMD EPYC (AVX2); a machine that gives another has
+    a CPU-dependent step in the generator or in the packing DEM."""
+    import hashlib
+    pk, report = small_packing
+    digest = hashlib.sha256(np.ascontiguousarray(pk.x).tobytes() + pk.radius.tobytes()
+                            + pk.phase.tobytes()).hexdigest()
+    assert (len(pk), report.steps) == (905, 35200)
+    assert digest == "4234c012b8a1959d4b20501e04d31100406c364875e5cfffbbadd4552c11e540"
+
+
+def test_the_generators_powers_are_the_c_librarys():
+    from dem_size.specimen.generate import _cos_sin, _power
+    rng = np.random.default_rng(3)
+    base, exponent = rng.random(2000) * 4.0 + 1e-3, rng.random(2000) * 6.0 - 3.0
+    assert _power(base, exponent).tolist() == [b ** e for b, e in zip(base.tolist(),
+                                                                      exponent.tolist())]
+    assert _power(base, 3.0).tolist() == [b ** 3.0 for b in base.tolist()]
+    cos, sin = _cos_sin(base)
+    assert cos.tolist() == [math.cos(a) for a in base.tolist()]
+    assert sin.tolist() == [math.sin(a) for a in base.tolist()]
+
+
 def test_the_packing_dems_shortcuts_change_no_number(small_packing, monkeypatch):
     # the packing DEM's list reaches PACKING_LIST_SKIN_RATIO r_min (the core's
     # 0.3 r_min) and its steps skip the rotations: every contact is in both

@@ -82,8 +82,9 @@ def test_the_packing_is_the_same_on_every_machine(small_packing):
     are the C library's (`generate._power`), not NumPy's ufuncs, whose AVX-512
     build (SVML) rounds some results 1 ulp otherwise, and the packing DEM turns
     one ulp into another packing (a D 50 x 100 mm cylinder had 9978 particles
-    on an Intel Xeon with AVX-512 and 9965 on an AMD EPYC with NumPy's power).
-    The digest is that of an AMD EPYC (AVX2); a machine that gives another has
+    on the machine of the first lab-size passes and 9965 on an AMD EPYC without
+    AVX-512, with NumPy's power). The digest is that of the AMD EPYC (AVX2); a
+    machine that gives another has
     a CPU-dependent step in the generator or in the packing DEM."""
     import hashlib
     pk, report = small_packing

@@ -1,8 +1,8 @@
 """The report's tables from summary rows alone: the group table, the
 aspect-ratio correction table and the size-effect fit of one or more
 summary.csv files (a study's passes run into different folders, or a study
-whose run files are gone), merged by run id (a run listed twice counts once,
-its first row kept).
+whose run files are gone), merged by run id (a run listed twice counts once:
+its done row, else its first).
 
     python scripts/summary_tables.py docs/results/size_effect/summary.csv \
         results/pass3/summary.csv [--aspect-ratio 2]
@@ -25,7 +25,11 @@ from dem_size.report.table import group_summary, markdown_table, with_defaults
 
 def merged_rows(paths: list[str]) -> pd.DataFrame:
     frames = [pd.read_csv(p, dtype={"run_id": str}) for p in paths]
-    rows = pd.concat(frames, ignore_index=True).drop_duplicates("run_id", keep="first")
+    rows = pd.concat(frames, ignore_index=True)
+    # a done row wins over a missing or failed one of the same run, then the first
+    order = (rows["status"] != "done").astype(int)
+    rows = (rows.assign(_order=order).sort_values("_order", kind="stable")
+            .drop_duplicates("run_id", keep="first").sort_index().drop(columns="_order"))
     rows["end_friction"] = rows["end_friction"].map(end_friction_label)
     return with_defaults(rows.reset_index(drop=True))
 

@@ -52,15 +52,8 @@ def main() -> None:
     print(analyses.correction_markdown(analyses.correction_table(groups)))
     print()
     fits, skipped = analyses.size_law_fits(done)
-    for fit in fits:
-        d = ", ".join(f"{x:g}" for x in fit.diameters_mm)
-        if fit.meaningful:
-            print(f"size-effect law, friction {fit.end_friction}: f_inf {fit.f_inf_mpa:.2f} "
-                  f"± {fit.f_inf_std_mpa:.2f} MPa, D_b {fit.d_b_mm:.3g} ± {fit.d_b_std_mm:.3g} mm, "
-                  f"rms {fit.rms_mpa:.2f} MPa ({fit.n_points} points at D {d} mm)")
-        else:
-            print(f"size-effect law, friction {fit.end_friction}: no fit: {fit.message} "
-                  f"({fit.n_points} points at D {d} mm)")
+    if fits:
+        print(analyses.size_law_table(fits).to_string(index=False))
     for line in skipped:
         print(line)
 

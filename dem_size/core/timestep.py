@@ -36,6 +36,12 @@ def platen_stiffness(r: np.ndarray, e: np.ndarray) -> np.ndarray:
     return math.pi * r * e
 
 
+def rolling_stiffness(ks, ri, rj):
+    """k_r = k_t Rbar^2, Rbar = r_i r_j / (r_i + r_j): the rolling and twisting
+    spring of a contact (`kernels._rolling_moment`)."""
+    return ks * (ri * rj / (ri + rj)) ** 2
+
+
 def critical_time_step(sim: Simulation, candidates=None) -> float:
     """dt_crit = min_i min(sqrt(m_i / K_i), sqrt(I_i / K_i^rot)) (MODEL.md
     section 6), with K_i the sum of the normal stiffnesses of the bonds, the
@@ -65,8 +71,8 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
         ks = alpha * kn
         kbt = prm.rotational_stiffness_factor * kn * b.rb ** 2 * 0.5 * np.maximum(0.5, alpha)
         if prm.rolling_friction > 0:  # the broken bond's rolling spring, if stiffer
-            kbt = np.maximum(kbt, prm.contact_shear_ratio * kn_contact
-                             * (ri * rj / (ri + rj)) ** 2)
+            kbt = np.maximum(kbt, rolling_stiffness(prm.contact_shear_ratio * kn_contact,
+                                                    ri, rj))
         arm_i = b.l0 * ri / (ri + rj)
         arm_j = b.l0 * rj / (ri + rj)
         np.add.at(k_trans, b.i, kn)
@@ -80,7 +86,7 @@ def critical_time_step(sim: Simulation, candidates=None) -> float:
         ks = prm.contact_shear_ratio * kn
         np.add.at(k_trans, i, kn)
         np.add.at(k_trans, j, kn)
-        kr = ks * (ri * rj / (ri + rj)) ** 2 if prm.rolling_friction > 0 else 0.0
+        kr = rolling_stiffness(ks, ri, rj) if prm.rolling_friction > 0 else 0.0
         np.add.at(k_rot, i, ks * ri ** 2 + kr)
         np.add.at(k_rot, j, ks * rj ** 2 + kr)
     for cand in (bottom, top):

@@ -90,7 +90,14 @@ def test_every_promised_file_exists_and_is_not_empty(study, report):
         assert (res / "report" / name).stat().st_size > 0, name
     assert sorted(p.name for p in report.figures) == sorted(names[1:])
     assert sorted(p.name for p in report.failure_modes) == modes
+    # and where each of those runs failed along its height (cracks.failure_zone)
+    assert sorted(report.failure_zones) == [(1.0, "0"), (1.0, "fixed"), (2.0, "0")]
+    for zone in report.failure_zones.values():
+        counted = zone.counts > 0
+        np.testing.assert_allclose(zone.shares[counted].sum(axis=1), 1.0)
+        assert 0.0 <= zone.end_share <= 1.0 and zone.end_slip_m >= 0.0
     page = (res / "report.md").read_text()
+    assert "Where they failed (`cracks.failure_zone`)" in page
     for path in report.figures:  # every figure shown, with its caption
         assert f"](report/{path.name})" in page
         assert f"*{report.figures[path]}*" in page
@@ -140,7 +147,8 @@ def test_report_page_has_the_analyses(study, report):
     assert "## Failure modes at D = 16 mm" in page
     assert f"run {ids[DONE[3]]}](report/failure_mode_d16mm_hd1_mufixed.png)" in page
     fixed_row = [line for line in page.splitlines() if line.startswith("| fixed ends |")]
-    assert len(fixed_row) == 1 and fixed_row[0].endswith("| no done run |")
+    # (and the failure zones' table below it has the same cells)
+    assert len(fixed_row) == 2 and all(r.endswith("| no done run |") for r in fixed_row)
 
 
 def test_partial_results_say_what_is_missing(study, report):

@@ -24,6 +24,9 @@ BEFORE_PEAK, TO_80_POST_PEAK, AFTER_80_POST_PEAK = 0, 1, 2
 TIME_CLASSES = ("before the peak", "peak to 80 % post-peak", "after 80 % post-peak")
 POST_PEAK_FRACTION = 0.8
 CELL_RADII = 1.0  # the damage map's cell side, in r_max
+HEIGHT_BANDS = 5  # the failure zone's bands of the height
+END_ZONE = 0.4  # the share of the height at each end that `FailureZone.end_share` counts
+END_LAYER = 0.1  # the share of the height at each end whose particles `end_slip` compares
 
 
 def largest_radius(run: dict) -> float | None:
@@ -144,3 +147,99 @@ def _tiling_edges(low: float, high: float, cell: float) -> np.ndarray:
     """The edges of the equal cells, nearest ``cell`` in size, that tile
     [low, high] (no cell half outside the specimen)."""
     return np.linspace(low, high, max(1, round((high - low) / cell)) + 1)
+
+
+
+@dataclass(frozen=True)
+class FailureZone:
+    """Where along the height a run broke, and whether its ends slid.
+
+    shares (3, HEIGHT_BANDS): the share of each time class's breaks (rows as
+    TIME_CLASSES) in each band of the height, bottom first, NaN for a class
+    without breaks; counts (3,) the breaks of each class; end_share the larger
+    of the shares of the peak-to-80 % breaks in the lower and in the upper
+    END_ZONE of the height (END_ZONE itself when they are spread evenly, 1.0
+    when they all lie at one end; NaN without such breaks), end the end that
+    holds it ('bottom' or 'top'; '' without such breaks or for a tie);
+    end_slip_m the lateral slip of the specimen's ends at the end of the run
+    (`end_slip`)."""
+
+    shares: np.ndarray
+    counts: np.ndarray
+    end_share: float
+    end: str
+    end_slip_m: float
+
+
+def failure_zone(run: dict) -> FailureZone | None:
+    """The failure zone of a run (`FailureZone`): breaks by their contact points
+    over the specimen's height, its ends those of the particles at bonding
+    (the lowest and highest sphere surface, as the test puts its platens);
+    None for a file without the particles' positions."""
+    parts = run.get("particles") or {}
+    if any(parts.get(k) is None for k in ("x0_m", "x_m", "radius_m")):
+        return None
+    x0 = np.asarray(parts["x0_m"], float).reshape(-1, 3)
+    radius = np.asarray(parts["radius_m"], float)
+    bottom, top = specimen_ends(x0, radius)
+    z = (np.asarray(run["breaks"]["position_m"], float).reshape(-1, 3)[:, 2] - bottom) / (
+        top - bottom)
+    peak_step, step_80 = time_bounds(run["step"], run["stress_mpa"])
+    cls = time_classes(np.asarray(run["breaks"]["step"]), peak_step, step_80)
+    edges = np.arange(HEIGHT_BANDS + 1) / HEIGHT_BANDS  # i / n exactly rounded
+    band = np.clip(np.searchsorted(edges, z, side="right") - 1, 0, HEIGHT_BANDS - 1)
+    hits = np.zeros((len(TIME_CLASSES), HEIGHT_BANDS), dtype=np.int64)
+    np.add.at(hits, (cls.astype(np.int64), band), 1)
+    counts = hits.sum(axis=1)
+    shares = np.divide(hits, counts[:, None], out=np.full(hits.shape, np.nan),
+                       where=counts[:, None] > 0)
+    post = z[cls == TO_80_POST_PEAK]
+    if len(post):
+        low, high = float(np.mean(post < END_ZONE)), float(np.mean(post > 1.0 - END_ZONE))
+        share, end = max(low, high), ("top" if high > low else "bottom" if low > high else "")
+    else:
+        share, end = float("nan"), ""
+    return FailureZone(shares, counts, share, end,
+                       end_slip(x0, np.asarray(parts["x_m"], float).reshape(-1, 3), radius))
+
+
+def end_slip(x0: np.ndarray, x: np.ndarray, radius: np.ndarray) -> float:
+    """The lateral slip [m] of a specimen's top against its bottom: |t_top -
+    t_bottom|, the `layer_translation` of the particles whose centres at
+    bonding lie in the upper and in the lower END_LAYER of its height (from
+    the lowest to the highest sphere surface at bonding). NaN where a layer
+    has fewer than three particles."""
+    x0 = np.asarray(x0, float)
+    rel = height_fraction(x0, radius)
+    t_low = layer_translation(x0, x, rel < END_LAYER)
+    t_high = layer_translation(x0, x, rel > 1.0 - END_LAYER)
+    return float(np.linalg.norm(t_high - t_low))
+
+
+def specimen_ends(x0: np.ndarray, radius: np.ndarray) -> tuple[float, float]:
+    """(bottom, top) [m]: the lowest and the highest sphere surface at bonding,
+    where the test puts its platens (`Packing.bounds_z`)."""
+    z, r = np.asarray(x0, float)[:, 2], np.asarray(radius, float)
+    return float(np.min(z - r)), float(np.max(z + r))
+
+
+def height_fraction(x0: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """(N,) each particle's centre height at bonding as a fraction of the
+    specimen's height (`specimen_ends`)."""
+    bottom, top = specimen_ends(x0, radius)
+    return (np.asarray(x0, float)[:, 2] - bottom) / (top - bottom)
+
+
+def layer_translation(x0: np.ndarray, x: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """(2,) [m] the lateral translation at the axis of the selected particles:
+    their x-y displacements since bonding fitted by least squares with
+    u_xy = t + B x0_xy (a translation and a linear map, which takes up their
+    lateral expansion about the axis); NaN with fewer than three particles."""
+    x0 = np.asarray(x0, float)
+    n = int(np.count_nonzero(sel))
+    if n < 3:
+        return np.full(2, np.nan)
+    u = np.asarray(x, float)[sel, :2] - x0[sel, :2]
+    design = np.column_stack([np.ones(n), x0[sel, :2]])
+    coef, *_ = np.linalg.lstsq(design, u, rcond=None)
+    return coef[0]

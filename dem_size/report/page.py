@@ -8,6 +8,7 @@ it (report.md included). Failed and missing runs are listed, never fatal.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +18,7 @@ import pandas as pd
 
 from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
-from . import analyses, figures
+from . import analyses, cracks, figures
 from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markdown_table,
                     results_rows, single_run_row, with_defaults)
 
@@ -41,6 +42,8 @@ class Report:
     size_fits_csv: Path | None = None
     failure_modes: dict[Path, tuple] = field(default_factory=dict)  # path -> (H/D, friction, run)
     failure_diameter: float | None = None
+    # (H/D, friction) -> the failure zone of the failure mode's run
+    failure_zones: dict[tuple, cracks.FailureZone] = field(default_factory=dict)
     all_groups: pd.DataFrame | None = None  # every group, the confined ones too (the table)
     richart: list = field(default_factory=list)  # analyses.RichartFit per confined group
     richart_csv: Path | None = None
@@ -317,7 +320,7 @@ def _draw_post_peak(report: Report, folder: Path, curves: dict, heights: dict) -
 def _draw_failure_modes(report: Report, folder: Path) -> None:
     """The crack slice (`cracks.crack_slice`) of one run per (H/D, friction)
     at the largest diameter with done runs: the run of the lowest seed whose
-    file can be read."""
+    file can be read; and that run's failure zone (`cracks.failure_zone`)."""
     rows = report.rows
     done = rows[rows["status"] == "done"]
     if not len(done) or not done["diameter_mm"].notna().any():
@@ -341,6 +344,9 @@ def _draw_failure_modes(report: Report, folder: Path) -> None:
                 break
             name = folder / f"failure_mode_d{d:g}mm_hd{a:g}_mu{mu}.png"
             report.failure_modes[figures.save(fig, name)] = (a, mu, rid)
+            zone = cracks.failure_zone(run)
+            if zone is not None:
+                report.failure_zones[(a, mu)] = zone
             break
 
 
@@ -454,8 +460,8 @@ def _pm(value: float, std: float) -> str:
 
 
 def failure_mode_lines(report: Report, base: Path) -> list[str]:
-    """The crack slices of the failure modes as a table: a row per end
-    friction, a column per H/D."""
+    """The crack slices of the failure modes as a table, a row per end
+    friction and a column per H/D, and their runs' failure zones as another."""
     cells = {(a, mu): (path, rid) for path, (a, mu, rid) in report.failure_modes.items()}
     ratios = sorted({a for a, _ in cells})
     frictions = sorted({mu for _, mu in cells}, key=friction_order)
@@ -475,7 +481,31 @@ def failure_mode_lines(report: Report, base: Path) -> list[str]:
             else:
                 row.append("no done run")
         lines.append("| " + " | ".join(row) + " |")
+    if report.failure_zones:
+        lines += ["", "Where they failed (`cracks.failure_zone`): the share of the breaks from "
+                  f"the peak to 80 % post-peak in the lower or the upper {cracks.END_ZONE:g} H, "
+                  f"whichever is larger ({cracks.END_ZONE:.2f} when spread evenly over the "
+                  "height, 1 when all at one end), and the lateral slip of the specimen's "
+                  f"upper {cracks.END_LAYER:g} H against its lower {cracks.END_LAYER:g} H at "
+                  "the end of the run (each layer's translation at the axis, its lateral "
+                  "expansion fitted out).", "",
+                  "| friction | " + " | ".join(f"H/D {a:g}" for a in ratios) + " |",
+                  "|---|" + "|".join("---:" for _ in ratios) + "|"]
+        for mu in frictions:
+            row = [figures.friction_text(mu)]
+            for a in ratios:
+                row.append(_zone_cell(report.failure_zones.get((a, mu)), (a, mu) in cells))
+            lines.append("| " + " | ".join(row) + " |")
     return lines + [""]
+
+
+def _zone_cell(zone: cracks.FailureZone | None, has_run: bool) -> str:
+    if zone is None:
+        return "not recorded" if has_run else "no done run"
+    where = ("no breaks to 80 % post-peak" if math.isnan(zone.end_share) else
+             f"{zone.end_share:.2f}" + (f" at the {zone.end}" if zone.end else " at each end"))
+    slip = "-" if math.isnan(zone.end_slip_m) else f"{zone.end_slip_m * 1e6:.0f} µm"
+    return f"{where}, slip {slip}"
 
 
 def _rel(path: Path, base: Path) -> str:

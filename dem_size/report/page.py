@@ -468,19 +468,15 @@ def failure_mode_lines(report: Report, base: Path) -> list[str]:
     lines = [f"## Failure modes at D = {report.failure_diameter:g} mm", "",
              "The crack slice of one run per H/D and end friction (the lowest seed): the bonds "
              "broken within one r_max of the diametral plane y = 0, coloured by when they "
-             "broke (grey before the peak, orange to 80 % post-peak, purple after).", "",
-             "| friction | " + " | ".join(f"H/D {a:g}" for a in ratios) + " |",
-             "|---|" + "|".join(":---:" for _ in ratios) + "|"]
-    for mu in frictions:
-        row = [figures.friction_text(mu)]
-        for a in ratios:
-            if (a, mu) in cells:
-                path, rid = cells[(a, mu)]
-                row.append(f"![H/D {a:g}, {figures.friction_text(mu)}, run {rid}]"
-                           f"({_rel(path, base)})")
-            else:
-                row.append("no done run")
-        lines.append("| " + " | ".join(row) + " |")
+             "broke (grey before the peak, orange to 80 % post-peak, purple after).", ""]
+
+    def image(a, mu) -> str:
+        if (a, mu) not in cells:
+            return "no done run"
+        path, rid = cells[(a, mu)]
+        return f"![H/D {a:g}, {figures.friction_text(mu)}, run {rid}]({_rel(path, base)})"
+
+    lines += _friction_table(ratios, frictions, image, ":---:")
     if report.failure_zones:
         lines += ["", "Where they failed (`cracks.failure_zone`): the share of the breaks from "
                   f"the peak to 80 % post-peak in the lower or the upper {cracks.END_ZONE:g} H, "
@@ -488,15 +484,21 @@ def failure_mode_lines(report: Report, base: Path) -> list[str]:
                   "height, 1 when all at one end), and the lateral slip of the specimen's "
                   f"upper {cracks.END_LAYER:g} H against its lower {cracks.END_LAYER:g} H at "
                   "the end of the run (each layer's translation at the axis, its lateral "
-                  "expansion fitted out).", "",
-                  "| friction | " + " | ".join(f"H/D {a:g}" for a in ratios) + " |",
-                  "|---|" + "|".join("---:" for _ in ratios) + "|"]
-        for mu in frictions:
-            row = [figures.friction_text(mu)]
-            for a in ratios:
-                row.append(_zone_cell(report.failure_zones.get((a, mu)), (a, mu) in cells))
-            lines.append("| " + " | ".join(row) + " |")
+                  "expansion fitted out).", ""]
+        lines += _friction_table(ratios, frictions, lambda a, mu: _zone_cell(
+            report.failure_zones.get((a, mu)), (a, mu) in cells), "---:")
     return lines + [""]
+
+
+def _friction_table(ratios, frictions, cell, align: str) -> list[str]:
+    """A markdown table with a row per end friction and a column per H/D, its
+    cells ``cell(H/D, friction)``, aligned by ``align`` (':---:', '---:')."""
+    lines = ["| friction | " + " | ".join(f"H/D {a:g}" for a in ratios) + " |",
+             "|---|" + "|".join(align for _ in ratios) + "|"]
+    for mu in frictions:
+        row = [figures.friction_text(mu)] + [cell(a, mu) for a in ratios]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
 
 
 def _zone_cell(zone: cracks.FailureZone | None, has_run: bool) -> str:

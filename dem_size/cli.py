@@ -128,8 +128,31 @@ class Main(click.Group):
         except (click.exceptions.ClickException, click.exceptions.Exit,
                 click.exceptions.Abort):
             raise
+        except BrokenPipeError as exc:
+            if not stdout_reader_gone():
+                report_failure(exc)
+            # the reader of the output went away (`dem-size plan ... | head`): stop
+            # quietly with the status of a command that SIGPIPE ended, and send what
+            # is left in the buffer nowhere, so that the exit does not fail again
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            sys.exit(128 + 13)
         except Exception as exc:  # noqa: BLE001 - the one place that turns them into lines
             report_failure(exc)
+
+
+def stdout_reader_gone() -> bool:
+    """Whether standard output is a pipe or socket whose reading end is closed
+    (poll reports an error on it), so that a BrokenPipeError is that and not a
+    failure of some other pipe (a worker's)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 class FiniteFloat(click.ParamType):

@@ -17,20 +17,15 @@ study's run takes it.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import time
 from pathlib import Path
 
 import numpy as np
 
-from dem_size.batch.execute import capped, run_loading
-from dem_size.config.study import load_study
-from dem_size.experiment.compression import run_compression
 from dem_size.experiment.observers import Observer
 from dem_size.report import cracks
-from dem_size.specimen.cache import cached_packing
-from dem_size.store.runfile import read_attrs
+from study_rerun import describe, known_peak, rerun, rerun_parser, study_runs
 
 FRACTIONS = (0.5, 0.8, 0.9, 0.95, 1.0)
 
@@ -74,38 +69,16 @@ def at_fractions(rows: list[tuple]) -> list[tuple[str, tuple]]:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("study")
-    p.add_argument("run_ids", nargs="+")
-    p.add_argument("--results", help="the study's results folder, to compare the peak with")
+    p = rerun_parser(__doc__)
     p.add_argument("--csv", help="write every sample (one file per run: the run id is appended)")
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--cache-dir", help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache)")
     a = p.parse_args()
-    study = load_study(a.study)
-    runs = {spec.run_id(study.material): spec for spec in study.runs}
-    for rid in a.run_ids:
-        if rid not in runs:
-            raise SystemExit(f"{a.study}: no run {rid} (its runs: {', '.join(sorted(runs))})")
-        spec = runs[rid]
-        d = spec.diameter_mm * 1e-3
-        packing, _ = cached_packing(d, spec.aspect_ratio * d, study.material.grading(),
-                                    spec.seed, a.cache_dir, threads=a.threads,
-                                    preparation=spec.preparation)
+    study, specs = study_runs(a.study, a.run_ids)
+    for rid, spec in zip(a.run_ids, specs):
         slip = EndSlip()
         t0 = time.perf_counter()
-        result = run_compression(packing, study.material.model_parameters(), run_loading(spec),
-                                 threads=a.threads, diameter=d, seed=spec.seed,
-                                 capped=capped(spec.preparation), observers=[slip])
-        peak = result.attrs["peak_stress_mpa"]
-        known = ""
-        if a.results:
-            path = Path(a.results) / "runs" / f"{rid}.h5"
-            if path.exists():
-                known = f", the study's run file {read_attrs(path)['peak_stress_mpa']:.6f}"
-        print(f"run {rid}: D {spec.diameter_mm:g} mm, H/D {spec.aspect_ratio:g}, end friction "
-              f"{spec.end_friction}, seed {spec.seed}: peak {peak:.6f} MPa{known}; "
-              f"{time.perf_counter() - t0:.0f} s")
+        result = rerun(study, spec, [slip], a.threads, a.cache_dir)
+        print(f"run {rid}: {describe(spec)}: peak {result.attrs['peak_stress_mpa']:.6f} MPa"
+              f"{known_peak(a.results, rid)}; {time.perf_counter() - t0:.0f} s")
         print(f"  {'where':>12} {'step':>7} {'strain':>8} {'MPa':>6} {'slip um':>8} {'bow um':>7}")
         for label, (step, strain, stress, s, b) in at_fractions(slip.rows):
             print(f"  {label:>12} {step:7d} {strain:8.5f} {stress:6.2f} {s * 1e6:8.2f} "

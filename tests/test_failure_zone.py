@@ -99,3 +99,31 @@ def test_failure_zone_of_a_file_without_particles_is_none():
     run = hand_run()
     run["particles"] = {}
     assert cracks.failure_zone(run) is None
+
+
+def test_radial_damage_counts_each_bands_bonds_and_their_breaks_by_the_end_of_each_class():
+    # two particles of radius 1 mm at the axis and at 19 mm from it, at z 1 and 99 mm:
+    # the mantle is 20 mm, the specimen 0 to 100 mm high
+    x0 = np.array([[0.0, 0.0, 0.001], [0.019, 0.0, 0.099]])
+    # bonds by (depth below the mantle [mm], z / H): depth = 20 mm - distance from the axis
+    bonds = [(1.0, 0.5), (2.0, 0.3), (4.0, 0.7), (12.0, 0.5), (15.0, 0.6), (1.0, 0.1)]
+    points = np.array([[0.020 - d * 1e-3, 0.0, zr * 0.1] for d, zr in bonds])
+    # breaks (step, bond): bond 0 before the peak, 3 peak to 80 %, 1 after 80 %,
+    # 5 (outside the height range) before the peak
+    broken = [(100, 0), (300, 3), (450, 1), (50, 5)]
+    run = {"step": STEP, "stress_mpa": STRESS,
+           "breaks": {"step": np.array([s for s, _ in broken], dtype=np.int64),
+                      "bond": np.array([b for _, b in broken], dtype=np.int64),
+                      "position_m": np.zeros((len(broken), 3))},
+           "particles": {"x0_m": x0, "x_m": x0, "radius_m": np.full(2, 1e-3),
+                         "bond_x0_m": points}}
+    damage = cracks.radial_damage(run, depth_edges_mm=(0.0, 2.5, 10.0))
+    np.testing.assert_allclose(damage.depth_edges_m, [0.0, 0.0025, 0.010, 0.020])
+    # in the middle half of the height: bands 0-2.5 mm (bonds 0, 1), 2.5-10 (2), 10-20 (3, 4)
+    np.testing.assert_array_equal(damage.bonds, [2, 1, 2])
+    np.testing.assert_array_equal(damage.broken, [[1, 0, 0], [0, 0, 1], [1, 0, 0]])
+    np.testing.assert_allclose(damage.fraction, [[0.5, 0.0, 0.0], [0.5, 0.0, 0.5],
+                                                 [1.0, 0.0, 0.5]])
+    # without the bonds' points there is nothing to count
+    del run["particles"]["bond_x0_m"]
+    assert cracks.radial_damage(run) is None

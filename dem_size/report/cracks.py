@@ -203,6 +203,64 @@ def failure_zone(run: dict) -> FailureZone | None:
                        end_slip(x0, np.asarray(parts["x_m"], float).reshape(-1, 3), radius))
 
 
+@dataclass(frozen=True)
+class RadialDamage:
+    """How the damage of a run is spread over the distance from its mantle.
+
+    depth_edges_m (n + 1,) the bands' edges in depth below the mantle [m], the
+    last one the axis; bonds (n,) int64 the bonds whose contact point at
+    creation lies in each band (within the height range that `radial_damage`
+    counts); broken (3, n) int64 how many of them broke in each time class
+    (rows as TIME_CLASSES); fraction (3, n) the share of each band's bonds
+    broken by the end of each class (cumulative: by the peak, by 80 %
+    post-peak, by the end of the run), NaN in a band without bonds."""
+
+    depth_edges_m: np.ndarray
+    bonds: np.ndarray
+    broken: np.ndarray
+    fraction: np.ndarray
+
+
+def radial_damage(run: dict, depth_edges_mm=(0.0, 2.5, 5.0, 10.0),
+                  height_range=(0.25, 0.75)) -> RadialDamage | None:
+    """The share of the bonds broken by the peak, by 80 % post-peak and by the
+    end, in bands of depth below the mantle (`RadialDamage`). The mantle is the
+    largest distance from the axis of a sphere surface at bonding; a bond's
+    depth is the mantle's radius less its contact point's distance from the
+    axis at creation; the bands are ``depth_edges_mm`` and the last edge to the
+    axis. Only the bonds whose contact points lie within ``height_range`` of
+    the specimen's height (`height_fraction`'s scale) count, so that the end
+    faces' layers, counted by `failure_zone`, stay out. None for a file without
+    the bonds' points."""
+    parts = run.get("particles") or {}
+    points = parts.get("bond_x0_m")
+    broken_bonds = run["breaks"].get("bond")
+    if points is None or broken_bonds is None or parts.get("x0_m") is None:
+        return None
+    x0 = np.asarray(parts["x0_m"], float).reshape(-1, 3)
+    radius = np.asarray(parts["radius_m"], float)
+    mantle = float(np.max(np.hypot(x0[:, 0], x0[:, 1]) + radius))
+    bottom, top = specimen_ends(x0, radius)
+    p = np.asarray(points, float).reshape(-1, 3)
+    depth = mantle - np.hypot(p[:, 0], p[:, 1])
+    rel = (p[:, 2] - bottom) / (top - bottom)
+    keep = (rel >= height_range[0]) & (rel <= height_range[1])
+    edges = np.append(np.asarray(depth_edges_mm, float) * 1e-3, mantle)
+    band = np.clip(np.searchsorted(edges, depth, side="right") - 1, 0, len(edges) - 2)
+    n = len(edges) - 1
+    bonds = np.bincount(band[keep], minlength=n).astype(np.int64)
+    peak_step, step_80 = time_bounds(run["step"], run["stress_mpa"])
+    ids = np.asarray(broken_bonds, dtype=np.int64)
+    cls = time_classes(np.asarray(run["breaks"]["step"]), peak_step, step_80)
+    hit = keep[ids]
+    broken = np.zeros((len(TIME_CLASSES), n), dtype=np.int64)
+    np.add.at(broken, (cls[hit].astype(np.int64), band[ids[hit]]), 1)
+    cum = np.cumsum(broken, axis=0)
+    fraction = np.divide(cum, bonds[None, :], out=np.full(cum.shape, np.nan),
+                         where=bonds[None, :] > 0)
+    return RadialDamage(edges, bonds, broken, fraction)
+
+
 def end_slip(x0: np.ndarray, x: np.ndarray, radius: np.ndarray) -> float:
     """The lateral slip [m] of a specimen's top against its bottom: |t_top -
     t_bottom|, the `layer_translation` of the particles whose centres at

@@ -68,6 +68,13 @@ def platen_band_forces(x: np.ndarray, radius: np.ndarray, modulus: np.ndarray,
     return np.bincount(band, weights=fn, minlength=len(edges) - 1)
 
 
+def outer_ratio(band_force: np.ndarray, edges: np.ndarray) -> float:
+    """The outermost band's pressure over the mean pressure of everything
+    inside it (less noisy than D_eff, whose core is a few aggregates wide)."""
+    area = np.pi * np.diff(edges ** 2)
+    return float((band_force[-1] / area[-1]) / (band_force[:-1].sum() / area[:-1].sum()))
+
+
 def deficit_depth(band_force: np.ndarray, edges: np.ndarray,
                   core_depth_mm: float = CORE_DEPTH_MM) -> float:
     """D_eff [m]: the depth of an outer layer carrying nothing that misses the
@@ -131,10 +138,11 @@ def main() -> None:
                   for i in range(len(area))][::-1]
         print(f"run {rid}: {describe(spec)}: peak {peak:.6f} MPa{known}; "
               f"mantle {edges[-1] * 2e3:.2f} mm; {time.perf_counter() - t0:.0f} s")
-        print("  band pressure / the test's stress, by depth below the mantle [mm]; "
-              "D_eff [mm]; sum of bands against the core's reaction")
+        print("  band pressure / the test's stress, by depth below the mantle [mm]; the "
+              "outermost band's over the rest's; D_eff [mm]; sum of bands against the "
+              "core's reaction")
         print(f"  {'where':>12} {'MPa':>6} {'platen':>6} "
-              + " ".join(f"{s:>9}" for s in labels) + f" {'D_eff':>6} {'rel err':>8}")
+              + " ".join(f"{s:>9}" for s in labels) + f" {'outer':>6} {'D_eff':>6} {'rel err':>8}")
         stress = np.array([r[2] for r in obs.rows])
         for label, k in at_fractions(stress):
             step, strain, s_mpa, bottom, top, reactions = obs.rows[k]
@@ -145,7 +153,8 @@ def main() -> None:
                 err = (forces.sum() - reaction) / reaction if reaction else math.nan
                 print(f"  {label if name == 'bottom' else '':>12} {s_mpa:6.2f} {name:>6} "
                       + " ".join(f"{v:9.3f}" for v in ratio[::-1])
-                      + f" {deficit_depth(forces, edges) * 1e3:6.2f} {err:8.1e}")
+                      + f" {outer_ratio(forces, edges):6.3f}"
+                      f" {deficit_depth(forces, edges) * 1e3:6.2f} {err:8.1e}")
 
 
 if __name__ == "__main__":

@@ -67,3 +67,12 @@ def test_a_rerun_finds_the_study_run_by_its_id_and_names_the_runs_for_an_unknown
     with pytest.raises(SystemExit, match=f"no run 0000000000000000 .*{ids[0]}"):
         study_rerun.study_runs(path, ["0000000000000000"])
     assert study_rerun.known_peak(None, ids[0]) == ""
+
+
+def test_outer_ratio_is_the_outer_bands_pressure_over_the_rest():
+    edges = np.array([0.0, 0.01, 0.02, 0.03])
+    area = np.pi * np.diff(edges ** 2)
+    # pressures 2, 1 inside (mean (2 A0 + A1) / (A0 + A1)), 0.6 outside
+    force = np.array([2.0, 1.0, 0.6]) * area
+    inner = (2.0 * area[0] + area[1]) / (area[0] + area[1])
+    assert pp.outer_ratio(force, edges) == pytest.approx(0.6 / inner)

@@ -1,0 +1,16 @@
+# A lever on the surface layer's load deficit (D 50, H/D 2, lubricated, seed 0):
+# the default concrete with one change, read by scripts/platen_pressure.py
+# against the same packing without it (d92aa440cabd6565).
+name: lever_gamma08
+material: ../../../configs/concrete.yaml
+overrides:
+  bonds.gamma: 0.8
+specimen:
+  diameter_mm: [50]
+  aspect_ratio: [2.0]
+  preparation: [cast]
+loading:
+  end_friction: [0.02]
+  transits_to_peak: 240
+replicates: 1
+first_seed: 0

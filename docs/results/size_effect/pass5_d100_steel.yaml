@@ -1,0 +1,16 @@
+# Pass 5 of studies/size_effect.yaml (issue 18): seed 0 of D 100, H/D 1.5,
+# steel ends (0.2), so that f(1.5) / f(2) under steel is measured at the
+# largest diameter. Its run is a run of the full study (the same id). From the
+# repository root:
+#   dem-size run docs/results/size_effect/pass5_d100_steel.yaml --out results/pass5 --workers 1
+name: size_effect
+material: ../../../configs/concrete.yaml
+specimen:
+  diameter_mm: [100]
+  aspect_ratio: [1.5]
+  preparation: [cast]
+loading:
+  end_friction: [0.2]
+  transits_to_peak: 240
+replicates: 1
+first_seed: 0

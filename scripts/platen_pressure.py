@@ -31,17 +31,12 @@ import time
 import numpy as np
 
 from dem_size.experiment.observers import Observer
+from dem_size.report.cracks import specimen_mantle
 from study_rerun import describe, known_peak, rerun, rerun_parser, study_runs
 
 DEPTH_EDGES_MM = (0.0, 2.5, 5.0, 10.0, 20.0)
 FRACTIONS = (0.5, 0.8, 0.95)
 CORE_DEPTH_MM = 10.0
-
-
-def mantle_radius(x0: np.ndarray, radius: np.ndarray) -> float:
-    """The mantle at bonding [m]: the largest distance from the z axis of a
-    sphere surface."""
-    return float(np.max(np.hypot(x0[:, 0], x0[:, 1]) + radius))
 
 
 def band_edges(mantle: float, depth_edges_mm=DEPTH_EDGES_MM) -> np.ndarray:
@@ -95,7 +90,7 @@ class PlatenPressure(Observer):
         self.rows: list[tuple] = []
 
     def start(self, sim):
-        self.edges = band_edges(mantle_radius(sim.x0, sim.radius), self.depth_edges_mm)
+        self.edges = band_edges(specimen_mantle(sim.x0, sim.radius), self.depth_edges_mm)
         self.modulus = np.asarray(sim.phase_modulus)[sim.phase]
 
     def observe(self, sim, sample):

@@ -13,6 +13,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import platen_pressure as pp  # noqa: E402
+from dem_size.report import cracks  # noqa: E402
 
 
 def test_band_edges_run_from_the_axis_to_the_mantle():
@@ -24,7 +25,7 @@ def test_band_edges_run_from_the_axis_to_the_mantle():
 
 def test_mantle_is_the_outermost_sphere_surface():
     x0 = np.array([[0.0, 0.0, 0.0], [0.003, 0.004, 0.01], [-0.001, 0.0, 0.0]])
-    assert pp.mantle_radius(x0, np.array([0.001, 0.002, 0.003])) == pytest.approx(0.007)
+    assert cracks.specimen_mantle(x0, np.array([0.001, 0.002, 0.003])) == pytest.approx(0.007)
 
 
 def test_band_forces_are_pi_r_e_times_the_overlap_of_each_platen():

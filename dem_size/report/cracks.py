@@ -239,7 +239,7 @@ def radial_damage(run: dict, depth_edges_mm=(0.0, 2.5, 5.0, 10.0),
         return None
     x0 = np.asarray(parts["x0_m"], float).reshape(-1, 3)
     radius = np.asarray(parts["radius_m"], float)
-    mantle = float(np.max(np.hypot(x0[:, 0], x0[:, 1]) + radius))
+    mantle = specimen_mantle(x0, radius)
     bottom, top = specimen_ends(x0, radius)
     p = np.asarray(points, float).reshape(-1, 3)
     depth = mantle - np.hypot(p[:, 0], p[:, 1])
@@ -279,6 +279,13 @@ def specimen_ends(x0: np.ndarray, radius: np.ndarray) -> tuple[float, float]:
     where the test puts its platens (`Packing.bounds_z`)."""
     z, r = np.asarray(x0, float)[:, 2], np.asarray(radius, float)
     return float(np.min(z - r)), float(np.max(z + r))
+
+
+def specimen_mantle(x0: np.ndarray, radius: np.ndarray) -> float:
+    """The mantle's radius at bonding [m]: the largest distance from the z axis
+    of a sphere surface."""
+    x0 = np.asarray(x0, float)
+    return float(np.max(np.hypot(x0[:, 0], x0[:, 1]) + np.asarray(radius, float)))
 
 
 def height_fraction(x0: np.ndarray, radius: np.ndarray) -> np.ndarray:

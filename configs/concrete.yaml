@@ -35,6 +35,10 @@ bonds:
   # Gaussian random field of this correlation length, so that weak bonds come in weak
   # regions about this large; 0 = each bond's factor independent of its neighbours'
   strength_correlation_length_mm: 0
+  # 1: the bonds of the spheres that the mantle deprives of neighbours are made stiffer
+  # and stronger by n_ref / n_i (bonds.surface_factors, docs/model.md "Surface
+  # compensation"), so that the layer at the mantle carries the core's stress; 0: off
+  surface_compensation: 0
   mm:                                     # mortar-mortar bonds
     modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
     shear_ratio: 0.18                     # alpha = k_s / k_n (also scales k_t)

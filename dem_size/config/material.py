@@ -84,6 +84,8 @@ SCHEMA: dict = {
         "gamma": POSITIVE,
         "rotational_stiffness_factor": NON_NEGATIVE,
         "strength_correlation_length_mm": NON_NEGATIVE,
+        "surface_compensation": number(lambda v: v in (0, 1),
+                                       "0 (off) or 1 (the mantle's spheres' bonds compensated)"),
         "mm": _family_schema(),
         "itz": _family_schema(),
     },
@@ -238,6 +240,7 @@ def _check(value: Any, schema: Any, dotted: str, source: str, valid: list[str]) 
 LATER_KEYS = {("bonds", "mm", "strength_weibull_modulus"): 0,
               ("bonds", "itz", "strength_weibull_modulus"): 0,
               ("bonds", "strength_correlation_length_mm"): 0,
+              ("bonds", "surface_compensation"): 0,
               ("numerics", "unbalanced_force_tolerance"): 0.01,
               ("contacts", "rolling_friction"): 0}
 
@@ -295,6 +298,7 @@ class Material:
                                verlet_skin_ratio=n["verlet_skin_ratio"],
                                strength_correlation_length=(
                                    d["bonds"]["strength_correlation_length_mm"] * 1e-3),
+                               surface_compensation=d["bonds"]["surface_compensation"] == 1,
                                unbalanced_force_tolerance=n["unbalanced_force_tolerance"])
 
     def grading(self) -> Grading:

@@ -115,9 +115,11 @@ class RunSpec:
 
 def _id_material(data: dict) -> dict:
     """The material as a run id hashes it: without a strength correlation length
-    of 0 nor a contact rolling friction of 0 (the keys came later, and 0 is what
-    every earlier run did), so that the runs before them keep their ids."""
+    of 0, a surface compensation of 0 nor a contact rolling friction of 0 (the
+    keys came later, and 0 is what every earlier run did), so that the runs
+    before them keep their ids."""
     for section, key in (("bonds", "strength_correlation_length_mm"),
+                         ("bonds", "surface_compensation"),
                          ("contacts", "rolling_friction")):
         node = data.get(section, {})
         if key in node and node[key] == 0:

@@ -18,7 +18,10 @@ class BondSet:
     i, j: (B,) int64 particle indices. l0: (B,) initial length |d_ij(0)| [m].
     rb: (B,) bond radius min(r_i, r_j) [m] (Eq. 3). family: (B,) int8,
     FAMILY_MM or FAMILY_ITZ. strength: (B,) each bond's strength factor f
-    (`strength_factors`), None: 1 for every bond.
+    (`strength_factors`), None: 1 for every bond. stiffness: (B,) each bond's
+    stiffness factor s (`surface_factors`): its springs, and with its onset and
+    shear openings unchanged its strength as a force, are s times its family's;
+    None: 1 for every bond.
     """
 
     i: np.ndarray
@@ -27,6 +30,7 @@ class BondSet:
     rb: np.ndarray
     family: np.ndarray
     strength: np.ndarray | None = None
+    stiffness: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.i.shape[0])
@@ -133,6 +137,90 @@ def strength_factors(family: np.ndarray, moduli: tuple[float, ...], seed: int,
             sel = family == fam
             f[sel] = (-np.log1p(-u[sel])) ** (1.0 / m) / math.gamma(1.0 + 1.0 / m)
     return f
+
+
+#: the largest factor `surface_factors` gives a sphere's bonds
+SURFACE_FACTOR_MAX = 3.0
+#: radius classes per phase of the core's bond counts (`surface_factors`)
+SURFACE_RADIUS_CLASSES = 8
+#: width of the depth bins of the surface layer, in each sphere's radius (`surface_factors`)
+SURFACE_DEPTH_BIN = 0.5
+
+
+def bonds_per_particle(n: int, bonds: BondSet) -> np.ndarray:
+    """(n,) the number of bonds each particle has (both ends counted)."""
+    return np.bincount(bonds.i, minlength=n) + np.bincount(bonds.j, minlength=n)
+
+
+def surface_sphere_factors(counts: np.ndarray, radius: np.ndarray, phase: np.ndarray,
+                           depth: np.ndarray, gamma: float) -> np.ndarray:
+    """(N,) the factor s_i of each sphere of a surface-compensated bond set
+    (`surface_factors`), from its bond count ``counts`` (N,), radius, phase and
+    the depth of its centre below the free surface [m].
+
+    A sphere i can lack bonds because of the surface only where a partner of
+    the largest radius r_max could have sat beyond it: depth_i < (1 + gamma)
+    r_i + gamma r_max (the farthest bonded centre, (1 + gamma)(r_i + r_j)
+    away, lies at least r_j inside); the others are the core. Each phase's
+    spheres are split into SURFACE_RADIUS_CLASSES classes of radius (at the
+    quantiles of its core's radii), and n_ref of a class is the mean bond
+    count of its core spheres (of the phase's whole core where a class has
+    none). The surface spheres of a class are binned by their depth in their
+    own radii (bins of SURFACE_DEPTH_BIN), and each bin's spheres get s_i =
+    n_ref / mean(n) of the bin, kept within [1 / SURFACE_FACTOR_MAX,
+    SURFACE_FACTOR_MAX]: the layer's mean deficit (or surplus, where a wall
+    orders a denser second layer) at that depth is made up, and the spread of
+    the counts within it is kept as the core's is (a per-sphere n_ref / n_i
+    would raise the spheres that lack bonds by chance too, and clipping at 1
+    would bias the bins that lack nothing). Core spheres have s_i = 1, as has
+    every sphere of a phase with no core sphere."""
+    radius = np.asarray(radius, dtype=np.float64)
+    n = radius.shape[0]
+    counts = np.asarray(counts, dtype=np.float64)
+    depth = np.asarray(depth, dtype=np.float64)
+    if depth.shape != (n,) or counts.shape != (n,) or not np.all(np.isfinite(depth)):
+        raise ValueError("surface factors need one bond count and one finite depth "
+                         "per particle")
+    s = np.ones(n)
+    if n == 0:
+        return s
+    surface = depth < (1.0 + gamma) * radius + gamma * float(radius.max())
+    layer = np.floor(np.maximum(depth, 0.0) / (SURFACE_DEPTH_BIN * radius)).astype(np.int64)
+    q = np.linspace(0.0, 1.0, SURFACE_RADIUS_CLASSES + 1)[1:-1]
+    for ph in np.unique(phase):
+        mine = phase == ph
+        core = mine & ~surface
+        out = mine & surface
+        if not np.any(core) or not np.any(out):
+            continue
+        edges = np.unique(np.quantile(radius[core], q))
+        cls = np.searchsorted(edges, radius, side="right")
+        total = np.bincount(cls[core], weights=counts[core], minlength=edges.size + 1)
+        members = np.bincount(cls[core], minlength=edges.size + 1)
+        n_ref = np.where(members > 0, total / np.maximum(members, 1), counts[core].mean())
+        # one bin per (class, depth bin) of the surface spheres
+        cell = cls[out] * (int(layer[out].max()) + 1) + layer[out]
+        _, which = np.unique(cell, return_inverse=True)
+        mean = (np.bincount(which, weights=counts[out]) / np.bincount(which))[which]
+        s[out] = np.clip(n_ref[cls[out]] / np.maximum(mean, 1e-300),
+                         1.0 / SURFACE_FACTOR_MAX, SURFACE_FACTOR_MAX)
+    return s
+
+
+def surface_factors(bonds: BondSet, radius: np.ndarray, phase: np.ndarray,
+                    depth: np.ndarray, gamma: float) -> np.ndarray:
+    """(B,) the stiffness factors of a surface-compensated bond set: the bonds
+    of the spheres that lost neighbours to a free surface made stiffer, and
+    with their openings kept stronger as forces, in proportion to the bonds
+    their depth lacks on average, so that the surface layer is as stiff and
+    strong as the core (docs/model.md, "Surface compensation"). A bond's
+    factor is (s_i + s_j) / 2 of its spheres' `surface_sphere_factors`;
+    ``depth`` (N,) is each centre's depth below the free surface [m].
+    Deterministic."""
+    radius = np.asarray(radius, dtype=np.float64)
+    s = surface_sphere_factors(bonds_per_particle(radius.shape[0], bonds), radius,
+                               phase, depth, gamma)
+    return 0.5 * (s[bonds.i] + s[bonds.j])
 
 
 def bond_csr(n: int, bonds: BondSet) -> np.ndarray:

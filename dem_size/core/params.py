@@ -132,7 +132,10 @@ class ModelParameters:
     does not read it. rolling_friction: eta of the particle contacts' rolling and
     twisting resistance (`kernels._rolling_moment`: springs k_t Rbar^2 capped at
     eta Rbar F_n, on candidate contacts and broken bonds, not on platens); 0 (the
-    default): none.
+    default): none. surface_compensation: the bonds of the spheres that the
+    specimen's mantle deprives of neighbours are stiffened and strengthened in
+    proportion (`bonds.surface_factors`, applied by the test protocol, which
+    knows the mantle); False (the default): every bond is its family's.
     """
 
     phases: tuple[Phase, Phase] = field(default_factory=_default_phases)
@@ -146,6 +149,7 @@ class ModelParameters:
     strength_correlation_length: float = 0.0
     unbalanced_force_tolerance: float = 0.01
     rolling_friction: float = 0.0
+    surface_compensation: bool = False
 
     def __post_init__(self):
         if len(self.phases) != 2 or len(self.families) != 2:

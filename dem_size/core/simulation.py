@@ -98,6 +98,8 @@ class Simulation:
         has become.
     bond_strength: (B,) each bond's strength factor f (`BondSet.strength`,
         `bonds.strength_factors`): its sigma_t and c are f times its family's.
+    bond_stiffness_factor: (B,) each bond's stiffness factor s (`BondSet.stiffness`,
+        `bonds.surface_factors`; in k_n already), or None: 1 for every bond.
     bond_kappa: (B,) the largest equivalent opening reached [m]; bond_state: (B,)
         int8 (kernels.BOND_*).
     pair_*: the neighbour list (candidate contacts of unbonded pairs), grouped by
@@ -148,11 +150,18 @@ class Simulation:
                               np.array(bonds.strength, dtype=np.float64))
         if self.bond_strength.shape != (nb,) or not np.all(self.bond_strength > 0):
             raise ValueError("bond strength factors must be one number > 0 per bond")
+        self.bond_stiffness_factor = (None if bonds.stiffness is None else
+                                      np.array(bonds.stiffness, dtype=np.float64))
+        if self.bond_stiffness_factor is not None and (
+                self.bond_stiffness_factor.shape != (nb,)
+                or not np.all(np.isfinite(self.bond_stiffness_factor))
+                or not np.all(self.bond_stiffness_factor > 0)):
+            raise ValueError("bond stiffness factors must be one finite number > 0 per bond")
         self.bond_geom = self._bond_geometry(bonds)
         # keep one copy of L0 and Rb: the bond set's arrays become views of the constants
         self.bonds = BondSet(bonds.i, bonds.j, self.bond_geom[:, kernels.GEOM_L0],
                              self.bond_geom[:, kernels.GEOM_RB], bonds.family,
-                             self.bond_strength)
+                             self.bond_strength, self.bond_stiffness_factor)
         self.pstate = np.zeros((n, kernels.N_PS))
         self.bond_kappa = np.zeros(nb)
         self.bond_state = np.zeros(nb, dtype=np.int8)
@@ -303,6 +312,10 @@ class Simulation:
         rb = np.minimum(ri, rj)
         g[:, kernels.GEOM_KN] = (self.family_params[:, kernels.FAM_MODULUS][bonds.family]
                                  * math.pi * rb ** 2 / l0)
+        if self.bond_stiffness_factor is not None:
+            # every spring scales with k_n and the openings stay: the strength
+            # as a force scales with it too (`bonds.surface_factors`)
+            g[:, kernels.GEOM_KN] *= self.bond_stiffness_factor
         g[:, kernels.GEOM_RB] = rb
         tensile_strain = self.family_params[:, kernels.FAM_TENSILE_STRAIN]
         g[:, kernels.GEOM_U0] = tensile_strain[bonds.family] * l0 * self.bond_strength

@@ -33,7 +33,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..core import Platens, Simulation, create_bonds
-from ..core.bonds import strength_factors
+from ..core.bonds import strength_factors, surface_factors
 from ..config.loading import ADAPTIVE_RATE, FIXED_RATE
 from ..core.params import ModelParameters
 from ..specimen.packing import Packing
@@ -308,6 +308,33 @@ class Schedule:
                    max(1, int(round(t_peak / sim.dt / loading.samples_to_peak))))
 
 
+def mantle_depth(x: np.ndarray, diameter: float) -> np.ndarray:
+    """(N,) the depth of each centre below the mantle of a cylinder of
+    ``diameter`` [m] about the z axis [m]."""
+    return 0.5 * diameter - np.hypot(x[:, 0], x[:, 1])
+
+
+def specimen_bonds(packing: Packing, params: ModelParameters, specimen: Specimen,
+                   seed: int = 0):
+    """The bonds of a specimen (Eq. 1), with their strength factors
+    (`bonds.strength_factors`, drawn from ``seed`` when a family scatters) and,
+    where params.surface_compensation is on, the stiffness factors of the
+    spheres its mantle deprives of neighbours (`bonds.surface_factors`; the end
+    faces are left as they are: the platens load them in series, and the H/D
+    factors are those of their layer)."""
+    bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
+    bonds.strength = strength_factors(
+        bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed,
+        points=(0.5 * (packing.x[bonds.i] + packing.x[bonds.j])
+                if params.strength_correlation_length > 0 else None),
+        correlation_length=params.strength_correlation_length)
+    if params.surface_compensation:
+        bonds.stiffness = surface_factors(bonds, packing.radius, packing.phase,
+                                          mantle_depth(packing.x, specimen.diameter),
+                                          params.gamma)
+    return bonds
+
+
 def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
              threads: int | None = None, diameter: float | None = None,
              progress: bool = False, observers: Sequence[Observer] = (),
@@ -327,12 +354,7 @@ def run_test(test: LoadingTest, packing: Packing, params: ModelParameters,
     loading = test.loading
     zb, zt = packing.bounds_z()
     specimen = Specimen(zb, zt, nominal_diameter(packing, diameter))
-    bonds = create_bonds(packing.x, packing.radius, packing.phase, params.gamma)
-    bonds.strength = strength_factors(
-        bonds.family, tuple(f.strength_weibull_modulus for f in params.families), seed,
-        points=(0.5 * (packing.x[bonds.i] + packing.x[bonds.j])
-                if params.strength_correlation_length > 0 else None),
-        correlation_length=params.strength_correlation_length)
+    bonds = specimen_bonds(packing, params, specimen, seed)
     sim = simulation(packing.x, packing.radius, packing.phase, bonds, params,
                      platens=test.platens(specimen), threads=threads)
     rate = Schedule.of(loading, sim, specimen.height)

@@ -1,0 +1,19 @@
+# Surface compensation (bonds.surface_compensation: 1, docs/model.md "Surface
+# compensation") on the lab-size study's D 100, H/D 2 packing of seed 1 (both
+# frictions): the same specimens as studies/size_effect.yaml's runs, with the
+# bonds of the spheres that the mantle deprives of neighbours made stiffer and
+# stronger by the mean bond deficit of their depth. From the repository root:
+#   dem-size run docs/results/size_effect/surface_d100.yaml --out results/surface_d100 --workers 2
+name: surface_d100
+material: ../../../configs/concrete.yaml
+overrides:
+  bonds.surface_compensation: 1
+specimen:
+  diameter_mm: [100]
+  aspect_ratio: [2.0]
+  preparation: [cast]
+loading:
+  end_friction: [0.02, 0.2]
+  transits_to_peak: 240
+replicates: 1
+first_seed: 1

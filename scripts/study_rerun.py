@@ -41,13 +41,21 @@ def study_runs(study_path: str, run_ids: list[str]):
     return study, [runs[rid] for rid in run_ids]
 
 
-def rerun(study, spec, observers, threads: int = 1, cache_dir: str | None = None):
-    """The compression test of one of the study's runs (`study_runs`) with
-    ``observers``: its `TestResult`."""
+def run_packing(study, spec, threads: int = 1, cache_dir: str | None = None):
+    """The packing of one of the study's runs (`study_runs`), from the cache
+    (made where missing), as the study's run takes it."""
     d = spec.diameter_mm * 1e-3
     packing, _ = cached_packing(d, spec.aspect_ratio * d, study.material.grading(),
                                 spec.seed, cache_dir, threads=threads,
                                 preparation=spec.preparation)
+    return packing
+
+
+def rerun(study, spec, observers, threads: int = 1, cache_dir: str | None = None):
+    """The compression test of one of the study's runs (`study_runs`) with
+    ``observers``: its `TestResult`."""
+    d = spec.diameter_mm * 1e-3
+    packing = run_packing(study, spec, threads, cache_dir)
     return run_compression(packing, study.material.model_parameters(), run_loading(spec),
                            threads=threads, diameter=d, seed=spec.seed,
                            capped=capped(spec.preparation), observers=observers)

@@ -17,8 +17,7 @@ import numpy as np
 
 from dem_size.core.bonds import SURFACE_FACTOR_MAX, bonds_per_particle, surface_sphere_factors
 from dem_size.experiment.protocol import Specimen, mantle_depth, specimen_bonds
-from dem_size.specimen.cache import cached_packing
-from study_rerun import study_runs
+from study_rerun import run_packing, study_runs
 
 BANDS_MM = (0.0, 1.25, 2.5, 5.0, 10.0)
 
@@ -31,8 +30,7 @@ def main() -> None:
     a = p.parse_args()
     study, (spec,) = study_runs(a.study, [a.run_id])
     d = spec.diameter_mm * 1e-3
-    packing, _ = cached_packing(d, spec.aspect_ratio * d, study.material.grading(), spec.seed,
-                                a.cache_dir, threads=1, preparation=spec.preparation)
+    packing = run_packing(study, spec, cache_dir=a.cache_dir)
     prm = study.material.model_parameters()
     zb, zt = packing.bounds_z()
     bonds = specimen_bonds(packing, prm, Specimen(zb, zt, d), spec.seed)

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ..core.bonds import create_bonds
+from ..core.bonds import bonds_per_particle, create_bonds
 from ..core.params import AGGREGATE
 from .packing import Packing
 
@@ -51,8 +51,7 @@ def wall_layer(packing: Packing, diameter: float, d_max: float, gamma: float,
     t = np.minimum(x[:, 2] - zb, zt - x[:, 2])  # depth below the nearer end face
     if bonds is None:
         bonds = create_bonds(x, r, packing.phase, gamma)
-    per_particle = (np.bincount(bonds.i, minlength=len(r))
-                    + np.bincount(bonds.j, minlength=len(r))).astype(float)
+    per_particle = bonds_per_particle(len(r), bonds).astype(float)
     volume = 4.0 / 3.0 * math.pi * r ** 3
     aggregate = packing.phase == AGGREGATE
     h = (zt - zb) - 2.0 * layer  # the height both regions are taken over

@@ -7,7 +7,12 @@
 # 0.204. It is the candidate of the lever search (bond friction angle 0, which
 # keeps the triaxial k near 4; rotational stiffness 2) with the bonds' shear ratio
 # lowered from 0.23 to 0.18 for pre-peak ductility and the strengths scaled to
-# 40 MPa. The concrete of issue 7, the default before, is concrete_issue7.yaml.
+# 40 MPa. Since 2026-12-21 the surface compensation is on (below; docs/calibration.md,
+# "The default with the surface compensation"): the same bonds, with the mantle's
+# layer made to carry the core's stress; on the 100 x 200 mm cylinder (seed 1)
+# 41.21 MPa, 30.75 GPa, peak strain 0.00188, Poisson's ratio 0.209. Without it
+# (`--set bonds.surface_compensation=0`) it is issue 18's calibration as above.
+# The concrete of issue 7, the default before, is concrete_issue7.yaml.
 
 grading:
   # aggregates (the coarse phase): sampled from a Fuller curve between two sizes,
@@ -38,7 +43,8 @@ bonds:
   # 1: the bonds of the spheres that the mantle deprives of neighbours are made stiffer
   # and stronger by n_ref / n_i (bonds.surface_factors, docs/model.md "Surface
   # compensation"), so that the layer at the mantle carries the core's stress; 0: off
-  surface_compensation: 0
+  # (and what a material file without the key means)
+  surface_compensation: 1
   mm:                                     # mortar-mortar bonds
     modulus_gpa: 25.81                    # E_b: k_n = E_b A / L0
     shear_ratio: 0.18                     # alpha = k_s / k_n (also scales k_t)

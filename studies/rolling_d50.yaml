@@ -5,6 +5,9 @@
 name: rolling_d50
 material: ../configs/concrete.yaml
 overrides:
+  # the default before 2026-12-21 (no surface compensation; docs/calibration.md,
+  # "The default with the surface compensation"), which these runs were made with
+  bonds.surface_compensation: 0
   contacts.rolling_friction: 0.2
 specimen:
   diameter_mm: [50]

@@ -4,6 +4,12 @@
 # (the same ids); with studies/size_effect_pass1_d50.yaml it is 16 of the 72.
 name: size_effect
 material: ../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [75, 100]
   aspect_ratio: [1.0, 2.0]

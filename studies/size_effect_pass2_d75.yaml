@@ -3,6 +3,12 @@
 # diameter). Its runs are runs of the full study (the same ids).
 name: size_effect
 material: ../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [75]
   aspect_ratio: [1.5, 2.5]

@@ -5,6 +5,12 @@
 # is the D 50, H/D 2, steel, seed 0 run of studies/size_effect.yaml (same id).
 name: triaxial_d50
 material: ../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [50]
   aspect_ratio: [2.0]

@@ -14,8 +14,15 @@ from dem_size.specimen.cache import cached_packing
 
 # a small grading, and bonds whose moments count in full (a brittle material):
 # on 584 particles the default, ductile one hardens up to the strain limit
+# Without the surface compensation: on this 20 x 20 mm cylinder the mantle's
+# layer is about half the section, and compensated, its chord modulus depends on
+# the bond strengths too (at 20 transits, the moduli raised by 15-16 % and the
+# strengths lowered by 10 % gave +4 % modulus, lowered by 15 % gave +14 %; measured
+# 2026-12-21), so the calibration's steps do not converge in 6 runs; the algorithm
+# is tested where modulus and strength answer their own keys.
 SMALL = {"grading.aggregate_diameters_mm": [3, 5], "grading.mortar_diameters_mm": [1.6, 2.4],
-         "bonds.mm.moment_factor": 1.0, "bonds.itz.moment_factor": 1.0}
+         "bonds.mm.moment_factor": 1.0, "bonds.itz.moment_factor": 1.0,
+         "bonds.surface_compensation": 0}
 D = 0.02
 
 

@@ -93,10 +93,16 @@ def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
     assert [r.run_id(issue7) for r in study.runs] == [
         "4eee9cd7f99ced7e", "66aab64c79850435", "d0c7695a91596d6d", "cfa33aaf6b333fc8",
         "2ed8ba24286b5915", "d026581d35382a32", "f47fd23847956f56", "855635149e94e03a"]
-    # ... and against today's default (issue 18's calibration), a new material
-    assert [r.run_id(study.material) for r in study.runs] == [
+    # ... against issue 18's calibration without the surface compensation (the
+    # default until 2026-12-21), a new material ...
+    uncompensated = load_material(None, {"bonds.surface_compensation": 0})
+    assert [r.run_id(uncompensated) for r in study.runs] == [
         "675a485112844737", "a5f1ad5c28282230", "0884bd01b3d3e63f", "ec7323d98e881247",
         "d88eb6165ab3ff2e", "8938b0bd089e714c", "e045aaa950304609", "ba18d9840a6c60b6"]
+    # ... and against today's default, with it, another
+    assert [r.run_id(study.material) for r in study.runs] == [
+        "247768cb53093000", "b84559f964b71769", "e2d536067afca88c", "dcb75695dab53592",
+        "8314bb3473272c57", "acf82ff191a39cdf", "5293c4e8c87299df", "e6f3b0c256e0e6cd"]
     run = study.runs[0]
     assert run.preparation == "cast"
     assert "preparation" not in run.resolved(study.material)["specimen"]

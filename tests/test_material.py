@@ -22,7 +22,10 @@ def default_data():
 
 def test_default_material_matches_the_core_defaults():
     mat = load_material()
-    assert mat.model_parameters() == ModelParameters()
+    # the surface compensation is the default concrete's (since 2026-12-21) but
+    # not the core's: the core's tests derive their numbers with every bond its
+    # family's
+    assert mat.model_parameters() == ModelParameters(surface_compensation=True)
     g = mat.grading()
     assert g.aggregate_diameters == pytest.approx((4e-3, 10e-3))
     assert 0 < g.aggregate_volume_fraction < 1

@@ -168,14 +168,19 @@ def material_file(tmp_path, value=None):
     return path
 
 
-def test_the_material_key_is_off_by_default_and_keeps_the_run_ids(tmp_path):
-    assert load_material().data["bonds"]["surface_compensation"] == 0
-    assert load_material().model_parameters().surface_compensation is False
+def test_the_default_concrete_has_it_on_and_a_file_without_the_key_has_it_off(tmp_path):
+    # on in configs/concrete.yaml since 2026-12-21 (docs/calibration.md, "The
+    # default with the surface compensation"); the core's own default is off
+    assert load_material().data["bonds"]["surface_compensation"] == 1
+    assert load_material().model_parameters().surface_compensation is True
     assert ModelParameters().surface_compensation is False
     # a file from before the key means 0, and resolves like one that says so
-    assert load_material(material_file(tmp_path)).data == load_material().data
+    before = load_material(material_file(tmp_path))
+    assert before.data == load_material(material_file(tmp_path, 0)).data
+    assert before.model_parameters().surface_compensation is False
     on = load_material(material_file(tmp_path, 1))
     assert on.model_parameters().surface_compensation is True
+    assert on.data == load_material().data
     with pytest.raises(ConfigError, match="bonds.surface_compensation"):
         load_material(material_file(tmp_path, 2))
 

@@ -56,7 +56,10 @@ def cylinder(tmp_path_factory):
 def test_a_concrete_cylinder_fails_in_tension_well_below_its_compressive_strength(cylinder):
     material, packing = cylinder
     prm = material.model_parameters()
-    t = run_tension(packing, prm, tension_loading(transits_to_peak=20), threads=1,
+    # 40 P-wave transits to the peak: at 20 the largest difference of the grips'
+    # reactions before the peak is the phase of an oscillation (0.04 without the
+    # surface compensation, 0.08 with it), at 40 it is 0.03 / 0.01 of the peak
+    t = run_tension(packing, prm, tension_loading(transits_to_peak=40), threads=1,
                     diameter=0.02).attrs
     c = run_compression(packing, prm, Loading(transits_to_peak=20), threads=1,
                         diameter=0.02).attrs

@@ -7,6 +7,12 @@
 #   dem-size run docs/results/size_effect/base_d50_seeds12.yaml --out results/base_d50 --workers 1
 name: size_effect
 material: ../../../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [50]
   aspect_ratio: [2.0]

@@ -5,6 +5,12 @@
 #   dem-size run docs/results/size_effect/d75_lub.yaml --out results/d75lub
 name: size_effect
 material: ../../../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [75]
   aspect_ratio: [2.0]

@@ -4,6 +4,9 @@
 name: lever_gamma08
 material: ../../../configs/concrete.yaml
 overrides:
+  # the default before 2026-12-21 (no surface compensation; docs/calibration.md,
+  # "The default with the surface compensation"), which these runs were made with
+  bonds.surface_compensation: 0
   bonds.gamma: 0.8
 specimen:
   diameter_mm: [50]

@@ -4,6 +4,9 @@
 name: lever_sr03
 material: ../../../configs/concrete.yaml
 overrides:
+  # the default before 2026-12-21 (no surface compensation; docs/calibration.md,
+  # "The default with the surface compensation"), which these runs were made with
+  bonds.surface_compensation: 0
   bonds.mm.shear_ratio: 0.3
   bonds.itz.shear_ratio: 0.3
 specimen:

@@ -5,6 +5,12 @@
 #   dem-size run docs/results/size_effect/pass5_d100_steel.yaml --out results/pass5 --workers 1
 name: size_effect
 material: ../../../configs/concrete.yaml
+overrides:
+  # the default concrete before 2026-12-21, without the surface compensation
+  # (docs/calibration.md, "The default with the surface compensation"): the
+  # study files named below meant that concrete until then, and these runs
+  # keep their ids
+  bonds.surface_compensation: 0
 specimen:
   diameter_mm: [100]
   aspect_ratio: [1.5]

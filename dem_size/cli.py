@@ -531,7 +531,8 @@ def export_vtk(run_file, out_dir):
 @click.option("--target-modulus-gpa", type=NUMBER, required=True,
               help="chord modulus (ASTM C469) to reach [GPa]")
 @click.option("--target-peak-strain", type=NUMBER,
-              help="strain at the peak to reach (default: left as it comes)")
+              help="strain at the peak to reach, on the platens (their approach over the "
+                   "height; not the gauge's peak_gauge_strain) (default: left as it comes)")
 @click.option("--diameter-mm", type=NUMBER, default=100.0, show_default=True,
               help="diameter of the calibration cylinder [mm]")
 @click.option("--aspect-ratio", type=NUMBER, default=2.0, show_default=True,

@@ -20,6 +20,7 @@ from dem_size.experiment.measure import (astm_chord, dilation_onset, first_cross
                                          peak_and_modulus)
 from dem_size.experiment.protocol import TestResult
 from dem_size.report import build_report
+from dem_size.report.table import markdown_table
 from dem_size.store.runfile import read_run, run_file_problem, write_run
 from dem_size.store.summary import collect
 from helpers import bond_stiffness, lattice, params
@@ -248,7 +249,7 @@ def test_an_old_run_file_without_the_gauges_still_collects_and_reports(tmp_path)
                      lateral_strain=-0.2 * new.curve["strain"],
                      volumetric_strain=0.5 * new.curve["strain"] - 1e2 * new.curve["strain"] ** 2)
     new.attrs.update(seed=1, platen_modulus_gpa=18.0, poisson_ratio=0.2,
-                     dilation_onset_stress_mpa=math.nan)
+                     peak_gauge_strain=1.8e-3, dilation_onset_stress_mpa=math.nan)
     write_run(results / "runs" / "bbbb000000000000.h5", new, "{}", 1)
     table = collect(results).set_index("run_id")
     assert (table["status"] == "done").all()
@@ -256,11 +257,21 @@ def test_an_old_run_file_without_the_gauges_still_collects_and_reports(tmp_path)
     assert math.isnan(table.loc["aaaa000000000000", "platen_modulus_gpa"])
     assert table.loc["bbbb000000000000", "poisson_ratio"] == 0.2
     assert table.loc["bbbb000000000000", "platen_modulus_gpa"] == 18.0
+    # the peak strain on the gauge beside the platens' one; an old file has none
+    assert table.loc["bbbb000000000000", "peak_gauge_strain"] == 1.8e-3
+    assert table.loc["bbbb000000000000", "peak_strain"] == 2e-3
+    assert math.isnan(table.loc["aaaa000000000000", "peak_gauge_strain"])
     # the NaN onset is listed as unmeasured, never written as NaN
     attrs = read_run(results / "runs" / "bbbb000000000000.h5")["attrs"]
     assert "dilation_onset_stress_mpa" in attrs["unmeasured"].split(",")
     report = build_report(results)
     assert report.groups["poisson_ratio_mean"].iat[0] == pytest.approx(0.2)
+    assert report.groups["peak_gauge_strain_mean"].iat[0] == pytest.approx(1.8e-3)
+    assert report.groups["peak_strain_mean"].iat[0] == pytest.approx(2e-3)
+    header, _, row = markdown_table(report.groups).splitlines()
+    cells = dict(zip(header.strip("| ").split(" | "), row.strip("| ").split(" | ")))
+    assert cells["peak strain, platens [1e-3]"] == "2.000 ± 0.000"  # both runs
+    assert cells["peak strain, gauge [1e-3]"] == "1.800"  # the new run alone
     names = {p.name for p in report.figures}
     assert "volumetric_strain_d30mm.png" in names
     assert any("no volumetric strain" in n for n in report.notes)

@@ -371,10 +371,12 @@ def page_text(title: str, report: Report, base: Path) -> str:
              f"{n['failed']} failed, {n['missing']} missing.", "", "## Summary by group", "",
              "Mean ± standard deviation over the done replicates; f / f(H/D=2) is the mean "
              "peak stress over that of the H/D = 2 group of the same diameter and end "
-             "friction. The modulus and Poisson's ratio are ASTM C469 chords on the strain "
-             "gauges over the middle of the specimen, the platen modulus the chord on the "
-             "platen strain (run files from before model version 4 have the platen one as "
-             "their modulus, and no platen modulus or Poisson's ratio). "
+             "friction. The peak strain is read on the platens (their approach over the "
+             "height) and on the gauge over the middle of the specimen; the modulus and "
+             "Poisson's ratio are ASTM C469 chords on the strain gauges, the platen modulus "
+             "the chord on the platen strain (run files from before model version 4 have "
+             "the platen one as their modulus, and no gauge peak strain, platen modulus or "
+             "Poisson's ratio). "
              f"As CSV: [{_rel(report.table_csv, base)}]"
              f"({_rel(report.table_csv, base)}).", "",
              markdown_table(report.groups if report.all_groups is None else report.all_groups),

@@ -19,7 +19,8 @@ from ..store.summary import COLUMNS, collect, result_values
 from ..store.runfile import check_run_file, read_attrs
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "preparation", "end_friction", "confinement_mpa")
-MEASURES = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+MEASURES = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
+            "platen_modulus_gpa",
             "poisson_ratio", "post_peak_slope_gpa")
 REFERENCE_ASPECT_RATIO = 2.0  # the usual reference specimen, H = 2 D
 GROUP_COLUMNS = (*GROUP_KEYS, "n_runs", "n_done", "n_failed", "n_missing",
@@ -135,7 +136,8 @@ def markdown_table(table: pd.DataFrame) -> str:
 
 
 HEADERS = ("D [mm]", "H/D", "preparation", "friction", "confinement [MPa]", "runs", "done", "failed", "missing",
-           "peak stress [MPa]", "peak strain [1e-3]", "modulus [GPa]",
+           "peak stress [MPa]", "peak strain, platens [1e-3]", "peak strain, gauge [1e-3]",
+           "modulus [GPa]",
            "platen modulus [GPa]", "Poisson's ratio", "post-peak slope [GPa]", "f / f(H/D=2)")
 
 
@@ -153,6 +155,7 @@ def _cells(r) -> list[str]:
             str(r["n_runs"]), str(r["n_done"]), str(r["n_failed"]), str(r["n_missing"]),
             _pm(r["peak_stress_mpa_mean"], r["peak_stress_mpa_std"]),
             _pm(r["peak_strain_mean"], r["peak_strain_std"], 1e3, 3),
+            _pm(r["peak_gauge_strain_mean"], r["peak_gauge_strain_std"], 1e3, 3),
             _pm(r["modulus_gpa_mean"], r["modulus_gpa_std"], digits=1),
             _pm(r["platen_modulus_gpa_mean"], r["platen_modulus_gpa_std"], digits=1),
             _pm(r["poisson_ratio_mean"], r["poisson_ratio_std"], digits=3),

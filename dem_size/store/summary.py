@@ -28,15 +28,19 @@ TIME_COLUMNS = ("time_packing_s", "time_bonding_s", "time_loading_s", "time_samp
                 "time_writing_s", "threads", "time_start_unix_s", "time_end_unix_s")
 COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
            "end_friction_value", "confinement_mpa", "seed",
-           "status", "peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+           "status", "peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
+           "platen_modulus_gpa",
            "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s",
            *WALL_COLUMNS, *TIME_COLUMNS, "error", "file")
 SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
                 "confinement_mpa", "seed", "transits_to_peak")
-# modulus_gpa is the gauge strain's chord modulus from model version 4 on, the
-# platen strain's before (whose files leave platen_modulus_gpa and
-# poisson_ratio empty)
-RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "modulus_gpa", "platen_modulus_gpa",
+# peak_strain is the platens' strain (their approach over the height) at the peak,
+# peak_gauge_strain the gauge's (the middle of the height, as a laboratory's
+# extensometer reads it); modulus_gpa is the gauge strain's chord modulus from model
+# version 4 on, the platen strain's before (whose files leave peak_gauge_strain,
+# platen_modulus_gpa and poisson_ratio empty)
+RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
+                  "platen_modulus_gpa",
                   "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps",
                   "wall_s", *WALL_COLUMNS, *TIME_COLUMNS)
 # the preparation of a run planned or made before there was a choice
@@ -153,7 +157,7 @@ def collect(results: str | Path) -> pd.DataFrame:
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
-              "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
+              "peak_gauge_strain", "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
               "wall_s", "transits_to_peak", "confinement_mpa", *WALL_COLUMNS, *TIME_COLUMNS):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):

@@ -236,3 +236,11 @@ def test_report_of_three_diameters_fits_and_draws_the_law(tmp_path):
     # every H/D 2 group is its own reference
     corrections = pd.read_csv(results / "report" / "aspect_ratio_corrections.csv")
     assert list(corrections.strength_ratio) == [1.0, 1.0, 1.0]
+
+
+def test_a_table_without_the_gauge_peak_strain_groups_with_it_left_empty():
+    # a summary.csv written before peak_gauge_strain was a column (rows_of has none)
+    table = group_summary(rows_of([(50, 2.0, 0.2, 40.0), (50, 2.0, 0.2, 42.0)]))
+    assert table["peak_stress_mpa_mean"].iat[0] == pytest.approx(41.0)
+    assert table["peak_strain_mean"].iat[0] == pytest.approx(0.002)
+    assert math.isnan(table["peak_gauge_strain_mean"].iat[0])

@@ -73,12 +73,16 @@ def single_run_row(path: str | Path) -> pd.DataFrame:
 
 def with_defaults(rows: pd.DataFrame) -> pd.DataFrame:
     """The rows with a preparation ('cast' where none is given) and a
-    confinement (0 where none is given) in every row."""
+    confinement (0 where none is given) in every row, and every measure as a
+    column (NaN where a table has none: a summary.csv written before
+    `peak_gauge_strain` was one of its columns)."""
     prep = rows["preparation"] if "preparation" in rows else pd.Series(None, index=rows.index)
     conf = (rows["confinement_mpa"] if "confinement_mpa" in rows
             else pd.Series(None, index=rows.index, dtype=float))
+    missing = {m: math.nan for m in MEASURES if m not in rows}
     return rows.assign(preparation=prep.fillna("cast"),
-                       confinement_mpa=pd.to_numeric(conf, errors="coerce").fillna(0.0))
+                       confinement_mpa=pd.to_numeric(conf, errors="coerce").fillna(0.0),
+                       **missing)
 
 
 def group_summary(rows: pd.DataFrame) -> pd.DataFrame:

@@ -1,0 +1,36 @@
+"""scripts/steps_against_plan.py: a run's steps over its planned steps, by
+aspect ratio and friction, and the plan re-weighted by the groups' means, against
+numbers worked out by hand."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import h5py
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import steps_against_plan  # noqa: E402
+
+
+def planned(rid, hd, mu, particles, steps):
+    return {"run_id": rid, "diameter_mm": 50.0, "aspect_ratio": hd, "end_friction": mu,
+            "estimated_particles": particles, "estimated_steps": steps}
+
+
+def test_steps_over_the_plan_by_group_and_the_plan_reweighted(tmp_path, capsys):
+    runs = [planned("a" * 16, 1.0, 0.2, 100, 1000), planned("b" * 16, 1.0, 0.2, 100, 1000),
+            planned("c" * 16, 2.0, 0.02, 200, 2000), planned("d" * 16, 2.0, 0.02, 200, 2000)]
+    (tmp_path / "plan.json").write_text(json.dumps({"runs": runs}))
+    (tmp_path / "runs").mkdir()
+    # a and b ran 1.2 and 1.4 times their steps, c 0.5 times; d is not run
+    for rid, steps in (("a" * 16, 1200), ("b" * 16, 1400), ("c" * 16, 1000)):
+        with h5py.File(tmp_path / "runs" / f"{rid}.h5", "w") as f:
+            f.attrs["run_id"], f.attrs["steps"] = rid, steps
+    steps_against_plan.main([str(tmp_path)])
+    out = capsys.readouterr().out
+    assert "H/D 1, friction 0.2: mean 1.300 over 2" in out
+    assert "H/D 2, friction 0.02: mean 0.500 over 1" in out
+    # plan: 2 x 100 x 1000 + 2 x 200 x 2000 = 1.0e6; re-weighted: 2e5 x 1.3 + 8e5 x 0.5 = 6.6e5
+    assert "3 runs" in out and "(0.660 of the plan)" in out

@@ -10,7 +10,8 @@
 # 40 MPa. Since 2026-12-21 the surface compensation is on (below; docs/calibration.md,
 # "The default with the surface compensation"): the same bonds, with the mantle's
 # layer made to carry the core's stress; on the 100 x 200 mm cylinder (seed 1)
-# 41.21 MPa, 30.75 GPa, peak strain 0.00188, Poisson's ratio 0.209. Without it
+# 41.21 MPa, 30.75 GPa, gauge peak strain 0.002055 (0.00188 on the platens),
+# Poisson's ratio 0.209 (seed 0: 41.05, 30.77, 0.002112, 0.201). Without it
 # (`--set bonds.surface_compensation=0`) it is issue 18's calibration as above.
 # The concrete of issue 7, the default before, is concrete_issue7.yaml.
 

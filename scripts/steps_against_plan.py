@@ -11,20 +11,22 @@ total re-weighted by those means.
 from __future__ import annotations
 
 import collections
-import json
 import sys
 from pathlib import Path
 
-import h5py
+from dem_size.store.folder import read_plan, runs_dir
+from dem_size.store.runfile import read_attrs
 
 
 def main(folders: list[str]) -> None:
-    plan = {r["run_id"]: r for r in json.loads((Path(folders[0]) / "plan.json").read_text())["runs"]}
+    first = read_plan(Path(folders[0]))
+    if first is None:
+        sys.exit(f"{folders[0]}: no plan.json (not a study's results folder)")
+    plan = {r["run_id"]: r for r in first["runs"]}
     seen, groups = set(), collections.defaultdict(list)
     for folder in folders:
-        for path in sorted((Path(folder) / "runs").glob("*.h5")):
-            with h5py.File(path, "r") as f:
-                a = dict(f.attrs)
+        for path in sorted(runs_dir(Path(folder)).glob("*.h5")):
+            a = read_attrs(path)
             rid = a["run_id"]
             if rid in seen or rid not in plan:
                 continue

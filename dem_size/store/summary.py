@@ -157,7 +157,8 @@ def collect(results: str | Path) -> pd.DataFrame:
     table = pd.DataFrame(rows, columns=[c for c in COLUMNS if c != "end_friction_value"]
                          + ["transits_to_peak"])
     for k in ("diameter_mm", "aspect_ratio", "height_mm", "peak_stress_mpa", "peak_strain",
-              "peak_gauge_strain", "modulus_gpa", "platen_modulus_gpa", "poisson_ratio", "post_peak_slope_gpa",
+              "peak_gauge_strain", "modulus_gpa", "platen_modulus_gpa", "poisson_ratio",
+              "post_peak_slope_gpa",
               "wall_s", "transits_to_peak", "confinement_mpa", *WALL_COLUMNS, *TIME_COLUMNS):
         table[k] = pd.to_numeric(table[k], errors="coerce")
     for k in ("seed", "n_particles", "n_bonds", "steps"):

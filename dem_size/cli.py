@@ -295,18 +295,25 @@ def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides,
               help="measure this machine's throughput again (it is measured once and cached)")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
+@click.option("--out", type=click.Path(file_okay=False),
+              help="results folder whose done runs `run` would skip (default: results/<name> "
+                   "of the study, as `run`); the time of the runs left is printed too")
 @no_limits_option
-def plan(study_file, workers, remeasure, cache_dir, no_limits):
+def plan(study_file, workers, remeasure, cache_dir, out, no_limits):
     """List the runs a study expands into, with their estimated cost and the
     wall time on this machine (from its throughput, measured once in a few
-    seconds and cached; README, Running a study: How long it takes).
+    seconds and cached; README, Running a study: How long it takes). Where its
+    results folder holds done runs, the runs left and their time too.
 
     \b
     Example:
       dem-size plan studies/quick.yaml
     """
+    import dataclasses
+
     from .batch.estimate import machine_throughput, run_estimates, study_makespan
-    from .batch.runner import cores
+    from .batch.runner import cores, results_folder
+    from .store.folder import failed_path, run_path
 
     if workers is not None and workers < 1:
         fail(f"--workers must be >= 1, got {workers}")
@@ -341,6 +348,23 @@ def plan(study_file, workers, remeasure, cache_dir, no_limits):
     click.echo(f"  (from {throughput.particle_steps_per_s / 1e6:.2f} M particle-steps/s on one "
                f"thread, {throughput.note()}{', now' if fresh else ''}; packings not yet cached "
                f"add {packing:.2f} h of work; --remeasure to measure again)")
+    results = results_folder(study, out)
+    ids = {r: r.run_id(study.material) for r in study.runs}
+    done = {r for r in study.runs if run_path(results, ids[r]).exists()}
+    failed = {r for r in study.runs if r not in done and failed_path(results, ids[r]).exists()}
+    if done or failed:
+        left = [r for r in study.runs if r not in done and r not in failed]
+        rest = run_estimates(dataclasses.replace(study, runs=tuple(left)), throughput,
+                             cache_dir)
+        k = max(1, min(workers or cores(), len(left) or 1))
+        hours = study_makespan(rest, k) / 3600 if rest else 0.0
+        click.echo(f"{results}: {len(done)} done"
+                   + (f", {len(failed)} failed (`run --retry-failed` runs them again)"
+                      if failed else "")
+                   + f"; the {len(left)} left: about "
+                   f"{sum(e.particles * e.steps for e in rest) / 1e9:.2f} G particle-steps, "
+                   f"about {hours:.1f} h on {k} core{'s' if k > 1 else ''}"
+                   + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
 
 
 def _measure_with_note():
@@ -531,8 +555,13 @@ def export_vtk(run_file, out_dir):
 @click.option("--target-modulus-gpa", type=NUMBER, required=True,
               help="chord modulus (ASTM C469) to reach [GPa]")
 @click.option("--target-peak-strain", type=NUMBER,
-              help="strain at the peak to reach, on the platens (their approach over the "
-                   "height; not the gauge's peak_gauge_strain) (default: left as it comes)")
+              help="strain at the peak to reach, read where --peak-strain-on says "
+                   "(default: left as it comes)")
+@click.option("--peak-strain-on", type=click.Choice(["gauge", "platens"]), default="gauge",
+              show_default=True,
+              help="where the peak strain is read: the gauge length in the middle of the "
+                   "height (summary.csv's peak_gauge_strain, as a laboratory and the chord "
+                   "modulus read it) or the platens' approach over the height (peak_strain)")
 @click.option("--diameter-mm", type=NUMBER, default=100.0, show_default=True,
               help="diameter of the calibration cylinder [mm]")
 @click.option("--aspect-ratio", type=NUMBER, default=2.0, show_default=True,
@@ -551,8 +580,8 @@ def export_vtk(run_file, out_dir):
                    "probe of the run finds them faster; see README, Speed)")
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @no_limits_option
-def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, diameter_mm,
-              aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
+def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, peak_strain_on,
+              diameter_mm, aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
               out, threads, cache_dir, no_limits):
     """Fit a material's bond moduli, strengths and moment factor to a concrete.
 
@@ -588,20 +617,22 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
         check_specimen_request(base, diameter_mm, aspect_ratio, transits, no_limits)
     except ConfigError as exc:
         fail(str(exc))
-    targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain)
+    targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain,
+                      peak_strain_on=peak_strain_on)
     d = diameter_mm * 1e-3
     packing, _ = cached_packing(d, aspect_ratio * d, base.grading(), seed, cache_dir,
                                 threads=threads)
     specimen = (f"a {diameter_mm:g} x {aspect_ratio * diameter_mm:g} mm cylinder "
                 f"({len(packing)} particles, seed {seed}), end friction {end_friction}")
     click.echo(f"calibrating {base.source} on {specimen}")
-    click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {'peak_strain':>11} "
+    strain_column = f"peak_strain ({peak_strain_on})"
+    click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {strain_column:>19} "
                f"{'E_b mm [GPa]':>12} {'sigma_t mm [MPa]':>16} {'moment factor':>13} {'wall_s':>7}")
 
     def show(run):
         v = run.values
         click.echo(f"{run.run:3d} {run.peak_stress_mpa:15.2f} {run.modulus_gpa:11.2f} "
-                   f"{run.peak_strain:11.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
+                   f"{run.peak_strain:19.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
                    f"{v['bonds.mm.tensile_strength_mpa']:16.4g} "
                    f"{v['bonds.mm.moment_factor']:13.4g} {run.wall_s:7.1f}")
 
@@ -616,19 +647,21 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, di
     best = result.runs[result.best]
     click.echo(f"{path}: {'converged' if result.converged else 'NOT converged'} after "
                f"{len(result.runs)} runs; run {best.run}: peak {best.peak_stress_mpa:.2f} MPa, "
-               f"modulus {best.modulus_gpa:.2f} GPa, peak strain {best.peak_strain:.5f}")
+               f"modulus {best.modulus_gpa:.2f} GPa, peak strain {best.peak_strain:.5f} "
+               f"({peak_strain_on})")
     sys.exit(0 if result.converged else 1)
 
 
 def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transits: float,
-                           no_limits: bool, preparation: str = "cast") -> None:
+                           no_limits: bool, preparation: str = "cast",
+                           end_friction: float = 0.0) -> None:
     """A cylinder that the grading can fill (at least MIN_SIZE_PER_AGGREGATE
     largest aggregates across and high, as in a study) and within the limits."""
     from .config.limits import check_run
     from .config.study import RunSpec, check_specimen_size, estimated_cost, packing_particles
 
     check_specimen_size(diameter_mm, aspect_ratio, mat, ("--diameter-mm", "--aspect-ratio"))
-    run = RunSpec(diameter_mm, aspect_ratio, 0.0, 0, transits, preparation=preparation)
+    run = RunSpec(diameter_mm, aspect_ratio, end_friction, 0, transits, preparation=preparation)
     n, steps = estimated_cost(run, mat)
     check_run(n, steps, f"a D {diameter_mm:g} mm x H {diameter_mm * aspect_ratio:g} mm run",
               ("--diameter-mm", "--transits"), limits_of(no_limits))
@@ -743,7 +776,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             source = str(packing_path)
         else:
             check_specimen_request(mat, diameter_mm, aspect_ratio, transits, no_limits,
-                                   preparation)
+                                   preparation, end_friction=mu)
             d = diameter_mm * 1e-3
             packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
                                              threads=threads, preparation=preparation)

@@ -2,9 +2,12 @@
 friction: where the plan's run times go wrong (BENCHMARKS.md, issue 17).
 
     python scripts/steps_against_plan.py results/size_effect_sc [more run folders]
+    python scripts/steps_against_plan.py studies/size_effect.yaml results/size_effect_sc
 
-The first folder's plan.json gives each run's estimated steps and particles; the
-run files of every folder named (its runs/*.h5) give what they took. Prints per
+The first folder's plan.json gives each run's estimated steps and particles (the
+estimate of the `dem-size run` that wrote it), or, where the first argument is a
+study file, today's estimate of its runs (`batch.runner.plan_record`); the run
+files of every folder named (its runs/*.h5) give what they took. Prints per
 group the done runs' steps / estimate (by diameter), their mean, and the plan's
 total re-weighted by those means.
 """
@@ -19,9 +22,15 @@ from dem_size.store.runfile import read_attrs
 
 
 def main(folders: list[str]) -> None:
-    first = read_plan(Path(folders[0]))
-    if first is None:
-        sys.exit(f"{folders[0]}: no plan.json (not a study's results folder)")
+    if folders and folders[0].endswith((".yaml", ".yml")):
+        from dem_size.batch.runner import plan_record
+        from dem_size.config.study import load_study
+
+        first, folders = plan_record(load_study(folders[0])), folders[1:]
+    else:
+        first = read_plan(Path(folders[0]))
+        if first is None:
+            sys.exit(f"{folders[0]}: no plan.json (not a study's results folder)")
     plan = {r["run_id"]: r for r in first["runs"]}
     seen, groups = set(), collections.defaultdict(list)
     for folder in folders:

@@ -113,3 +113,20 @@ def test_cli_refuses_bad_targets(tmp_path):
                                        str(tmp_path / "c.yaml")])
     assert result.exit_code == 2 and "--target-peak-stress-mpa must be > 0" in result.output
     assert not (tmp_path / "c.yaml").exists()
+
+
+def test_the_peak_strain_is_read_on_the_gauge_unless_the_platens_are_asked(specimen):
+    base, packing, first = specimen
+    # the two readings differ on this specimen, so the test can tell them apart
+    assert first["peak_gauge_strain"] != first["peak_strain"]
+    for on, key in (("gauge", "peak_gauge_strain"), ("platens", "peak_strain")):
+        targets = Targets(first["peak_stress_mpa"], first["modulus_gpa"],
+                          peak_strain=1.5 * first[key], peak_strain_on=on)
+        result = calibrate(base, targets, packing, D, 0.2, transits_to_peak=20, max_runs=1,
+                           threads=1)
+        assert result.runs[0].peak_strain == first[key]
+        assert not result.converged  # 1.5 times the strain is 50 % off
+    assert Targets(40.0, 30.0).peak_strain_on == "gauge"
+    with pytest.raises(ValueError, match="peak_strain_on must be one of gauge, platens"):
+        calibrate(base, Targets(40.0, 30.0, peak_strain_on="middle"), packing, D, 0.2,
+                  max_runs=1)

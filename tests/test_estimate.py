@@ -176,3 +176,67 @@ def test_a_bad_throughput_in_the_environment_is_refused(tmp_path, monkeypatch):
     monkeypatch.setenv("DEM_SIZE_THROUGHPUT", "fast")
     res = CliRunner().invoke(main, ["plan", str(study_file(tmp_path))])
     assert res.exit_code == 2 and "$DEM_SIZE_THROUGHPUT" in res.output and "'fast'" in res.output
+
+
+def test_step_factor_by_aspect_ratio_and_friction_from_its_table():
+    from dem_size.config.study import STEP_FACTORS, step_factor
+
+    # the table's nodes: H/D 1 lubricated, H/D 2.5 steel
+    assert step_factor(1.0, 0.02) == STEP_FACTORS[0][0] == 1.045
+    assert step_factor(2.5, 0.2) == STEP_FACTORS[3][1] == 0.841
+    # between the nodes, bilinear: H/D 1.75 is halfway from 1.5 (0.780, 1.064) to
+    # 2 (0.764, 0.923): (0.772, 0.9935); friction 0.11 halfway from 0.02 to 0.2
+    assert step_factor(1.75, 0.11) == pytest.approx((0.772 + 0.9935) / 2, rel=1e-12)
+    # H/D 2, friction 0.065: a quarter of the way to steel
+    assert step_factor(2.0, 0.065) == pytest.approx(0.764 + 0.25 * (0.923 - 0.764), rel=1e-12)
+    # outside the table, its edge: frictionless and glued ends, squat and slender
+    assert step_factor(0.5, 0.0) == 1.045
+    assert step_factor(3.0, math.inf) == 0.841
+
+
+def test_estimated_cost_scales_the_steps_by_the_step_factor(tmp_path):
+    from dem_size.config.study import estimated_steps, step_factor
+
+    study = load_study(study_file(tmp_path, diameters=(30,), ratios=(1.0, 2.5),
+                                  frictions=(0.02, 0.2)))
+    for spec in study.runs:
+        base = estimated_steps(spec.aspect_ratio * spec.diameter_mm * 1e-3,
+                               spec.transits_to_peak, study.material)
+        assert estimated_cost(spec, study.material)[1] == round(
+            base * step_factor(spec.aspect_ratio, spec.end_friction))
+    steps = {(s.aspect_ratio, s.end_friction): estimated_cost(s, study.material)[1]
+             for s in study.runs}
+    # per unit height a short steel cylinder takes 1.373 / 0.841 of a slender one's
+    assert steps[1.0, 0.2] / (steps[2.5, 0.2] / 2.5) == pytest.approx(1.373 / 0.841, rel=1e-4)
+
+
+def test_plan_gives_the_time_of_the_runs_a_results_folder_still_lacks(tmp_path, monkeypatch):
+    from dem_size.store.folder import failed_path, run_path
+
+    monkeypatch.setenv("DEM_SIZE_THROUGHPUT", "1000")  # particle-steps/s, both phases
+    monkeypatch.setenv("DEM_SIZE_CACHE", str(tmp_path / "cache"))  # no packing cached
+    path = study_file(tmp_path, diameters=(20, 30), frictions=(0.0, 0.2))
+    study = load_study(path)
+    by = {(r.diameter_mm, r.end_friction): r for r in study.runs}
+    out = tmp_path / "res"
+    # D 20 lubricated is done, D 20 steel failed: the two D 30 runs are left
+    for where, key in ((run_path, (20, 0.0)), (failed_path, (20, 0.2))):
+        p = where(out, by[key].run_id(study.material))
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("")
+    res = CliRunner().invoke(main, ["plan", str(path), "--workers", "2", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    # on 2 workers the first D 30 run makes the packing and the second waits for it:
+    # the packing, then the longer of the two loadings (the steel one's)
+    n, steel = estimated_cost(by[30, 0.2], study.material)
+    lub = estimated_cost(by[30, 0.0], study.material)[1]
+    assert steel > lub
+    n_pack = packing_particles(by[30, 0.2], study.material)
+    seconds = (n * steel * size_factor(n) + n_pack * packing_steps(n_pack)) / (
+        1e3 * IN_STUDY_EFFICIENCY)
+    assert (f"{out}: 1 done, 1 failed (`run --retry-failed` runs them again); the 2 left: "
+            f"about {n * (steel + lub) / 1e9:.2f} G particle-steps, about "
+            f"{seconds / 3600:.1f} h on 2 cores") in res.output
+    # no results folder: no such line
+    bare = CliRunner().invoke(main, ["plan", str(path), "--out", str(tmp_path / "none")])
+    assert bare.exit_code == 0 and "left:" not in bare.output

@@ -34,3 +34,27 @@ def test_steps_over_the_plan_by_group_and_the_plan_reweighted(tmp_path, capsys):
     assert "H/D 2, friction 0.02: mean 0.500 over 1" in out
     # plan: 2 x 100 x 1000 + 2 x 200 x 2000 = 1.0e6; re-weighted: 2e5 x 1.3 + 8e5 x 0.5 = 6.6e5
     assert "3 runs" in out and "(0.660 of the plan)" in out
+
+
+def test_a_study_file_gives_todays_estimate_of_its_runs(tmp_path, capsys):
+    from dem_size.batch.runner import plan_record
+    from dem_size.config.study import load_study
+
+    root = Path(__file__).resolve().parents[1]
+    study = tmp_path / "s.yaml"
+    study.write_text(json.dumps({
+        "name": "t", "material": str(root / "configs" / "concrete.yaml"),
+        "specimen": {"diameter_mm": [30], "aspect_ratio": [1.0]},
+        "loading": {"end_friction": [0.02, 0.2], "transits_to_peak": 40}}))
+    plan = plan_record(load_study(study))["runs"]
+    lub, steel = sorted(plan, key=lambda r: r["end_friction"])
+    (tmp_path / "r" / "runs").mkdir(parents=True)
+    # the lubricated run took 0.9 times its estimate; the steel one is not run
+    with h5py.File(tmp_path / "r" / "runs" / f"{lub['run_id']}.h5", "w") as f:
+        f.attrs["run_id"], f.attrs["steps"] = lub["run_id"], 0.9 * lub["estimated_steps"]
+    steps_against_plan.main([str(study), str(tmp_path / "r")])
+    out = capsys.readouterr().out
+    assert "H/D 1, friction 0.02: mean 0.900 over 1: 0.90 (D 30)" in out
+    # re-weighted: the lubricated run's share of the plan at 0.9, the steel one's at 1
+    share = lub["estimated_steps"] / (lub["estimated_steps"] + steel["estimated_steps"])
+    assert "1 runs" in out and f"({0.9 * share + (1 - share):.3f} of the plan)" in out

@@ -317,6 +317,40 @@ CONFINED_STEPS_PER_MPA = 0.3
 CONFINEMENT_TRANSITS = 30.0
 
 
+#: a run's steps over `estimated_steps`, by aspect ratio (the rows, at
+#: STEP_FACTOR_ASPECT) and end friction (the columns, at STEP_FACTOR_FRICTION):
+#: a run ends at half its peak stress past it, and how far past the expected
+#: peak strain that is depends on the test. Measured on the default concrete's
+#: D 50 runs of studies/size_effect.yaml (the means of its 3 packings, 2026-12-21;
+#: docs/results/size_effect/steps_against_plan.txt): short cylinders under
+#: steel platens peak later and soften slowly (1.30-1.45), lubricated or slender
+#: ones fail soon after the peak (0.69-0.80). The D 75 and D 100 runs, not used
+#: for it, read 0.92-1.13 of these. Interpolated linearly in both, flat outside.
+STEP_FACTOR_ASPECT = (1.0, 1.5, 2.0, 2.5)
+STEP_FACTOR_FRICTION = (0.02, 0.2)
+STEP_FACTORS = ((1.045, 1.373), (0.780, 1.064), (0.764, 0.923), (0.718, 0.841))
+
+
+def _interpolated(x: float, xs: tuple[float, ...]) -> tuple[int, float]:
+    """(i, w): x lies between xs[i] and xs[i + 1] at the weight w of xs[i + 1],
+    clamped to the ends."""
+    if x <= xs[0]:
+        return 0, 0.0
+    if x >= xs[-1]:
+        return len(xs) - 2, 1.0
+    i = max(k for k in range(len(xs) - 1) if xs[k] <= x)
+    return i, (x - xs[i]) / (xs[i + 1] - xs[i])
+
+
+def step_factor(aspect_ratio: float, end_friction: float) -> float:
+    """A run's steps over `estimated_steps` for this aspect ratio and end friction
+    (STEP_FACTORS, bilinear)."""
+    i, u = _interpolated(aspect_ratio, STEP_FACTOR_ASPECT)
+    j, v = _interpolated(end_friction, STEP_FACTOR_FRICTION)
+    row = [(1 - u) * a + u * b for a, b in zip(STEP_FACTORS[i], STEP_FACTORS[i + 1])]
+    return (1 - v) * row[j] + v * row[j + 1]
+
+
 def estimated_steps(height: float, transits: float, material: Material) -> float:
     """The steps a run of height ``height`` [m] takes, roughly: the loading rate
     (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean mortar diameter d,
@@ -330,10 +364,12 @@ def estimated_steps(height: float, transits: float, material: Material) -> float
 def estimated_cost(run: RunSpec, material: Material) -> tuple[int, int]:
     """(particles, steps) a run will take, roughly: the particles in closed form
     from the solid fraction and the grading (`expected_particles`), the steps
-    from `estimated_steps`. A cored run's packing holds more (`packing_particles`)."""
+    from `estimated_steps` times its aspect ratio's and end friction's
+    `step_factor`. A cored run's packing holds more (`packing_particles`)."""
     d = run.diameter_mm * 1e-3
     n = expected_particles(d, run.aspect_ratio * d, material.grading(), SOLID_FRACTION)
-    steps = estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
+    steps = (estimated_steps(run.aspect_ratio * d, run.transits_to_peak, material)
+             * step_factor(run.aspect_ratio, run.end_friction))
     if run.confinement_mpa > 0:
         steps = steps * (1.0 + CONFINED_STEPS_PER_MPA * run.confinement_mpa) + estimated_steps(
             run.aspect_ratio * d, CONFINEMENT_TRANSITS, material)

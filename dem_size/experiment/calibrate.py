@@ -31,6 +31,14 @@ target has one knob and the knobs interact little:
   with a slope of FIRST_DUCTILITY_SLOPE and kept in [0, 1]; a target beyond
   r(0) or r(1) is out of reach, and the report says so.
 
+The modulus is the gauge's chord modulus (`modulus_gpa`), and the peak strain
+is read on the same gauge length by default (``Targets.peak_strain_on``
+"gauge", `peak_gauge_strain`), as a laboratory reads both; "platens" fits the
+platens' approach over the height (`peak_strain`) instead, which under steel
+platens reads about 0.92-0.94 of the gauge at H/D 2 (the confined ends strain
+less). FIRST_DUCTILITY_SLOPE was measured on the platens' r; from the second
+run on the secant uses the runs' own.
+
 Each step runs the specimen, then updates s_E by E_target / E, s_S by f_target
 / f and beta by the secant, until the three values are within their tolerances
 or the run budget is spent. The same inputs give the same steps and the same
@@ -58,11 +66,18 @@ MOMENT_KEYS = ("bonds.mm.moment_factor", "bonds.itz.moment_factor")
 FIRST_DUCTILITY_SLOPE = -0.5  # d r / d beta until a secant is known (measured: -0.49)
 
 
+#: where the peak strain is read: the strain gauges' length in the middle of the
+#: height (as a laboratory reads it, and the chord modulus), or the platens'
+#: approach over the height
+STRAIN_SOURCES = {"gauge": "peak_gauge_strain", "platens": "peak_strain"}
+
+
 @dataclass(frozen=True)
 class Targets:
     peak_stress_mpa: float
     modulus_gpa: float
     peak_strain: float | None = None
+    peak_strain_on: str = "gauge"  # a key of STRAIN_SOURCES
     # relative tolerances
     peak_stress_tol: float = 0.02
     modulus_tol: float = 0.05
@@ -164,6 +179,10 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
     if targets.peak_strain is not None:
         beta = _get(base.data, MOMENT_KEYS[0])
         r_target = targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa
+    if targets.peak_strain_on not in STRAIN_SOURCES:
+        raise ValueError(f"peak_strain_on must be one of {', '.join(STRAIN_SOURCES)}, "
+                         f"got {targets.peak_strain_on!r}")
+    strain_key = STRAIN_SOURCES[targets.peak_strain_on]
     history: list[tuple[float, float]] = []  # (beta, ductility r)
     result = Calibration(base)
     loading = Loading(end_friction=end_friction, transits_to_peak=transits_to_peak)
@@ -176,7 +195,7 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
         values = {key: _get(material.data, key)
                   for key in MODULUS_KEYS + STRENGTH_KEYS + MOMENT_KEYS}
         run = CalibrationRun(k + 1, values, a["peak_stress_mpa"], a["modulus_gpa"],
-                             a["peak_strain"], time.perf_counter() - t0)
+                             a[strain_key], time.perf_counter() - t0)
         result.runs.append(run)
         if report:
             report(run)
@@ -242,7 +261,8 @@ def write_calibrated(path: Path, base: Material, calibration: Calibration, targe
     lines = [f"Calibrated by `dem-size calibrate` on {time.strftime('%Y-%m-%d')} against {specimen}:",
              f"targets peak stress {targets.peak_stress_mpa:g} MPa, modulus "
              f"{targets.modulus_gpa:g} GPa"
-             + (f", peak strain {targets.peak_strain:g}" if targets.peak_strain else "") + ";",
+             + (f", peak strain {targets.peak_strain:g}" if targets.peak_strain else "")
+             + f" (strains on the {targets.peak_strain_on});",
              f"achieved {best.peak_stress_mpa:.2f} MPa, {best.modulus_gpa:.2f} GPa, peak strain "
              f"{best.peak_strain:.5f} (run {best.run} of {len(calibration.runs)}"
              + ("" if calibration.converged else ", NOT within the tolerances") + ").",

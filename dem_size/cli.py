@@ -296,24 +296,22 @@ def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides,
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
 @click.option("--out", type=click.Path(file_okay=False),
-              help="results folder whose done runs `run` would skip (default: results/<name> "
-                   "of the study, as `run`); the time of the runs left is printed too")
+              help="results folder whose done and failed runs `run` would skip (default: "
+                   "results/<name> of the study, as `run`): the time of the runs left there "
+                   "is printed too (by default only where it holds any)")
 @no_limits_option
 def plan(study_file, workers, remeasure, cache_dir, out, no_limits):
     """List the runs a study expands into, with their estimated cost and the
     wall time on this machine (from its throughput, measured once in a few
     seconds and cached; README, Running a study: How long it takes). Where its
-    results folder holds done runs, the runs left and their time too.
+    results folder holds done or failed runs, the runs left and their time too.
 
     \b
     Example:
       dem-size plan studies/quick.yaml
     """
-    import dataclasses
-
     from .batch.estimate import machine_throughput, run_estimates, study_makespan
     from .batch.runner import cores, results_folder
-    from .store.folder import failed_path, run_path
 
     if workers is not None and workers < 1:
         fail(f"--workers must be >= 1, got {workers}")
@@ -348,23 +346,38 @@ def plan(study_file, workers, remeasure, cache_dir, out, no_limits):
     click.echo(f"  (from {throughput.particle_steps_per_s / 1e6:.2f} M particle-steps/s on one "
                f"thread, {throughput.note()}{', now' if fresh else ''}; packings not yet cached "
                f"add {packing:.2f} h of work; --remeasure to measure again)")
-    results = results_folder(study, out)
+    runs_left_line(study, results_folder(study, out), throughput, workers, cache_dir,
+                   always=out is not None)
+
+
+def runs_left_line(study, results: Path, throughput, workers: int | None, cache_dir,
+                   always: bool) -> None:
+    """`plan`'s line on the runs `run` would still do in ``results`` (as its
+    `_Study.to_do`: a run file there is done, a failed one is skipped), printed
+    where it holds any, or ``always``. A run file that cannot be read counts as
+    done here (`run` moves it aside and runs it again)."""
+    import dataclasses
+
+    from .batch.estimate import run_estimates, study_makespan
+    from .batch.runner import cores
+    from .store.folder import failed_path, run_path
+
     ids = {r: r.run_id(study.material) for r in study.runs}
     done = {r for r in study.runs if run_path(results, ids[r]).exists()}
     failed = {r for r in study.runs if r not in done and failed_path(results, ids[r]).exists()}
-    if done or failed:
-        left = [r for r in study.runs if r not in done and r not in failed]
-        rest = run_estimates(dataclasses.replace(study, runs=tuple(left)), throughput,
-                             cache_dir)
-        k = max(1, min(workers or cores(), len(left) or 1))
-        hours = study_makespan(rest, k) / 3600 if rest else 0.0
-        click.echo(f"{results}: {len(done)} done"
-                   + (f", {len(failed)} failed (`run --retry-failed` runs them again)"
-                      if failed else "")
-                   + f"; the {len(left)} left: about "
-                   f"{sum(e.particles * e.steps for e in rest) / 1e9:.2f} G particle-steps, "
-                   f"about {hours:.1f} h on {k} core{'s' if k > 1 else ''}"
-                   + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
+    if not (done or failed or always):
+        return
+    left = [r for r in study.runs if r not in done and r not in failed]
+    rest = run_estimates(dataclasses.replace(study, runs=tuple(left)), throughput, cache_dir)
+    k = max(1, min(workers or cores(), len(left) or 1))
+    hours = study_makespan(rest, k) / 3600 if rest else 0.0
+    click.echo(f"{results}: {len(done)} done"
+               + (f", {len(failed)} failed (`run --retry-failed` runs them again)"
+                  if failed else "")
+               + f"; the {len(left)} left: about "
+               f"{sum(e.particles * e.steps for e in rest) / 1e9:.2f} G particle-steps, "
+               f"about {hours:.1f} h on {k} core{'s' if k > 1 else ''}"
+               + (f" ({hours * 60:.0f} min)" if hours < 1 else ""))
 
 
 def _measure_with_note():
@@ -581,8 +594,8 @@ def export_vtk(run_file, out_dir):
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @no_limits_option
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, peak_strain_on,
-              diameter_mm, aspect_ratio, end_friction, seed, transits, max_runs, material_path, overrides,
-              out, threads, cache_dir, no_limits):
+              diameter_mm, aspect_ratio, end_friction, seed, transits, max_runs, material_path,
+              overrides, out, threads, cache_dir, no_limits):
     """Fit a material's bond moduli, strengths and moment factor to a concrete.
 
     Runs one cylinder a few times: the stiffnesses are scaled for the modulus,
@@ -614,7 +627,8 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, pe
     check_out_file(out)
     base = load_material_or_fail(material_path, overrides)
     try:
-        check_specimen_request(base, diameter_mm, aspect_ratio, transits, no_limits)
+        check_specimen_request(base, diameter_mm, aspect_ratio, transits, no_limits,
+                               end_friction=mu)
     except ConfigError as exc:
         fail(str(exc))
     targets = Targets(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain,
@@ -626,13 +640,14 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, pe
                 f"({len(packing)} particles, seed {seed}), end friction {end_friction}")
     click.echo(f"calibrating {base.source} on {specimen}")
     strain_column = f"peak_strain ({peak_strain_on})"
-    click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {strain_column:>19} "
+    width = len(strain_column)
+    click.echo(f"{'run':>3} {'peak_stress_mpa':>15} {'modulus_gpa':>11} {strain_column} "
                f"{'E_b mm [GPa]':>12} {'sigma_t mm [MPa]':>16} {'moment factor':>13} {'wall_s':>7}")
 
     def show(run):
         v = run.values
         click.echo(f"{run.run:3d} {run.peak_stress_mpa:15.2f} {run.modulus_gpa:11.2f} "
-                   f"{run.peak_strain:19.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
+                   f"{run.peak_strain:{width}.5f} {v['bonds.mm.modulus_gpa']:12.4g} "
                    f"{v['bonds.mm.tensile_strength_mpa']:16.4g} "
                    f"{v['bonds.mm.moment_factor']:13.4g} {run.wall_s:7.1f}")
 
@@ -653,8 +668,8 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, pe
 
 
 def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transits: float,
-                           no_limits: bool, preparation: str = "cast",
-                           end_friction: float = 0.0) -> None:
+                           no_limits: bool, preparation: str = "cast", *,
+                           end_friction: float) -> None:
     """A cylinder that the grading can fill (at least MIN_SIZE_PER_AGGREGATE
     largest aggregates across and high, as in a study) and within the limits."""
     from .config.limits import check_run
@@ -722,7 +737,7 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     from .config import ConfigError
     from .config.limits import check_run
     from .config.loading import Loading
-    from .config.study import estimated_steps
+    from .config.study import STEP_FACTOR_ASPECT, estimated_steps, step_factor
     from .core import InstabilityError
     from .experiment.compression import run_compression
     from .experiment.tension import run_tension, tension_loading
@@ -769,7 +784,10 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
             packing = read_packing_csv(packing_path)
             check_specimen(packing, str(packing_path))
             lo, hi = packing.bounds_z()
-            check_run(len(packing), estimated_steps(hi - lo, transits, mat),
+            # its aspect ratio is not known before the run measures its diameter:
+            # the table's most (H/D 1) at this friction
+            check_run(len(packing), estimated_steps(hi - lo, transits, mat)
+                      * step_factor(STEP_FACTOR_ASPECT[0], mu),
                       f"a run of this {len(packing)}-particle packing",
                       (str(packing_path), "--transits"), limits_of(no_limits))
             packing = packing.sorted_spatially()

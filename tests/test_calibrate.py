@@ -128,5 +128,15 @@ def test_the_peak_strain_is_read_on_the_gauge_unless_the_platens_are_asked(speci
         assert not result.converged  # 1.5 times the strain is 50 % off
     assert Targets(40.0, 30.0).peak_strain_on == "gauge"
     with pytest.raises(ValueError, match="peak_strain_on must be one of gauge, platens"):
-        calibrate(base, Targets(40.0, 30.0, peak_strain_on="middle"), packing, D, 0.2,
-                  max_runs=1)
+        Targets(40.0, 30.0, peak_strain_on="middle")
+
+
+def test_cli_offers_the_strain_sources_calibrate_knows():
+    import click
+
+    from dem_size.cli import calibrate as command
+    from dem_size.experiment.calibrate import STRAIN_SOURCES
+
+    option = next(p for p in command.params if p.name == "peak_strain_on")
+    assert isinstance(option.type, click.Choice)
+    assert list(option.type.choices) == list(STRAIN_SOURCES) and option.default == "gauge"

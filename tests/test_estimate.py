@@ -237,6 +237,38 @@ def test_plan_gives_the_time_of_the_runs_a_results_folder_still_lacks(tmp_path, 
     assert (f"{out}: 1 done, 1 failed (`run --retry-failed` runs them again); the 2 left: "
             f"about {n * (steel + lub) / 1e9:.2f} G particle-steps, about "
             f"{seconds / 3600:.1f} h on 2 cores") in res.output
-    # no results folder: no such line
+    # a folder named but empty: all left; none named and none at results/t: no line
     bare = CliRunner().invoke(main, ["plan", str(path), "--out", str(tmp_path / "none")])
-    assert bare.exit_code == 0 and "left:" not in bare.output
+    assert bare.exit_code == 0 and "none: 0 done; the 4 left: about" in bare.output
+    monkeypatch.chdir(tmp_path)
+    plain = CliRunner().invoke(main, ["plan", str(path)])
+    assert plain.exit_code == 0 and "left:" not in plain.output
+
+
+def test_fixed_ends_take_the_steel_steps_and_the_limit_checks_the_longest_friction(tmp_path):
+    from dem_size.config import ConfigError
+    from dem_size.config.limits import Limits
+
+    path = study_file(tmp_path, diameters=(20,), ratios=(2.0,), frictions=(0.02, "fixed", 0.2))
+    study = load_study(path)
+    steps = {str(r.end_friction): estimated_cost(r, study.material)[1] for r in study.runs}
+    assert steps["fixed"] == steps["0.2"] > steps["0.02"]
+    res = CliRunner().invoke(main, ["plan", str(path)])
+    assert res.exit_code == 0, res.output
+    assert res.output.count(f" {steps['fixed']:8d} ") == 2  # the fixed and the steel run
+    # a step limit between the lubricated run's steps and the steel one's: the
+    # study is refused although its first friction is the lubricated one
+    between = Limits(steps_per_run=(steps["0.02"] + steps["0.2"]) / 2)
+    with pytest.raises(ConfigError, match="would take about"):
+        load_study(path, limits=between)
+
+
+def test_step_factor_refuses_what_is_no_friction_or_aspect_ratio():
+    from dem_size.config.study import step_factor
+
+    assert step_factor(2.0, "fixed") == step_factor(2.0, math.inf) == step_factor(2.0, 0.2)
+    for bad in (math.nan, -0.1, "glue"):
+        with pytest.raises(ValueError):
+            step_factor(2.0, bad)
+    with pytest.raises(ValueError, match="aspect ratio must be a finite number"):
+        step_factor(math.nan, 0.2)

@@ -49,6 +49,9 @@ def test_a_study_file_gives_todays_estimate_of_its_runs(tmp_path, capsys):
     plan = plan_record(load_study(study))["runs"]
     lub, steel = sorted(plan, key=lambda r: r["end_friction"])
     (tmp_path / "r" / "runs").mkdir(parents=True)
+    # the folder's plan.json, of an older estimate (twice the steps), is not read
+    stale = [{**r, "estimated_steps": 2 * r["estimated_steps"]} for r in plan]
+    (tmp_path / "r" / "plan.json").write_text(json.dumps({"runs": stale}))
     # the lubricated run took 0.9 times its estimate; the steel one is not run
     with h5py.File(tmp_path / "r" / "runs" / f"{lub['run_id']}.h5", "w") as f:
         f.attrs["run_id"], f.attrs["steps"] = lub["run_id"], 0.9 * lub["estimated_steps"]

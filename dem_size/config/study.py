@@ -24,7 +24,7 @@ from .. import MODEL_VERSION
 from ..specimen.generate import (CAST, CORING_MARGIN, CORING_VERSION, GENERATOR_VERSION,
                                  PREPARATIONS, SOLID_FRACTION, coring_mould, expected_particles)
 from .limits import DEFAULT_LIMITS, Limits, check_run, check_study_size
-from .loading import FIXED_RATE, RATES, Loading
+from .loading import FIXED_RATE, RATES, Loading, parse_end_friction
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
                        read_yaml)
 from .strict_yaml import quote
@@ -279,7 +279,9 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
         for a in ratios:
             check_specimen_size(d, a, material, (f"{source}: 'specimen.diameter_mm'",
                                                  f"{source}: 'specimen.aspect_ratio'"))
-    largest = RunSpec(max(diameters), max(ratios), frictions[0], first_seed, transits[0],
+    # the friction that takes the most steps at the largest aspect ratio
+    longest = max(frictions, key=lambda f: step_factor(max(ratios), f))
+    largest = RunSpec(max(diameters), max(ratios), longest, first_seed, transits[0],
                       preparation=next((p for p in preparations if p != CAST), CAST))
     n, steps = estimated_cost(largest, material)
     check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
@@ -299,10 +301,11 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
 
 
 #: steps of a run per P-wave transit and per mortar diameter of height (times
-#: dt_safety): measured on the default concrete, whose runs go on past the peak
-#: until the stress is half of it (the size-effect study's D = 60 mm, H/D = 2.5
-#: runs: 88,944-121,856 steps at 240 transits, 6.2-8.5); short cylinders under
-#: restraining platens soften more slowly and take up to 1.5 times as many
+#: dt_safety), the reference `STEP_FACTORS` are measured against: first
+#: measured on the default concrete of issue 7, whose runs go on past the peak
+#: until the stress is half of it (the 30-60 mm study's D = 60 mm, H/D = 2.5
+#: runs: 88,944-121,856 steps at 240 transits, 6.2-8.5); today's default takes
+#: 0.72-1.37 of it by aspect ratio and friction (`step_factor`)
 STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
 
 
@@ -312,7 +315,9 @@ STEPS_PER_TRANSIT_PER_DIAMETER = 7.4
 #: the default concrete's triaxial study (docs/results/triaxial, D 45 mm, H/D 2):
 #: 1.80 / 2.40 / 3.16 times the unconfined run's steps at 2 / 4 / 8 MPa (means
 #: of 3 packings), which 1 + 0.3 P plus the confinement phase (30 / 240 of the
-#: unconfined run) gives within -4 / -3 / +12 % (the growth slows with P)
+#: unconfined run) gives within -4 / -3 / +12 % (the growth slows with P; measured
+#: before `step_factor`, which `estimated_cost` now applies to the unconfined
+#: run's steps too, unmeasured for a confined run)
 CONFINED_STEPS_PER_MPA = 0.3
 CONFINEMENT_TRANSITS = 30.0
 
@@ -322,10 +327,14 @@ CONFINEMENT_TRANSITS = 30.0
 #: a run ends at half its peak stress past it, and how far past the expected
 #: peak strain that is depends on the test. Measured on the default concrete's
 #: D 50 runs of studies/size_effect.yaml (the means of its 3 packings, 2026-12-21;
-#: docs/results/size_effect/steps_against_plan.txt): short cylinders under
-#: steel platens peak later and soften slowly (1.30-1.45), lubricated or slender
-#: ones fail soon after the peak (0.69-0.80). The D 75 and D 100 runs, not used
-#: for it, read 0.92-1.13 of these. Interpolated linearly in both, flat outside.
+#: docs/results/size_effect/steps_against_plan.txt): the short cylinder under
+#: steel platens peaks later and softens slowly (1.30-1.45 at H/D 1), and
+#: steel takes more than lubricated ends at every H/D; the lubricated runs
+#: from H/D 1.5 up take 0.69-0.80. The D 75 and D 100 runs, not used for it,
+#: read 0.88-1.13 of these (steel 0.88-0.96). Interpolated linearly in both,
+#: flat outside: fixed ends and any friction above 0.2 take the steel column.
+#: Measured on unconfined compression only; tension and confined runs get it
+#: too, unmeasured.
 STEP_FACTOR_ASPECT = (1.0, 1.5, 2.0, 2.5)
 STEP_FACTOR_FRICTION = (0.02, 0.2)
 STEP_FACTORS = ((1.045, 1.373), (0.780, 1.064), (0.764, 0.923), (0.718, 0.841))
@@ -342,20 +351,28 @@ def _interpolated(x: float, xs: tuple[float, ...]) -> tuple[int, float]:
     return i, (x - xs[i]) / (xs[i + 1] - xs[i])
 
 
-def step_factor(aspect_ratio: float, end_friction: float) -> float:
+def step_factor(aspect_ratio: float, end_friction: float | str) -> float:
     """A run's steps over `estimated_steps` for this aspect ratio and end friction
-    (STEP_FACTORS, bilinear)."""
+    (a number >= 0, math.inf for fixed ends as the core takes it, or 'fixed' as
+    a study gives it; STEP_FACTORS, bilinear)."""
+    if not math.isfinite(aspect_ratio):
+        raise ValueError(f"the aspect ratio must be a finite number, got {aspect_ratio}")
+    mu = end_friction if isinstance(end_friction, (int, float)) else parse_end_friction(
+        end_friction)
+    if not mu >= 0:
+        raise ValueError(f"the end friction must be a number >= 0, got {end_friction}")
     i, u = _interpolated(aspect_ratio, STEP_FACTOR_ASPECT)
-    j, v = _interpolated(end_friction, STEP_FACTOR_FRICTION)
+    j, v = _interpolated(mu, STEP_FACTOR_FRICTION)
     row = [(1 - u) * a + u * b for a, b in zip(STEP_FACTORS[i], STEP_FACTORS[i + 1])]
     return (1 - v) * row[j] + v * row[j + 1]
 
 
 def estimated_steps(height: float, transits: float, material: Material) -> float:
-    """The steps a run of height ``height`` [m] takes, roughly: the loading rate
-    (transits of H / c_p with c_p ~ d sqrt(k / m) for the mean mortar diameter d,
-    and dt ~ dt_safety sqrt(m / k)) gives steps ~ transits H / d / dt_safety
-    times STEPS_PER_TRANSIT_PER_DIAMETER."""
+    """The steps a run of height ``height`` [m] takes before its aspect ratio's
+    and friction's `step_factor`, roughly: the loading rate (transits of H / c_p
+    with c_p ~ d sqrt(k / m) for the mean mortar diameter d, and dt ~ dt_safety
+    sqrt(m / k)) gives steps ~ transits H / d / dt_safety times
+    STEPS_PER_TRANSIT_PER_DIAMETER."""
     d_bar = sum(material.grading().mortar_diameters) / 2.0
     dt_safety = material.data["numerics"]["dt_safety"]
     return STEPS_PER_TRANSIT_PER_DIAMETER * transits * (height / d_bar) / dt_safety

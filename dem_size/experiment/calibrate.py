@@ -36,8 +36,8 @@ is read on the same gauge length by default (``Targets.peak_strain_on``
 "gauge", `peak_gauge_strain`), as a laboratory reads both; "platens" fits the
 platens' approach over the height (`peak_strain`) instead, which under steel
 platens reads about 0.92-0.94 of the gauge at H/D 2 (the confined ends strain
-less). FIRST_DUCTILITY_SLOPE was measured on the platens' r; from the second
-run on the secant uses the runs' own.
+less). FIRST_DUCTILITY_SLOPE and the r figures above were measured on the
+platens' peak strain; from the second run on the secant uses the runs' own.
 
 Each step runs the specimen, then updates s_E by E_target / E, s_S by f_target
 / f and beta by the secant, until the three values are within their tolerances
@@ -83,6 +83,11 @@ class Targets:
     modulus_tol: float = 0.05
     peak_strain_tol: float = 0.05
 
+    def __post_init__(self):
+        if self.peak_strain_on not in STRAIN_SOURCES:
+            raise ValueError(f"peak_strain_on must be one of {', '.join(STRAIN_SOURCES)}, "
+                             f"got {self.peak_strain_on!r}")
+
     def errors(self, f: float, e: float, eps: float) -> dict[str, float]:
         out = {"peak_stress": f / self.peak_stress_mpa - 1.0, "modulus": e / self.modulus_gpa - 1.0}
         if self.peak_strain is not None:
@@ -104,7 +109,7 @@ class CalibrationRun:
     values: dict[str, float]        # the calibrated keys as run
     peak_stress_mpa: float
     modulus_gpa: float
-    peak_strain: float
+    peak_strain: float              # read where the targets' peak_strain_on says
     wall_s: float
 
     @property
@@ -179,9 +184,6 @@ def calibrate(base: Material, targets: Targets, packing, diameter: float, end_fr
     if targets.peak_strain is not None:
         beta = _get(base.data, MOMENT_KEYS[0])
         r_target = targets.peak_strain * targets.modulus_gpa * 1e3 / targets.peak_stress_mpa
-    if targets.peak_strain_on not in STRAIN_SOURCES:
-        raise ValueError(f"peak_strain_on must be one of {', '.join(STRAIN_SOURCES)}, "
-                         f"got {targets.peak_strain_on!r}")
     strain_key = STRAIN_SOURCES[targets.peak_strain_on]
     history: list[tuple[float, float]] = []  # (beta, ductility r)
     result = Calibration(base)

@@ -76,7 +76,7 @@ CASES = (
     Case("fixed_ends", "end friction 'fixed' (no slip)", {}, {"end_friction": math.inf}),
     Case("particles_x0.1", "specimen and particles 10 times smaller", {}, {}, scale=0.1),
     Case("particles_x10", "specimen and particles 10 times larger", {}, {}, scale=10.0),
-    Case("fast_loading", "peak reached in 1 P-wave transit (default 40)", {},
+    Case("fast_loading", "peak reached in 1 P-wave transit (default 240)", {},
          {"transits_to_peak": 1.0}),
     Case("unbreakable_bonds", "bond strengths 1e9 MPa: runs to the strain limit",
          strength(NEVER), {}),
@@ -111,17 +111,24 @@ def warm_up(threads: int) -> None:
 
 
 def run_case(case: Case, packing: Packing, threads: int, timeout: float,
-             dt_safety: float | None = None) -> dict:
+             dt_safety: float | None = None, transits: float | None = None) -> dict:
+    """One case; `transits`, where given, is the transits to the expected peak
+    of every case that does not set its own."""
     overrides = dict(case.overrides)
     if dt_safety is not None:
         overrides["numerics.dt_safety"] = dt_safety
-    out = {"case": case.name, "what": case.what, "dt_safety": dt_safety or 0.5}
+    out = {"case": case.name, "what": case.what, "dt_safety": dt_safety}
     t0 = time.perf_counter()
     old = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, timeout)
     try:
         prm = load_material(overrides=overrides).model_parameters()
-        loading = Loading(**case.loading)
+        out["dt_safety"] = prm.dt_safety
+        kw = dict(case.loading)
+        if transits is not None:
+            kw.setdefault("transits_to_peak", transits)
+        loading = Loading(**kw)
+        out["transits_to_peak"] = loading.transits_to_peak
         pk = packing if case.scale == 1.0 else Packing(packing.x * case.scale,
                                                        packing.radius * case.scale,
                                                        packing.phase)
@@ -164,14 +171,14 @@ def run_case(case: Case, packing: Packing, threads: int, timeout: float,
 
 
 def predicted_dt(packing: Packing, threads: int) -> tuple[float, float]:
-    """(dt_crit, dt at the default dt_safety) of the bonded specimen [s]."""
+    """(dt_crit, dt at the default dt_safety, that dt_safety) of the bonded specimen."""
     from dem_size.core import Platens, Simulation, create_bonds
     prm = load_material().model_parameters()
     zb, zt = packing.bounds_z()
     sim = Simulation(packing.x, packing.radius, packing.phase,
                      create_bonds(packing.x, packing.radius, packing.phase, prm.gamma), prm,
                      platens=Platens(zb, zt), threads=threads)
-    return sim.dt_crit, sim.dt
+    return sim.dt_crit, sim.dt, prm.dt_safety
 
 
 def table(rows: list[dict], first: str) -> str:
@@ -207,6 +214,9 @@ def main(argv=None) -> int:
                     help="dt_safety values for the sweep (baseline case), or 'none'")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per case")
+    ap.add_argument("--transits", type=float, default=None,
+                    help="P-wave transits to the expected peak for the cases that do not "
+                         "set their own (default: the loading's, 240)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--save", type=Path, help="also write the JSON object to this file")
     args = ap.parse_args(argv)
@@ -229,11 +239,14 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in by_name]
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(by_name)}")
-    cases = [run_case(by_name[n], packing, args.threads, args.timeout) for n in names]
+    if args.transits is not None and not args.transits > 0:
+        ap.error(f"--transits must be > 0, got {args.transits:g}")
+    cases = [run_case(by_name[n], packing, args.threads, args.timeout, transits=args.transits)
+             for n in names]
     sweep_values = [] if args.sweep == "none" else [float(v) for v in args.sweep.split(",")]
-    sweep = [run_case(by_name["baseline"], packing, args.threads, args.timeout, dt_safety=v)
-             for v in sweep_values]
-    dt_crit, dt_default = predicted_dt(packing, args.threads)
+    sweep = [run_case(by_name["baseline"], packing, args.threads, args.timeout, dt_safety=v,
+                      transits=args.transits) for v in sweep_values]
+    dt_crit, dt_default, default_safety = predicted_dt(packing, args.threads)
     stable = [r["dt_safety"] for r in sweep if r["outcome"] == "finished"]
     # the largest value below which every value of the sweep ran
     largest = None
@@ -262,7 +275,7 @@ def main(argv=None) -> int:
     if sweep:
         print(table(sweep, "dt_safety"))
         print(f"\npredicted critical step dt_crit = {dt_crit:.3e} s (default dt = "
-              f"{dt_default:.3e} s at dt_safety 0.5); largest stable dt_safety of the sweep: "
+              f"{dt_default:.3e} s at dt_safety {default_safety:g}); largest stable dt_safety of the sweep: "
               f"{largest} (dt = {largest * dt_crit if largest else math.nan:.3e} s); "
               f"largest with the energy balance within 2 % at every sample: {accurate}")
     print(f"\ntotal {out['wall_s']:.0f} s")

@@ -15,6 +15,7 @@ from dem_size.specimen.generate import fuller_diameters, pack_cylinder, uniform_
 SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
                 aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
 D, H = 0.024, 0.02
+TINY = (0.016, 0.012)  # about 220 spheres, for the tests that pack several times
 
 
 @pytest.fixture(scope="module")
@@ -106,11 +107,13 @@ def test_the_generators_powers_are_the_c_librarys():
     assert sin.tolist() == [math.sin(a) for a in base.tolist()]
 
 
-def test_the_packing_dems_shortcuts_change_no_number(small_packing, monkeypatch):
+def test_the_packing_dems_shortcuts_change_no_number(monkeypatch):
     # the packing DEM's list reaches PACKING_LIST_SKIN_RATIO r_min (the core's
     # 0.3 r_min) and its steps skip the rotations: every contact is in both
     # lists and no force can turn a frictionless sphere, so the packing is the
-    # same bit for bit as with the core's list and full step, with fewer rebuilds
+    # same bit for bit as with the core's list and full step, with fewer rebuilds.
+    # A 16 x 12 mm cylinder (about 220 spheres, 4 times fewer than the module's):
+    # the full step's packing is the suite's slowest
     from dem_size.core import simulation
     from dem_size.specimen import generate
 
@@ -122,14 +125,15 @@ def test_the_packing_dems_shortcuts_change_no_number(small_packing, monkeypatch)
         original(self)
 
     monkeypatch.setattr(simulation.Simulation, "rebuild", counted)
-    fast, fast_report = pack_cylinder(D, H, SMALL, seed=11, threads=1)
+    d, h = TINY
+    fast, fast_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
     n_fast, wide = len(rebuilds), generate.PACKING_LIST_SKIN_RATIO
     monkeypatch.setattr(generate, "PACKING_LIST_SKIN_RATIO", None)
     monkeypatch.setattr(generate, "PACKING_TRANSLATION_ONLY", False)
-    full, full_report = pack_cylinder(D, H, SMALL, seed=11, threads=1)
+    full, full_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
+    assert len(fast) > 150
     np.testing.assert_array_equal(fast.x, full.x)
     np.testing.assert_array_equal(fast.radius, full.radius)
-    np.testing.assert_array_equal(small_packing[0].x, fast.x)
     assert fast_report.steps == full_report.steps
     assert fast_report.solid_fraction == full_report.solid_fraction
     assert fast_report.mean_overlap_ratio == full_report.mean_overlap_ratio
@@ -151,18 +155,19 @@ def test_a_list_narrower_than_the_core_skin_is_refused():
 
 
 def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
-    a, rec = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
+    d, h = TINY  # three packings made: the small cylinder of the shortcuts' test
+    a, rec = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path, threads=1)
     files = sorted(p.name for p in tmp_path.iterdir())
     # the CSV, its record, and the lock that runs sharing the packing wait on
     assert [f.rsplit(".", 1)[1] for f in files] == ["csv", "json", "lock"]
-    b, rec2 = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path)
+    b, rec2 = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path)
     np.testing.assert_array_equal(a.x, b.x)  # the one made and the one read are the same
     assert rec2["key"] == rec["key"]
     # a half-written entry (no record) is made again, never used
     (tmp_path / files[1]).unlink()
-    c, _ = cached_packing(D, H, SMALL, 11, cache_dir=tmp_path, threads=1)
+    c, _ = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path, threads=1)
     np.testing.assert_allclose(a.x, c.x, rtol=1e-8)
-    cached_packing(D, H, SMALL, 13, cache_dir=tmp_path, threads=1)
+    cached_packing(d, h, SMALL, 13, cache_dir=tmp_path, threads=1)
     assert len(list(tmp_path.glob("*.csv"))) == 2
 
 

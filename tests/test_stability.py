@@ -31,9 +31,12 @@ def weak_params(**kw):
 
 
 def test_stress_script_runs_every_extreme_case_to_an_end():
-    # a separate process with a deadline: no case may hang
+    # a separate process with a deadline: no case may hang. 60 transits to the
+    # peak (a quarter of the default) keep the stiff-aggregate case, whose time
+    # step is 30 times shorter, to seconds; fast_loading keeps its own 1
     proc = subprocess.run([sys.executable, str(SCRIPT), "--lattice", "--json", "--timeout", "60",
-                           "--sweep", "1,2,3"], capture_output=True, text=True, timeout=180)
+                           "--sweep", "1,2,3", "--transits", "60"],
+                          capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     rows = out["cases"] + out["sweep"]
@@ -47,6 +50,8 @@ def test_stress_script_runs_every_extreme_case_to_an_end():
         else:  # the message names the cause and what to change
             assert "dt_safety" in r["message"] or "bonds" in r["message"], r
     by_name = {r["case"]: r for r in out["cases"]}
+    assert by_name["baseline"]["transits_to_peak"] == 60
+    assert by_name["fast_loading"]["transits_to_peak"] == 1
     # the lattice has gaps of 0.1 r: gamma near 0 bonds nothing, which is refused
     assert by_name["gamma_0.001"]["outcome"] == "refused"
     assert by_name["unbreakable_bonds"]["stop_reason"] == "strain limit"

@@ -76,7 +76,10 @@ def with_defaults(rows: pd.DataFrame) -> pd.DataFrame:
     confinement (0 where none is given) in every row, and every measure as a
     column (NaN where a table has none: a summary.csv written before
     `peak_gauge_strain` was one of its columns)."""
-    prep = rows["preparation"] if "preparation" in rows else pd.Series(None, index=rows.index)
+    # object dtype: a column read from a table without any preparation is all NaN,
+    # float64, which pandas will refuse to fill with a string
+    prep = (rows["preparation"] if "preparation" in rows
+            else pd.Series(None, index=rows.index)).astype(object)
     conf = (rows["confinement_mpa"] if "confinement_mpa" in rows
             else pd.Series(None, index=rows.index, dtype=float))
     missing = {m: math.nan for m in MEASURES if m not in rows}

@@ -76,7 +76,8 @@ CASES = (
     Case("fixed_ends", "end friction 'fixed' (no slip)", {}, {"end_friction": math.inf}),
     Case("particles_x0.1", "specimen and particles 10 times smaller", {}, {}, scale=0.1),
     Case("particles_x10", "specimen and particles 10 times larger", {}, {}, scale=10.0),
-    Case("fast_loading", "peak reached in 1 P-wave transit (default 240)", {},
+    Case("fast_loading", f"peak reached in 1 P-wave transit (default "
+         f"{Loading().transits_to_peak:g})", {},
          {"transits_to_peak": 1.0}),
     Case("unbreakable_bonds", "bond strengths 1e9 MPa: runs to the strain limit",
          strength(NEVER), {}),
@@ -170,7 +171,7 @@ def run_case(case: Case, packing: Packing, threads: int, timeout: float,
     return out
 
 
-def predicted_dt(packing: Packing, threads: int) -> tuple[float, float]:
+def predicted_dt(packing: Packing, threads: int) -> tuple[float, float, float]:
     """(dt_crit, dt at the default dt_safety, that dt_safety) of the bonded specimen."""
     from dem_size.core import Platens, Simulation, create_bonds
     prm = load_material().model_parameters()
@@ -216,10 +217,12 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per case")
     ap.add_argument("--transits", type=float, default=None,
                     help="P-wave transits to the expected peak for the cases that do not "
-                         "set their own (default: the loading's, 240)")
+                         f"set their own (default: the loading's, {Loading().transits_to_peak:g})")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--save", type=Path, help="also write the JSON object to this file")
     args = ap.parse_args(argv)
+    if args.transits is not None and not args.transits > 0:
+        ap.error(f"--transits must be > 0, got {args.transits:g}")
 
     t0 = time.perf_counter()
     if args.lattice:
@@ -239,8 +242,6 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in by_name]
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; choose from {', '.join(by_name)}")
-    if args.transits is not None and not args.transits > 0:
-        ap.error(f"--transits must be > 0, got {args.transits:g}")
     cases = [run_case(by_name[n], packing, args.threads, args.timeout, transits=args.transits)
              for n in names]
     sweep_values = [] if args.sweep == "none" else [float(v) for v in args.sweep.split(",")]

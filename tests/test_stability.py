@@ -52,6 +52,7 @@ def test_stress_script_runs_every_extreme_case_to_an_end():
     by_name = {r["case"]: r for r in out["cases"]}
     assert by_name["baseline"]["transits_to_peak"] == 60
     assert by_name["fast_loading"]["transits_to_peak"] == 1
+    assert all(r["transits_to_peak"] == 60 for r in out["sweep"])
     # the lattice has gaps of 0.1 r: gamma near 0 bonds nothing, which is refused
     assert by_name["gamma_0.001"]["outcome"] == "refused"
     assert by_name["unbreakable_bonds"]["stop_reason"] == "strain limit"

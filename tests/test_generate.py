@@ -23,6 +23,11 @@ def small_packing():
     return pack_cylinder(D, H, SMALL, seed=11, threads=1)
 
 
+@pytest.fixture(scope="module")
+def tiny_packing():
+    return pack_cylinder(*TINY, SMALL, seed=11, threads=1)
+
+
 def test_fuller_sampling_reproduces_the_grading_curve():
     rng = np.random.default_rng(0)
     d_min, d_max, n = 4e-3, 16e-3, 0.5
@@ -107,7 +112,7 @@ def test_the_generators_powers_are_the_c_librarys():
     assert sin.tolist() == [math.sin(a) for a in base.tolist()]
 
 
-def test_the_packing_dems_shortcuts_change_no_number(monkeypatch):
+def test_the_packing_dems_shortcuts_change_no_number(tiny_packing, monkeypatch):
     # the packing DEM's list reaches PACKING_LIST_SKIN_RATIO r_min (the core's
     # 0.3 r_min) and its steps skip the rotations: every contact is in both
     # lists and no force can turn a frictionless sphere, so the packing is the
@@ -134,6 +139,7 @@ def test_the_packing_dems_shortcuts_change_no_number(monkeypatch):
     assert len(fast) > 150
     np.testing.assert_array_equal(fast.x, full.x)
     np.testing.assert_array_equal(fast.radius, full.radius)
+    np.testing.assert_array_equal(tiny_packing[0].x, fast.x)
     assert fast_report.steps == full_report.steps
     assert fast_report.solid_fraction == full_report.solid_fraction
     assert fast_report.mean_overlap_ratio == full_report.mean_overlap_ratio

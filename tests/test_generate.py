@@ -84,14 +84,15 @@ def test_same_seed_same_packing_other_seed_other_packing(small_packing):
 
 
 def test_the_packing_is_the_same_on_every_machine(small_packing):
-    """The packing's bytes, pinned: the generator's powers, cosines and sines
-    are the C library's (`generate._power`), not NumPy's ufuncs, whose AVX-512
-    build (SVML) rounds some results 1 ulp otherwise, and the packing DEM turns
-    one ulp into another packing (a D 50 x 100 mm cylinder had 9978 particles
-    on the machine of the first lab-size passes and 9965 on an AMD EPYC without
-    AVX-512, with NumPy's power). The digest is that of the AMD EPYC (AVX2); a
-    machine that gives another has
-    a CPU-dependent step in the generator or in the packing DEM."""
+    """The packing's bytes, pinned: every power, cosine and sine of the generator
+    and every sphere mass of its packing DEM is the C library's (`core.libm`), not
+    NumPy's ufuncs, whose AVX-512 builds (X86_V4) round some results 1 ulp
+    otherwise, and the packing DEM turns one ulp into another packing (905
+    spheres here on an AVX2 AMD EPYC, 900 on an AVX-512 one while the masses took
+    NumPy's power; a D 50 x 100 mm cylinder 9978 and 9965 while the generator
+    did). The digest is that of AVX2 and AVX-512 AMD EPYCs alike; a machine that
+    gives another has a CPU-dependent step in the generator or the packing DEM
+    (`test_numpys_avx512_builds_change_no_number` finds NumPy's)."""
     import hashlib
     pk, report = small_packing
     digest = hashlib.sha256(np.ascontiguousarray(pk.x).tobytes() + pk.radius.tobytes()
@@ -100,16 +101,67 @@ def test_the_packing_is_the_same_on_every_machine(small_packing):
     assert digest == "4234c012b8a1959d4b20501e04d31100406c364875e5cfffbbadd4552c11e540"
 
 
-def test_the_generators_powers_are_the_c_librarys():
-    from dem_size.specimen.generate import _cos_sin, _power
+DIGESTS = """
+import hashlib, sys
+import numpy as np
+from dem_size.config import Grading
+from dem_size.core.bonds import create_bonds, strength_factors
+from dem_size.core.simulation import sphere_mass_inertia
+from dem_size.experiment.triaxial import Membrane
+from dem_size.specimen.generate import pack_cylinder
+try:  # NumPy >= 2.0: which build of np.power this CPU takes
+    from numpy.lib.introspect import opt_func_info
+    print("X86_V4" in opt_func_info(func_name="^power$")["power"]["ddd"]["current"])
+except ImportError:
+    print("unknown")
+grading = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
+                  aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
+pk, _ = pack_cylinder(0.016, 0.012, grading, seed=11, threads=1)
+bonds = create_bonds(pk.x, pk.radius, pk.phase, 1.0)
+mid = 0.5 * (pk.x[bonds.i] + pk.x[bonds.j])
+parts = [pk.x, pk.radius, *sphere_mass_inertia(pk.radius, np.full(len(pk), 2400.0)),
+         strength_factors(bonds.family, (5.0, 10.0), 3),
+         strength_factors(bonds.family, (5.0, 10.0), 3, mid, 4e-3),
+         Membrane(2e-3, 0.008, 0.012).inward]
+for a in parts:
+    print(hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest())
+"""
+
+
+def test_numpys_avx512_builds_change_no_number():
+    """The packing, the sphere masses, the bond strength factors (independent and
+    correlated) and the membrane's directions, computed by NumPy's AVX-512 builds
+    and (NPY_DISABLE_CPU_FEATURES=X86_V4) by its AVX2 ones: the same bytes."""
+    import os
+    import subprocess
+    import sys
+    out = []
+    for disable in ("", "X86_V4"):
+        env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": disable}
+        run = subprocess.run([sys.executable, "-c", DIGESTS], env=env, capture_output=True,
+                             text=True)
+        assert run.returncode == 0, run.stderr
+        out.append(run.stdout.split())
+    if out[0][0] != "True":
+        pytest.skip("this CPU has no AVX-512 (X86_V4) builds of NumPy's ufuncs to compare")
+    assert out[1][0] == "False"  # the second run did take the AVX2 builds
+    assert out[0][1:] == out[1][1:]
+
+
+def test_the_c_librarys_functions_are_pythons():
+    from dem_size.core.libm import cos, cos_sin, log1p, power
     rng = np.random.default_rng(3)
     base, exponent = rng.random(2000) * 4.0 + 1e-3, rng.random(2000) * 6.0 - 3.0
-    assert _power(base, exponent).tolist() == [b ** e for b, e in zip(base.tolist(),
-                                                                      exponent.tolist())]
-    assert _power(base, 3.0).tolist() == [b ** 3.0 for b in base.tolist()]
-    cos, sin = _cos_sin(base)
-    assert cos.tolist() == [math.cos(a) for a in base.tolist()]
-    assert sin.tolist() == [math.sin(a) for a in base.tolist()]
+    assert power(base, exponent).tolist() == [b ** e for b, e in zip(base.tolist(),
+                                                                     exponent.tolist())]
+    assert power(base, 3.0).tolist() == [b ** 3.0 for b in base.tolist()]
+    grid = power(base.reshape(40, 50), 0.5)
+    assert grid.shape == (40, 50) and grid.ravel().tolist() == [b ** 0.5 for b in base.tolist()]
+    c, s = cos_sin(base)
+    assert c.tolist() == [math.cos(a) for a in base.tolist()] == cos(base).tolist()
+    assert s.tolist() == [math.sin(a) for a in base.tolist()]
+    u = rng.random(2000)
+    assert log1p(-u).tolist() == [math.log1p(-v) for v in u.tolist()]
 
 
 def test_the_packing_dems_shortcuts_change_no_number(tiny_packing, monkeypatch):

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernels
+from .libm import cos, log1p, power
 from .params import AGGREGATE, FAMILY_ITZ, FAMILY_MM, MORTAR
 
 
@@ -99,7 +100,11 @@ def correlated_normals(points: np.ndarray, length: float, seed: int,
     g = np.empty(points.shape[0])
     chunk = 16_384  # (chunk, modes) doubles at a time: 32 MiB
     for a in range(0, points.shape[0], chunk):
-        g[a:a + chunk] = np.cos(points[a:a + chunk] @ k.T + phi).sum(axis=1)
+        p = points[a:a + chunk]
+        # k . x as three products and two sums, not a matrix product: BLAS picks
+        # its kernel (and its rounding) by the CPU; the cosines are the C library's
+        phase = p[:, 0:1] * k[:, 0] + p[:, 1:2] * k[:, 1] + p[:, 2:3] * k[:, 2] + phi
+        g[a:a + chunk] = cos(phase).sum(axis=1)
     return g * math.sqrt(2.0 / modes)
 
 
@@ -135,7 +140,7 @@ def strength_factors(family: np.ndarray, moduli: tuple[float, ...], seed: int,
     for fam, m in enumerate(moduli):
         if m > 0:
             sel = family == fam
-            f[sel] = (-np.log1p(-u[sel])) ** (1.0 / m) / math.gamma(1.0 + 1.0 / m)
+            f[sel] = power(-log1p(-u[sel]), 1.0 / m) / math.gamma(1.0 + 1.0 / m)
     return f
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from ..threads import choose_threads
 from . import energy, kernels, timestep
 from .bonds import BondSet, bond_csr
+from .libm import power
 from .params import FAMILY_NAMES, ModelParameters
 from .timestep import InstabilityError
 
@@ -56,8 +57,8 @@ class BreakLog:
 def sphere_mass_inertia(radius: np.ndarray, density: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Mass m = 4/3 pi r^3 rho [kg] and moment of inertia I = 2/5 m r^2 [kg m^2]
-    of solid spheres."""
-    mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+    of solid spheres; r^3 with the C library's pow (`libm`), as on every CPU."""
+    mass = 4.0 / 3.0 * math.pi * power(radius, 3.0) * density
     return mass, 0.4 * mass * radius ** 2
 
 

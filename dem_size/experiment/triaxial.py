@@ -35,6 +35,7 @@ import numpy as np
 
 from ..config.loading import Loading
 from ..core import Simulation, kernels
+from ..core.libm import cos_sin
 from .compression import Compression
 from .observers import Observer, Sample
 from .protocol import Specimen, TestResult
@@ -74,7 +75,8 @@ class Membrane:
         self.d_theta = 2.0 * math.pi / self.n_theta
         a = (np.arange(self.n_theta) + 0.5) * self.d_theta - math.pi
         # the inward direction of each cell's ray, cell a + n_theta b
-        self.inward = np.tile(np.stack([-np.cos(a), -np.sin(a), np.zeros_like(a)], axis=1),
+        cos_a, sin_a = cos_sin(a)
+        self.inward = np.tile(np.stack([-cos_a, -sin_a, np.zeros_like(a)], axis=1),
                               (self.n_z, 1))
         self.owner = np.zeros(0, dtype=np.int64)
         self.reach = np.zeros(0)

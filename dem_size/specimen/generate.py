@@ -6,7 +6,8 @@ radii inside the cylinder, then grown while frictionless, damped DEM runs inside
 a rigid cylindrical wall and two end planes, until they reach their sizes and
 the assembly is at rest with small overlaps. The result depends only on (D, H,
 grading, seed, GENERATOR_VERSION), not on the CPU: powers, cosines and sines
-are the C library's (`_power`), not NumPy's CPU-dispatched ufuncs.
+are the C library's (`core.libm`), not NumPy's CPU-dispatched ufuncs, and so
+are the sphere masses of the packing DEM.
 
 A *cored* specimen (`core_cylinder`) is cut from such a packing grown in a
 larger mould, CORING_MARGIN largest aggregates wider on every side and as much
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import BondSet, InstabilityError, ModelParameters, Phase, Platens, Simulation
+from ..core.libm import cos_sin, power
 from ..core.params import AGGREGATE, MORTAR
 from .grading import Grading
 from .packing import Packing
@@ -37,24 +39,6 @@ CORING_VERSION = "1"
 # the larger mould of a cored specimen reaches this many largest aggregate
 # diameters beyond the specimen on every side (2 d_max wider and higher in all)
 CORING_MARGIN = 1.0
-
-
-def _power(base, exponent) -> np.ndarray:
-    """base ** exponent element by element with the C library's pow (as Python's
-    float ** computes it), not NumPy's power: NumPy picks its build of a ufunc
-    by the CPU (on AVX-512, Intel's SVML, which rounds some results 1 ulp
-    otherwise), and the packing DEM turns one ulp into another packing, so the
-    generator's arithmetic must not depend on the CPU that runs it."""
-    b, e = np.broadcast_arrays(np.asarray(base, dtype=float), np.asarray(exponent, dtype=float))
-    return np.fromiter(map(math.pow, b.ravel().tolist(), e.ravel().tolist()), float,
-                       count=b.size).reshape(b.shape)
-
-
-def _cos_sin(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin element by element with the C library's (see `_power`)."""
-    a = np.asarray(angle, dtype=float).tolist()
-    return (np.fromiter(map(math.cos, a), float, count=len(a)),
-            np.fromiter(map(math.sin, a), float, count=len(a)))
 
 
 def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, exponent: float,
@@ -72,10 +56,10 @@ def fuller_diameters(rng: np.random.Generator, d_min: float, d_max: float, expon
         if not d_min < d_max:
             d = np.full(1024, d_min)
         elif a == 0.0:  # n = 3: the number density is 1 / d, log-uniform
-            d = d_min * _power(d_max / d_min, u)
+            d = d_min * power(d_max / d_min, u)
         else:
-            d = _power(lo + u * (hi - lo), 1.0 / a)
-        v = math.pi / 6.0 * _power(d, 3.0)
+            d = power(lo + u * (hi - lo), 1.0 / a)
+        v = math.pi / 6.0 * power(d, 3.0)
         cum = total + np.cumsum(v)
         k = int(np.searchsorted(cum, volume))  # first index at or past the target
         if k < len(d):
@@ -95,7 +79,7 @@ def uniform_diameters(rng: np.random.Generator, d_min: float, d_max: float,
     total = 0.0
     while total < volume:
         d = rng.uniform(d_min, d_max, 1024)
-        cum = total + np.cumsum(math.pi / 6.0 * _power(d, 3.0))
+        cum = total + np.cumsum(math.pi / 6.0 * power(d, 3.0))
         k = int(np.searchsorted(cum, volume))
         if k < len(d):
             out.append(d[:k + 1])
@@ -216,7 +200,7 @@ def core_cylinder(diameter: float, height: float, grading: Grading, seed: int,
               & (x[:, 2] - big.radius >= 0.0) & (x[:, 2] + big.radius <= height))
     packing = Packing(np.ascontiguousarray(x[inside]), big.radius[inside].copy(),
                       big.phase[inside].copy()).sorted_spatially()
-    volumes = 4.0 / 3.0 * math.pi * _power(packing.radius, 3.0)
+    volumes = 4.0 / 3.0 * math.pi * power(packing.radius, 3.0)
     report = PackingReport(
         n_particles=len(packing),
         solid_fraction=float(volumes.sum() / (math.pi * diameter ** 2 / 4.0 * height)),
@@ -249,7 +233,7 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
     d_agg = fuller_diameters(rng, *grading.aggregate_diameters, grading.fuller_exponent,
                              grading.aggregate_volume_fraction * solid)
     d_mor = uniform_diameters(rng, *grading.mortar_diameters,
-                              solid - math.pi / 6.0 * float(np.sum(_power(d_agg, 3.0))))
+                              solid - math.pi / 6.0 * float(np.sum(power(d_agg, 3.0))))
     radius = 0.5 * np.concatenate([d_agg, d_mor])
     phase = np.concatenate([np.full(len(d_agg), AGGREGATE), np.full(len(d_mor), MORTAR)]
                            ).astype(np.int8)
@@ -259,7 +243,7 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
     rho = np.sqrt(rng.random(len(radius))) * (diameter / 2.0 - r0)
     ang = rng.random(len(radius)) * 2.0 * math.pi
     z = r0 + rng.random(len(radius)) * (height - 2.0 * r0)
-    cos, sin = _cos_sin(ang)
+    cos, sin = cos_sin(ang)
     x = np.column_stack([rho * cos, rho * sin, z])
 
     if not (diameter > 0 and height > 0):
@@ -270,7 +254,7 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
                      platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
                      threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
                      translation_only=PACKING_TRANSLATION_ONLY)
-    scales = start * _power(1.0 / start, np.arange(1, growth_stages + 1) / growth_stages)
+    scales = start * power(1.0 / start, np.arange(1, growth_stages + 1) / growth_stages)
     current = start
     for s in scales:
         sim.scale_radii(s / current)
@@ -311,7 +295,7 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
     residual_ke = sim.kinetic_energy()
     # frictionless rattlers keep drifting (local damping acts on forces, and a
     # free particle feels none): the packing is a geometry, handed over at rest
-    volumes = 4.0 / 3.0 * math.pi * _power(radius, 3.0)
+    volumes = 4.0 / 3.0 * math.pi * power(radius, 3.0)
     report = PackingReport(
         n_particles=sim.n, solid_fraction=float(volumes.sum() / cylinder),
         aggregate_volume_fraction=float(volumes[phase == AGGREGATE].sum() / volumes.sum()),

@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from ..core.bonds import bonds_per_particle, create_bonds
+from ..core.libm import power
 from ..core.params import AGGREGATE
 from .packing import Packing
 
@@ -52,7 +53,7 @@ def wall_layer(packing: Packing, diameter: float, d_max: float, gamma: float,
     if bonds is None:
         bonds = create_bonds(x, r, packing.phase, gamma)
     per_particle = bonds_per_particle(len(r), bonds).astype(float)
-    volume = 4.0 / 3.0 * math.pi * r ** 3
+    volume = 4.0 / 3.0 * math.pi * power(r, 3.0)
     aggregate = packing.phase == AGGREGATE
     h = (zt - zb) - 2.0 * layer  # the height both regions are taken over
     middle = t >= layer

@@ -1,5 +1,6 @@
 """Packing generation: grading, packing quality, determinism and the cache."""
 
+import json
 import math
 
 import numpy as np
@@ -9,8 +10,9 @@ from click.testing import CliRunner
 from dem_size.cli import main
 from dem_size.config import Grading
 from dem_size.core.params import AGGREGATE
-from dem_size.specimen.cache import cached_packing
+from dem_size.specimen.cache import ARITHMETIC, cached_packing
 from dem_size.specimen.generate import fuller_diameters, pack_cylinder, uniform_diameters
+from dem_size.specimen.packing import Packing, read_packing_csv, write_packing_csv
 
 SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
                 aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
@@ -213,7 +215,7 @@ def test_a_list_narrower_than_the_core_skin_is_refused():
 
 
 def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
-    d, h = TINY  # three packings made: the small cylinder of the shortcuts' test
+    d, h = TINY  # four packings made: the small cylinder of the shortcuts' test
     a, rec = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path, threads=1)
     files = sorted(p.name for p in tmp_path.iterdir())
     # the CSV, its record, and the lock that runs sharing the packing wait on
@@ -225,6 +227,20 @@ def test_cache_reuses_a_packing_and_keys_by_everything(tmp_path):
     (tmp_path / files[1]).unlink()
     c, _ = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path, threads=1)
     np.testing.assert_allclose(a.x, c.x, rtol=1e-8)
+    # an entry made before the masses took the C library's pow (a record without
+    # its arithmetic) is made again, once: a stale packing put there is replaced
+    meta = tmp_path / files[1]
+    old = json.loads(meta.read_text())
+    assert old["arithmetic"] == ARITHMETIC
+    csv = tmp_path / files[0]
+    write_packing_csv(Packing(a.x + 1e-4, a.radius, a.phase), csv)
+    assert read_packing_csv(csv).x[0, 0] == pytest.approx(a.x[0, 0] + 1e-4)
+    del old["arithmetic"]
+    meta.write_text(json.dumps(old))
+    e, rec3 = cached_packing(d, h, SMALL, 11, cache_dir=tmp_path, threads=1)
+    np.testing.assert_allclose(e.x, a.x, rtol=1e-8)  # made again, not the stale file
+    assert rec3["arithmetic"] == ARITHMETIC
+    np.testing.assert_allclose(read_packing_csv(csv).x, a.x, rtol=1e-8)
     cached_packing(d, h, SMALL, 13, cache_dir=tmp_path, threads=1)
     assert len(list(tmp_path.glob("*.csv"))) == 2
 

@@ -25,7 +25,7 @@ from dem_size.batch.runner import (EXIT_FAILED, EXIT_OK, RunOptions, next_run, r
                                    run_threads)
 from dem_size.experiment.protocol import PHASES as TEST_PHASES
 from dem_size.config.study import load_study
-from dem_size.specimen.cache import cache_paths, packing_key
+from dem_size.specimen.cache import ARITHMETIC, cache_paths, packing_key
 from dem_size.store.runfile import read_run
 
 PHASES = ("packing", *TEST_PHASES, "writing")
@@ -182,7 +182,8 @@ def poison_packing(cache: str, diameter_mm: float) -> None:
     key = packing_key(d, d, study.material.grading(), 0)
     csv, meta = cache_paths(key, cache)
     csv.write_text("x,y,z,radius,phase\n0,0,nan,0.001,0\n0,0,0.01,0.001,0\n")
-    meta.write_text(json.dumps({"key": key, "report": {}, "file": str(csv)}))
+    meta.write_text(json.dumps({"key": key, "report": {}, "file": str(csv),
+                                "arithmetic": ARITHMETIC}))
 
 
 def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path, cache):

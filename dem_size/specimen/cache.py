@@ -16,6 +16,15 @@ from .grading import Grading
 from .packing import Packing, read_packing_csv, write_packing_csv
 
 
+#: the arithmetic a cached packing was made with, in its record (not its key, so
+#: that run ids stay): 2 = every power, cosine and sphere mass the C library's
+#: (`core.libm`, 2026-12-21). A record without it may have been made on an
+#: AVX-512 machine with NumPy's CPU-dispatched power in the packing DEM's
+#: masses, another packing than the code makes now on any machine: such an
+#: entry is made again once (on an AVX2 machine the same packing, bit for bit).
+ARITHMETIC = 2
+
+
 def default_cache_dir() -> Path:
     return Path(os.environ.get("DEM_SIZE_CACHE", Path.home() / ".cache" / "dem-size")) / "packings"
 
@@ -57,14 +66,15 @@ def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
         fcntl.flock(lock, fcntl.LOCK_EX)
         if csv.exists() and meta.exists():
             record = json.loads(meta.read_text())
-            if record.get("key") == key:
+            if record.get("key") == key and record.get("arithmetic") == ARITHMETIC:
                 return read_packing_csv(csv), record
         packing, report = make_packing(diameter, height, grading, seed, preparation,
                                        threads=threads)
         tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")
         write_packing_csv(packing, tmp)
         tmp.replace(csv)
-        record = {"key": key, "report": asdict(report), "file": str(csv)}
+        record = {"key": key, "report": asdict(report), "file": str(csv),
+                  "arithmetic": ARITHMETIC}
         tmp = meta.with_name(f".{meta.name}.tmp-{os.getpid()}")
         tmp.write_text(json.dumps(record, indent=1))
         tmp.replace(meta)  # the record appears last: a half-made entry is never used

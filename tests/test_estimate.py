@@ -17,7 +17,7 @@ from dem_size.batch.estimate import (IN_STUDY_EFFICIENCY, RunEstimate, Throughpu
                                      packing_steps, size_factor, study_makespan)
 from dem_size.cli import main
 from dem_size.config.study import estimated_cost, load_study, packing_particles
-from dem_size.specimen.cache import cache_paths, packing_key
+from dem_size.specimen.cache import ARITHMETIC, cache_paths, packing_key
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,11 +92,16 @@ def test_run_estimates_by_hand_with_a_fake_throughput(tmp_path):
     p30 = n30 * packing_steps(n30) / (packing_rate * IN_STUDY_EFFICIENCY)
     p20 = n20 * packing_steps(n20) / (packing_rate * IN_STUDY_EFFICIENCY)
     assert [r.packing_s for r in runs] == pytest.approx([p30, 0.0, p20, 0.0])
-    # a cached packing costs nothing
-    csv, _ = cache_paths(packing_key(0.03, 0.03, study.material.grading(), 0),
-                         tmp_path / "packings")
+    # a cached packing costs nothing; an entry that the next run makes again (its
+    # record from before today's arithmetic) costs what a new one does
+    key = packing_key(0.03, 0.03, study.material.grading(), 0)
+    csv, meta = cache_paths(key, tmp_path / "packings")
     csv.parent.mkdir(parents=True)
     csv.write_text("x")
+    meta.write_text(json.dumps({"key": key}))
+    stale = run_estimates(study, fake, tmp_path / "packings")
+    assert [r.packing_s for r in stale] == pytest.approx([p30, 0.0, p20, 0.0])
+    meta.write_text(json.dumps({"key": key, "arithmetic": ARITHMETIC}))
     again = run_estimates(study, fake, tmp_path / "packings")
     assert [r.packing_s for r in again] == pytest.approx([0.0, 0.0, p20, 0.0])
 

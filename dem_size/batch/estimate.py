@@ -41,7 +41,7 @@ from pathlib import Path
 
 from .. import MODEL_VERSION
 from ..config.study import RunSpec, Study, estimated_cost, packing_particles
-from ..specimen.cache import cache_paths, packing_key
+from ..specimen.cache import cache_paths, packing_key, usable_record
 
 #: the throughput file in the cache folder
 THROUGHPUT_FILE = "throughput.json"
@@ -274,9 +274,13 @@ class RunEstimate:
 def packing_file(spec: RunSpec, material, packings: Path | str | None = None) -> Path:
     """The file a run's packing has in the cache (``packings``: the packing
     cache, default the cache folder's packings/), as `execute_run` keys it."""
+    return cache_paths(_packing_key(spec, material), packings)[0]
+
+
+def _packing_key(spec: RunSpec, material) -> dict:
     d = spec.diameter_mm * 1e-3
-    return cache_paths(packing_key(d, spec.aspect_ratio * d, material.grading(), spec.seed,
-                                   spec.preparation), packings)[0]
+    return packing_key(d, spec.aspect_ratio * d, material.grading(), spec.seed,
+                       spec.preparation)
 
 
 def run_estimates(study: Study, throughput: Throughput, packings: Path | None = None
@@ -291,7 +295,10 @@ def run_estimates(study: Study, throughput: Throughput, packings: Path | None = 
                                                * IN_STUDY_EFFICIENCY)
         csv = packing_file(spec, study.material, packings)
         packing = 0.0
-        if str(csv) not in made and not csv.exists():
+        # an entry the next run makes again (from before today's arithmetic) counts
+        # as not cached
+        if str(csv) not in made and usable_record(_packing_key(spec, study.material),
+                                                  packings) is None:
             n_pack = packing_particles(spec, study.material)
             packing = n_pack * packing_steps(n_pack) / (throughput.packing_particle_steps_per_s
                                                         * IN_STUDY_EFFICIENCY)

@@ -51,6 +51,17 @@ def cache_paths(key: dict, cache_dir: Path | None = None) -> tuple[Path, Path]:
     return folder / f"{digest}.csv", folder / f"{digest}.json"
 
 
+def usable_record(key: dict, cache_dir: Path | None = None) -> dict | None:
+    """The cache's record of the packing of ``key`` where a run would use the
+    entry as it is (its file, its key and the arithmetic of today's code), else
+    None: the entry is missing or is made again by the next run."""
+    csv, meta = cache_paths(key, cache_dir)
+    if not (csv.exists() and meta.exists()):
+        return None
+    record = json.loads(meta.read_text())
+    return record if record.get("key") == key and record.get("arithmetic") == ARITHMETIC else None
+
+
 def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
                    cache_dir: Path | None = None, threads: int | None = None,
                    preparation: str = CAST) -> tuple[Packing, dict]:
@@ -64,10 +75,9 @@ def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
     # at the same time: the first makes it while the others wait on its lock
     with open(csv.with_suffix(".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if csv.exists() and meta.exists():
-            record = json.loads(meta.read_text())
-            if record.get("key") == key and record.get("arithmetic") == ARITHMETIC:
-                return read_packing_csv(csv), record
+        record = usable_record(key, cache_dir)
+        if record is not None:
+            return read_packing_csv(csv), record
         packing, report = make_packing(diameter, height, grading, seed, preparation,
                                        threads=threads)
         tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")

@@ -5,7 +5,7 @@ whose run files are gone), merged by run id (a run listed twice counts once:
 its done row, else its first).
 
     python scripts/summary_tables.py docs/results/size_effect/summary.csv \
-        results/pass3/summary.csv [--aspect-ratio 2]
+        results/pass3/summary.csv [--aspect-ratio 2] [--merged-csv merged.csv]
 
 `dem-size report` needs the run files (for the curves); these tables need
 only the rows. With --aspect-ratio, the group table keeps only that H/D.
@@ -14,6 +14,7 @@ only the rows. With --aspect-ratio, the group table keeps only that H/D.
 from __future__ import annotations
 
 import argparse
+import os
 
 import numpy as np
 import pandas as pd
@@ -23,15 +24,27 @@ from dem_size.report import analyses
 from dem_size.report.table import group_summary, markdown_table, with_defaults
 
 
-def merged_rows(paths: list[str]) -> pd.DataFrame:
-    frames = [pd.read_csv(p, dtype={"run_id": str}) for p in paths]
+def raw_merged_rows(paths: list[str], text: bool = False) -> pd.DataFrame:
+    """The rows of the files merged by run id as they are stored: a done row wins
+    over a missing or failed one of the same run, then the first; each run where
+    its first row was. With ``text``, every value as its file has it (so that a
+    file written back keeps its numbers' digits and integers)."""
+    frames = [pd.read_csv(p, dtype=str, keep_default_na=False) if text else
+              pd.read_csv(p, dtype={"run_id": str}) for p in paths]
     rows = pd.concat(frames, ignore_index=True)
-    # a done row wins over a missing or failed one of the same run, then the first
+    first = rows.drop_duplicates("run_id", keep="first").index
+    place = pd.Series(range(len(first)), index=rows.loc[first, "run_id"])
     order = (rows["status"] != "done").astype(int)
     rows = (rows.assign(_order=order).sort_values("_order", kind="stable")
-            .drop_duplicates("run_id", keep="first").sort_index().drop(columns="_order"))
+            .drop_duplicates("run_id", keep="first").drop(columns="_order"))
+    rows = rows.assign(_place=rows["run_id"].map(place)).sort_values("_place")
+    return rows.drop(columns="_place").reset_index(drop=True)
+
+
+def merged_rows(paths: list[str]) -> pd.DataFrame:
+    rows = raw_merged_rows(paths)
     rows["end_friction"] = rows["end_friction"].map(end_friction_label)
-    return with_defaults(rows.reset_index(drop=True))
+    return with_defaults(rows)
 
 
 def main() -> None:
@@ -39,7 +52,15 @@ def main() -> None:
     parser.add_argument("summaries", nargs="+", help="summary.csv files")
     parser.add_argument("--aspect-ratio", type=float, default=None,
                         help="show only this H/D in the group table")
+    parser.add_argument("--merged-csv", default=None,
+                        help="also write the merged rows, as stored, to this file (the "
+                             "first file's order; it may be one of the inputs)")
     args = parser.parse_args()
+    if args.merged_csv:
+        raw = raw_merged_rows(args.summaries, text=True)
+        tmp = f"{args.merged_csv}.tmp"
+        raw.to_csv(tmp, index=False)
+        os.replace(tmp, args.merged_csv)
     rows = merged_rows(args.summaries)
     done = rows[rows["status"] == "done"]
     print(f"{len(rows)} runs from {len(args.summaries)} file(s), {len(done)} done\n")

@@ -41,6 +41,14 @@ def raw_merged_rows(paths: list[str], text: bool = False) -> pd.DataFrame:
     return rows.drop(columns="_place").reset_index(drop=True)
 
 
+def write_merged(paths: list[str], out: str) -> None:
+    """The merged rows, as stored, into ``out`` (which may be one of ``paths``:
+    it is replaced only once the whole file is written)."""
+    tmp = f"{out}.tmp"
+    raw_merged_rows(paths, text=True).to_csv(tmp, index=False)
+    os.replace(tmp, out)
+
+
 def merged_rows(paths: list[str]) -> pd.DataFrame:
     rows = raw_merged_rows(paths)
     rows["end_friction"] = rows["end_friction"].map(end_friction_label)
@@ -57,10 +65,7 @@ def main() -> None:
                              "first file's order; it may be one of the inputs)")
     args = parser.parse_args()
     if args.merged_csv:
-        raw = raw_merged_rows(args.summaries, text=True)
-        tmp = f"{args.merged_csv}.tmp"
-        raw.to_csv(tmp, index=False)
-        os.replace(tmp, args.merged_csv)
+        write_merged(args.summaries, args.merged_csv)
     rows = merged_rows(args.summaries)
     done = rows[rows["status"] == "done"]
     print(f"{len(rows)} runs from {len(args.summaries)} file(s), {len(done)} done\n")

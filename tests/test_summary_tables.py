@@ -37,3 +37,23 @@ def test_a_done_row_wins_and_the_group_mean_is_of_the_done_runs(tmp_path):
     assert d50["peak_stress_mpa_mean"].iat[0] == pytest.approx(35.0)
     assert d50["peak_stress_mpa_std"].iat[0] == pytest.approx(2.0 ** 0.5)
     assert groups[groups["diameter_mm"] == 100.0]["peak_stress_mpa_mean"].iat[0] == 38.0
+
+
+def test_the_merged_file_keeps_the_first_files_order_and_its_text(tmp_path):
+    """--merged-csv: the done row replaces the missing one in its place, and
+    every value is written as its file had it (an integer column with a missing
+    row's blank stays integer, a float keeps its digits)."""
+    first = tmp_path / "a.csv"
+    second = tmp_path / "b.csv"
+    first.write_text("run_id,status,n_particles,peak_stress_mpa\n"
+                     "r1,done,4953,40.592695413394\nr2,missing,,\nr3,done,80109,41.05\n")
+    second.write_text("run_id,status,n_particles,peak_stress_mpa\n"
+                      "r2,done,9965,42.015853720105234\nr4,done,12,1.0\n")
+    assert list(summary_tables.raw_merged_rows([str(first), str(second)], text=True)
+                ["run_id"]) == ["r1", "r2", "r3", "r4"]
+    out = tmp_path / "merged.csv"
+    summary_tables.write_merged([str(first), str(second)], str(out))
+    assert out.read_text() == ("run_id,status,n_particles,peak_stress_mpa\n"
+                               "r1,done,4953,40.592695413394\n"
+                               "r2,done,9965,42.015853720105234\n"
+                               "r3,done,80109,41.05\nr4,done,12,1.0\n")

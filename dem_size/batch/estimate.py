@@ -293,12 +293,12 @@ def run_estimates(study: Study, throughput: Throughput, packings: Path | None = 
         n, steps = estimated_cost(spec, study.material)
         loading = n * steps * size_factor(n) / (throughput.particle_steps_per_s
                                                * IN_STUDY_EFFICIENCY)
-        csv = packing_file(spec, study.material, packings)
+        key = _packing_key(spec, study.material)
+        csv = cache_paths(key, packings)[0]
         packing = 0.0
         # an entry the next run makes again (from before today's arithmetic) counts
         # as not cached
-        if str(csv) not in made and usable_record(_packing_key(spec, study.material),
-                                                  packings) is None:
+        if str(csv) not in made and usable_record(key, packings) is None:
             n_pack = packing_particles(spec, study.material)
             packing = n_pack * packing_steps(n_pack) / (throughput.packing_particle_steps_per_s
                                                         * IN_STUDY_EFFICIENCY)

@@ -1,0 +1,17 @@
+# Issue 18, the candidate of a sparser bond network (concrete_sparse.yaml) at
+# D 100 mm, H/D 2, steel platens, the packing of seed 0 (docs/calibration.md,
+# "A sparser bond network and the diameter"); with sparse_d50_h2 the diameter
+# trend over the laboratory sizes.
+# From the repository root:
+#   dem-size run docs/results/sparse/sparse_d100_h2.yaml --out results/sparse_d100_h2 --workers 1
+name: sparse_d100_h2
+material: concrete_sparse.yaml
+specimen:
+  diameter_mm: [100]
+  aspect_ratio: [2.0]
+  preparation: [cast]
+loading:
+  end_friction: [0.2]
+  transits_to_peak: 240
+replicates: 1
+first_seed: 0

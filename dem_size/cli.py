@@ -509,17 +509,27 @@ def collect(results_dir):
 
 
 @main.command()
-@click.argument("source", type=click.Path())
+@click.argument("sources", nargs=-1, required=True, type=click.Path())
 @click.option("--run", "run_id", help="run whose crack pattern is drawn (default: the first "
-              "done run)")
-def report(source, run_id):
+              "done run with a run file)")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False),
+              help="folder to write report.md and report/ into; needed for several sources "
+              "or a summary CSV")
+def report(sources, run_id, out_dir):
     """Write the table per group, the figures and report.md of a results folder
     (into it and its report/ folder), or of one run file (into X_report/).
+
+    Several sources (results folders, summary CSVs such as a results folder's
+    summary.csv kept apart from its run files, run files) are reported as one
+    study into --out: one row per run id, a done run with its file first; a run
+    known only by its summary row counts in the tables and analyses, without a
+    curve.
 
     \b
     Examples:
       dem-size report results/quick
       dem-size report results/quick/runs/0123456789abcdef.h5
+      dem-size report results/part1 results/part2 old/summary.csv --out results/all
     """
     from .store.folder import ResultsError
     from .report import build_report
@@ -528,11 +538,13 @@ def report(source, run_id):
     from .store.runfile import RunFileError
 
     try:
-        rep = build_report(source, run_id)
+        rep = build_report(list(sources) if len(sources) > 1 else sources[0], run_id,
+                           out=out_dir)
     except (ResultsError, RunFileError) as exc:
         fail(str(exc))
     except OSError as exc:  # an unreadable run file
-        fail(f"{source}: {exc}")
+        fail(f"{exc.filename}: {exc.strerror or exc}" if getattr(exc, "filename", None)
+             else f"{' '.join(sources)}: {exc}")
     click.echo(format_table(rep.groups))
     click.echo(describe(rep))
 

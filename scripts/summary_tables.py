@@ -7,8 +7,11 @@ its done row, else its first).
     python scripts/summary_tables.py docs/results/size_effect/summary.csv \
         results/pass3/summary.csv [--aspect-ratio 2] [--merged-csv merged.csv]
 
-`dem-size report` needs the run files (for the curves); these tables need
-only the rows. With --aspect-ratio, the group table keeps only that H/D.
+`dem-size report A B ... --out DIR` makes the whole report of such sources
+(the tables, the analyses, and the curves of the runs whose files are at
+hand); this script prints the tables alone, and writes the merged rows as
+they are stored (--merged-csv). With --aspect-ratio, the group table keeps
+only that H/D.
 """
 
 from __future__ import annotations

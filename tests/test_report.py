@@ -21,7 +21,7 @@ from dem_size.config.study import RunSpec
 from dem_size.report import build_report, export_vtk
 from dem_size.report import figures
 from dem_size.report.page import load_runs
-from dem_size.report.table import group_summary, results_rows, single_run_row
+from dem_size.report.table import group_summary, merged_rows, results_rows, single_run_row
 from dem_size.store.runfile import read_run, write_run
 
 # a small grading, and bonds whose moments count in full: a brittle material whose
@@ -384,3 +384,157 @@ def test_run_files_hold_the_bond_points_of_the_damage_map(study):
     # and where it broke, moved by no more than the particles have moved
     moved = np.abs(p["x_m"] - p["x0_m"]).max()
     assert np.abs(points[bond] - b["position_m"]).max() <= moved + 1e-7
+
+
+def _split_study(study, root):
+    """The study's folder as three sources: a folder with the D 12 runs (its own
+    plan), a folder with the D 16, H/D 1 ones, and a summary CSV of the rest
+    kept apart from its run files (as a results folder's summary.csv copied
+    elsewhere): the same runs as the one folder."""
+    res, ids = study["results"], study["ids"]
+    plan = json.loads((res / "plan.json").read_text())
+    table = pd.read_csv(res / "summary.csv", dtype={"run_id": str})
+    parts = {"a": lambda e: e["diameter_mm"] == 12,
+             "b": lambda e: e["diameter_mm"] == 16 and e["aspect_ratio"] == 1}
+    for name, keep in parts.items():
+        folder = root / name
+        (folder / "runs").mkdir(parents=True)
+        entries = [e for e in plan["runs"] if keep(e)]
+        (folder / "plan.json").write_text(json.dumps({**plan, "runs": entries}))
+        for e in entries:
+            for f in (res / "runs").glob(f"{e['run_id']}.*"):
+                shutil.copy(f, folder / "runs" / f.name)
+    rest = {e["run_id"] for e in plan["runs"] if not any(k(e) for k in parts.values())}
+    csv = root / "kept" / "summary.csv"
+    csv.parent.mkdir()
+    table[table.run_id.isin(rest)].to_csv(csv, index=False)
+    assert {ids[DONE[5]], ids[MISSING]} == rest
+    return [root / "a", root / "b", csv]
+
+
+def test_several_sources_make_one_report(study, report, tmp_path):
+    sources = _split_study(study, tmp_path)
+    out = tmp_path / "all"
+    rep = build_report(sources, out=out)
+    # the same table as the one folder's, every measure and count
+    one = pd.read_csv(study["results"] / "report" / "summary_by_group.csv")
+    merged = pd.read_csv(out / "report" / "summary_by_group.csv")
+    pd.testing.assert_frame_equal(merged, one)
+    for name in ("aspect_ratio_corrections.csv", "size_effect_law.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(out / "report" / name),
+                                      pd.read_csv(study["results"] / "report" / name))
+    # D 16, H/D 2 lubricated is a summary row only: counted, and named, without a curve
+    kept = study["ids"][DONE[5]]
+    assert any("1 done run has no run file" in t and kept in t for t in rep.notes)
+    assert not any("volumetric" in t for t in rep.notes)
+    assert any(study["ids"][MISSING] in t and "missing" in t for t in rep.notes)
+    # curves are drawn for the runs with files: D 16 H/D 1 and D 12; no failure
+    # mode for the H/D 2 lubricated group at D 16 (no file)
+    assert sorted(p.name for p in rep.failure_modes) == [
+        "failure_mode_d16mm_hd1_mu0.png", "failure_mode_d16mm_hd1_mufixed.png"]
+    assert (out / "report" / "stress_strain_d16mm.png").stat().st_size > 0
+    page = (out / "report.md").read_text()
+    assert page.startswith("# Study tiny") and "8 runs: 6 done, 1 failed, 1 missing." in page
+    for path in rep.figures:
+        assert f"](report/{path.name})" in page
+    # a summary CSV inside a results folder finds its run files: curves for all
+    inside = build_report([study["results"] / "summary.csv"], out=tmp_path / "inside")
+    assert not any("no run file" in t for t in inside.notes)
+    assert len(inside.failure_modes) == 3
+
+
+def test_a_run_done_in_two_sources_keeps_the_row_with_its_file(study, tmp_path):
+    res, rid = study["results"], study["ids"][DONE[0]]
+    table = pd.read_csv(res / "summary.csv", dtype={"run_id": str})
+    table.loc[table.run_id == rid, "peak_stress_mpa"] += 1.0  # another machine's digits
+    csv = tmp_path / "other.csv"
+    table.to_csv(csv, index=False)
+    rows, notes = merged_rows([csv, res])
+    note = [t for t in notes if rid in t and "sources" in t]
+    assert len(notes) == 1 and len(note) == 1 and f"the row of {res} is used" in note[0]
+    assert len(rows) == 8 and rows.run_id.is_unique
+    row = rows[rows.run_id == rid].iloc[0]
+    assert row.path == str(res / "runs" / f"{rid}.h5")
+    assert row.peak_stress_mpa == read_run(row.path)["attrs"]["peak_stress_mpa"]
+    # the other runs: the CSV's rows come first, and are kept (the same numbers)
+    assert list(rows.run_id) == list(table.run_id)
+    # the other order: the folder's row still wins, named the same way
+    rows2, notes2 = merged_rows([res, csv])
+    assert len(notes2) == 1 and f"the row of {res} is used" in notes2[0]
+    assert rows2[rows2.run_id == rid].iloc[0].path == row.path
+    # between two rows with files, the first source's; done beats failed beats missing
+    copy = tmp_path / "copy"
+    shutil.copytree(res, copy, ignore=shutil.ignore_patterns("report*"))
+    first, _ = merged_rows([copy, res])
+    assert first[first.run_id == rid].iloc[0].path == str(copy / "runs" / f"{rid}.h5")
+    fid, mid = study["ids"][FAILED], study["ids"][MISSING]
+    ranked = table.copy()
+    ranked.loc[ranked.run_id == fid, "status"] = "missing"  # a missing row of the failed run
+    ranked.loc[ranked.run_id == mid, "status"] = "failed"   # and a failed one of the missing
+    ranked.loc[ranked.run_id == mid, "error"] = "made up: failed elsewhere"
+    other = tmp_path / "ranked.csv"
+    ranked.to_csv(other, index=False)
+    rows3, _ = merged_rows([other, res])
+    status = dict(zip(rows3.run_id, rows3.status))
+    assert status[fid] == "failed" and status[mid] == "failed"
+    assert rows3[rows3.run_id == mid].iloc[0].error == "made up: failed elsewhere"
+    assert str(rows3.seed.dtype) == "Int64"
+
+
+def test_bad_report_sources_are_named(study, tmp_path):
+    res = study["results"]
+    no_cols = tmp_path / "no_cols.csv"
+    no_cols.write_text("run_id,status\nabc,done\n")
+    bad_status = tmp_path / "bad_status.csv"
+    table = pd.read_csv(res / "summary.csv", dtype={"run_id": str})
+    table.to_csv(tmp_path / "clean.csv", index=False)
+    table.loc[0, "status"] = "finished"
+    table.to_csv(bad_status, index=False)
+    garbage = tmp_path / "garbage.csv"
+    garbage.write_bytes(b"\x00\x01\x02 \"unclosed\n")
+    header = tmp_path / "header.csv"
+    header.write_text((res / "summary.csv").read_text().splitlines()[0] + "\n")
+    no_id = tmp_path / "no_id.csv"
+    blank = table.copy()
+    blank.loc[2, "run_id"] = None
+    blank.to_csv(no_id, index=False)
+    kept = tmp_path / "kept.csv"  # no run files beside it
+    shutil.copy(res / "summary.csv", kept)
+    cases = [([str(no_cols), "--out", str(tmp_path / "o")],
+              ["no_cols.csv", "'diameter_mm'", "'peak_stress_mpa'"]),
+             ([str(bad_status), "--out", str(tmp_path / "o")], ["bad_status.csv", "finished"]),
+             ([str(garbage), "--out", str(tmp_path / "o")], ["garbage.csv"]),
+             ([str(res), str(res / "summary.csv")], ["--out"]),
+             ([str(res / "summary.csv")], ["--out", "summary CSV"]),
+             ([str(res), str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")],
+              ["nowhere", "no such results folder, summary CSV or run file"]),
+             ([str(tmp_path / "typo.csv")], ["typo.csv", "no such"]),
+             ([str(header), "--out", str(tmp_path / "o")], ["header.csv", "no runs"]),
+             ([str(no_id), "--out", str(tmp_path / "o")], ["no_id.csv", "line 4", "run_id"]),
+             ([str(kept), "--out", str(tmp_path / "o"), "--run", study["ids"][DONE[0]]],
+              [study["ids"][DONE[0]], "only by a summary row"])]
+    for args, words in cases:
+        out = CliRunner().invoke(main, ["report", *args])
+        assert out.exit_code == 2, (args, out.output)
+        for w in words:
+            assert w in out.output, (w, out.output)
+        assert "Traceback" not in out.output
+    assert not (tmp_path / "o" / "report.md").exists()
+
+
+def test_a_summary_kept_apart_and_a_run_file_moved(study, tmp_path):
+    res = study["results"]
+    kept = tmp_path / "kept.csv"
+    shutil.copy(res / "summary.csv", kept)
+    rep = build_report(kept, out=tmp_path / "apart")
+    assert any("no done run has a run file among the sources" in t for t in rep.notes)
+    assert any("6 done runs have no run file" in t for t in rep.notes)
+    assert not rep.failure_modes and not any("stress_strain" in p.name for p in rep.figures)
+    assert (tmp_path / "apart" / "report" / "aspect_ratio_corrections.csv").stat().st_size > 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "apart" / "report" /
+                                              "summary_by_group.csv"),
+                                  pd.read_csv(res / "report" / "summary_by_group.csv"))
+    one = res / "runs" / f"{study['ids'][DONE[2]]}.h5"
+    moved = build_report(one, out=tmp_path / "one")
+    assert (tmp_path / "one" / "report.md").read_text().startswith(f"# Run {one.name}")
+    assert moved.corrections is None and not moved.failure_modes

@@ -3,7 +3,9 @@ the figures as PNG and `report.md`, which shows them all.
 
 A results folder ``R`` gets ``R/report/summary_by_group.csv``, ``R/report/*.png``
 and ``R/report.md``; a run file ``X.h5`` gets the same in ``X_report/`` beside
-it (report.md included). Failed and missing runs are listed, never fatal.
+it (report.md included). Several sources (results folders, summary CSVs, run
+files) make one report in the folder ``--out`` names. Failed and missing runs
+are listed, never fatal.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
 from . import analyses, cracks, figures
 from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markdown_table,
-                    results_rows, single_run_row, with_defaults)
+                    merged_rows, results_rows, single_run_row, with_defaults)
 
 
 @dataclass
@@ -49,26 +51,68 @@ class Report:
     richart_csv: Path | None = None
 
 
-def build_report(source: str | Path, run_id: str | None = None) -> Report:
+def build_report(source, run_id: str | None = None, out: str | Path | None = None) -> Report:
     """Write the report of a results folder, or of a single run file. ``run_id``
-    picks the run whose crack pattern is drawn (default: the first done run).
-    Raises ResultsError for a source that is neither, or for an unknown run id."""
-    source = Path(source)
-    if source.is_file():
-        rows = single_run_row(source)
-        out_dir = source.with_name(f"{source.stem}_report")
-        page, figure_dir, title = out_dir / "report.md", out_dir, f"Run {source.name}"
-    elif source.is_dir():
-        rows = results_rows(source)
-        plan = read_plan(source) or {}
-        out_dir, figure_dir = source, source / "report"
-        page, title = source / "report.md", f"Study {plan.get('study', source.name)}"
+    picks the run whose crack pattern is drawn (default: the first done run
+    with a run file).
+
+    ``source`` may also be a list of sources (results folders, summary CSVs, run
+    files: `table.merged_rows`), reported as one study into ``out``
+    (``out``/report.md and ``out``/report/), which is then required; with one
+    folder or run file, ``out`` moves its report there (a run file's stays the
+    report of one run). A run given only by a
+    summary row (its run file elsewhere or deleted) counts in the tables and the
+    analyses and has no curve. Raises ResultsError for a source that is none of
+    these, for an unknown run id, or for several sources without ``out``."""
+    sources = [Path(s) for s in (source if isinstance(source, (list, tuple)) else [source])]
+    if not sources:
+        raise ResultsError("no source to report: give a results folder, a summary CSV or "
+                           "a run file")
+    merged_notes: list[str] = []
+    if out is None and len(sources) == 1 and (sources[0].is_dir()
+                                              or sources[0].suffix.lower() != ".csv"):
+        source = sources[0]
+        if source.is_file():
+            rows = single_run_row(source)
+            out_dir = source.with_name(f"{source.stem}_report")
+            page, figure_dir, title = out_dir / "report.md", out_dir, f"Run {source.name}"
+            many = False
+        elif source.is_dir():
+            rows = results_rows(source)
+            plan = read_plan(source) or {}
+            out_dir, figure_dir = source, source / "report"
+            page, title = source / "report.md", f"Study {plan.get('study', source.name)}"
+            many = True
+        else:
+            raise ResultsError(f"{source}: no such results folder or run file")
     else:
-        raise ResultsError(f"{source}: no such results folder or run file")
+        for s in sources:
+            if not s.exists():
+                raise ResultsError(f"{s}: no such results folder, summary CSV or run file")
+        if out is None:
+            what = "a summary CSV needs" if len(sources) == 1 else f"{len(sources)} sources need"
+            raise ResultsError(f"{what} --out DIR, the folder to write the report into "
+                               f"({', '.join(str(s) for s in sources)})")
+        out_dir = Path(out)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ResultsError(f"{out_dir}: not a folder (the report goes into a folder)")
+        rows, merged_notes = merged_rows(sources)
+        figure_dir, page = out_dir / "report", out_dir / "report.md"
+        one_file = len(sources) == 1 and sources[0].is_file() and sources[0].suffix.lower() != ".csv"
+        # the study's name where every folder's plan gives the same, else the folder's
+        names = {(read_plan(s) or {}).get("study") for s in sources if s.is_dir()}
+        name = names.pop() if len(names) == 1 and None not in names else out_dir.resolve().name
+        title = f"Run {sources[0].name}" if one_file else f"Study {name}"
+        many = not one_file
     done = rows[rows["status"] == "done"]
     if run_id is not None and run_id not in set(done["run_id"]):
-        raise ResultsError(f"{source}: no done run '{run_id}' (done: "
-                           f"{', '.join(done['run_id']) or 'none'})")
+        raise ResultsError(f"{', '.join(str(s) for s in sources)}: no done run '{run_id}' "
+                           f"(done: {', '.join(done['run_id']) or 'none'})")
+    with_file = done[done["path"].fillna("").astype(str) != ""]
+    if run_id is not None and run_id not in set(with_file["run_id"]):
+        raise ResultsError(f"run {run_id} is known only by a summary row: no run file to draw "
+                           f"its crack pattern from (runs with files: "
+                           f"{', '.join(with_file['run_id']) or 'none'})")
     figure_dir.mkdir(parents=True, exist_ok=True)
     rows = with_defaults(rows)
     groups = group_summary(rows)
@@ -79,17 +123,17 @@ def build_report(source: str | Path, run_id: str | None = None) -> Report:
                     groups[groups["confinement_mpa"] == 0].reset_index(drop=True),
                     rows[~confined], all_groups=groups)
     write_atomic(report.table_csv, groups.to_csv(index=False))
-    report.notes += missing_notes(rows)
+    report.notes += merged_notes + missing_notes(rows)
     volumetric, heights = {}, {}
-    curves, crack = load_runs(done, run_id or (done["run_id"].iat[0] if len(done) else None),
-                              report.notes, volumetric, heights)
+    crack_id = run_id or (with_file["run_id"].iat[0] if len(with_file) else None)
+    curves, crack = load_runs(done, crack_id, report.notes, volumetric, heights)
     if confined.any():
         _draw_confined(report, figure_dir, rows, curves)
-    if source.is_dir():
+    if many:
         _analyse(report, figure_dir)
-    _draw_all(report, figure_dir, curves, crack, many=source.is_dir())
+    _draw_all(report, figure_dir, curves, crack, many=many)
     _draw_volumetric(report, figure_dir, volumetric)
-    if source.is_dir():
+    if many:
         _draw_post_peak(report, figure_dir, curves, heights)
         _draw_failure_modes(report, figure_dir)
     for stale in set(figure_dir.glob("*.png")) - set(report.figures) - set(report.failure_modes):
@@ -109,7 +153,16 @@ def load_runs(done: pd.DataFrame, crack_id: str | None,
     (files from before the gauges have none); ``heights`` run_id -> the
     specimen height [m] the strain is over."""
     curves, crack = {}, None
+    no_file = [rid for rid, path in zip(done["run_id"], done["path"])
+               if not isinstance(path, str) or not path]
+    if no_file and notes is not None:
+        notes.append(f"{len(no_file)} done run{'' if len(no_file) == 1 else 's'} "
+                     f"{'has' if len(no_file) == 1 else 'have'} no run file among the "
+                     "sources (a summary row only): in the tables and the analyses, without "
+                     f"a curve ({', '.join(no_file[:8])}{', ...' if len(no_file) > 8 else ''})")
     for rid, path in zip(done["run_id"], done["path"]):
+        if not isinstance(path, str) or not path:
+            continue
         try:
             run = read_run(path)
         except (OSError, KeyError) as exc:
@@ -136,7 +189,9 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         report.figures[figures.save(fig, folder / name)] = caption
 
     have = groups[groups["n_done"] > 0]
-    for d in sorted(have["diameter_mm"].unique()):
+    # the curves' diameters: a run known only by its summary row has none
+    drawn = rows[(rows["status"] == "done") & rows["run_id"].isin(list(curves))]
+    for d in sorted(drawn["diameter_mm"].dropna().unique()):
         put(f"stress_strain_d{d:g}mm.png",
             figures.stress_strain_figure(rows, curves, d, styles),
             f"Stress-strain curves of the D = {d:g} mm cylinders (colour: H/D, line style: "
@@ -181,6 +236,10 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         _draw_crack_plane(put, crack, notes)
     elif not len(rows[rows["status"] == "done"]):
         notes.append("no done run: no curves and no crack pattern")
+    elif not curves and not any(isinstance(p, str) and p for p in
+                                rows.loc[rows["status"] == "done", "path"]):
+        notes.append("no done run has a run file among the sources: no curves and no crack "
+                     "pattern")
     else:
         notes.append("the run of the crack pattern cannot be read: no crack pattern")
 
@@ -231,8 +290,10 @@ def _draw_volumetric(report: Report, folder: Path, volumetric: dict) -> None:
             "onset of dilation, where eps_v is largest: from there on the volume grows. The "
             "strain axis spans the curves up to their peaks; the softening branches run off "
             "to the left.")
-    lacking = [r for r in done["run_id"] if r not in volumetric]
-    if len(done) and lacking:
+    # of the runs whose files were read (a summary row has no file: load_runs says so)
+    read = done[done["path"].fillna("").astype(str) != ""] if "path" in done else done
+    lacking = [r for r in read["run_id"] if r not in volumetric]
+    if len(read) and lacking:
         report.notes.append(f"{len(lacking)} done run{'' if len(lacking) == 1 else 's'} "
                             "recorded no volumetric strain (run files from before the strain "
                             "gauges): left out of the volumetric strain figures")
@@ -256,7 +317,7 @@ def _draw_confined(report: Report, folder: Path, rows: pd.DataFrame, curves: dic
     report.richart = analyses.richart_fits(rows)
     report.richart_csv = folder / "richart_fit.csv"
     write_atomic(report.richart_csv, analyses.richart_table(report.richart).to_csv(index=False))
-    done = rows[rows["status"] == "done"]
+    done = rows[(rows["status"] == "done") & rows["run_id"].isin(list(curves))]
     keys = sorted({(d, a, p, f) for d, a, p, f, c in zip(
         done["diameter_mm"], done["aspect_ratio"], done["preparation"], done["end_friction"],
         done["confinement_mpa"]) if c > 0})
@@ -322,15 +383,17 @@ def _draw_failure_modes(report: Report, folder: Path) -> None:
     at the largest diameter with done runs: the run of the lowest seed whose
     file can be read; and that run's failure zone (`cracks.failure_zone`)."""
     rows = report.rows
-    done = rows[rows["status"] == "done"]
+    done = rows[(rows["status"] == "done") & (rows["path"].fillna("").astype(str) != "")]
     if not len(done) or not done["diameter_mm"].notna().any():
         return
-    d = float(done["diameter_mm"].max())
+    d = float(done["diameter_mm"].max())  # the largest with run files
     report.failure_diameter = d
     largest = done[np.isclose(done["diameter_mm"], d)]
     for (a, mu), g in largest.groupby(["aspect_ratio", "end_friction"], sort=True):
         g = g.sort_values("seed")
         for rid, path in zip(g["run_id"], g["path"]):
+            if not isinstance(path, str) or not path:
+                continue  # a summary row: no run file to draw (load_runs says so)
             try:
                 run = read_run(path)
             except (OSError, KeyError):

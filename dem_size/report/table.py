@@ -15,8 +15,9 @@ import pandas as pd
 import yaml
 
 from ..config.loading import end_friction_label
-from ..store.summary import COLUMNS, collect, result_values
-from ..store.runfile import check_run_file, read_attrs
+from ..store.folder import ResultsError
+from ..store.runfile import check_run_file, is_complete, read_attrs
+from ..store.summary import COLUMNS, RESULT_COLUMNS, collect, result_values
 
 GROUP_KEYS = ("diameter_mm", "aspect_ratio", "preparation", "end_friction", "confinement_mpa")
 MEASURES = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
@@ -45,6 +46,117 @@ def results_rows(results: str | Path) -> pd.DataFrame:
     rows["path"] = [str(results / f) if s == "done" else ""
                     for s, f in zip(rows["status"], rows["file"])]
     return rows
+
+
+# the columns a summary CSV must have to be a report's source
+SUMMARY_REQUIRED = ("run_id", "status", "diameter_mm", "aspect_ratio", "end_friction", "seed",
+                    "peak_stress_mpa")
+NUMERIC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "confinement_mpa", "seed",
+                   *(c for c in RESULT_COLUMNS))
+STATUSES = ("done", "failed", "missing")
+
+
+def summary_rows(path: str | Path) -> pd.DataFrame:
+    """The rows of a summary CSV (a results folder's summary.csv, or one kept
+    apart from its run files) as a report source. A done row's `path` is its run
+    file where the CSV's `file` column names one that exists beside the CSV (as
+    in a results folder), else empty: such a run counts in the tables and
+    analyses, and has no curve. Raises ResultsError naming the file for a CSV
+    that cannot be read or lacks a column of SUMMARY_REQUIRED."""
+    path = Path(path)
+    try:
+        rows = pd.read_csv(path, dtype={"run_id": str, "status": str, "file": str,
+                                        "preparation": str, "error": str})
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ResultsError(f"{path}: not a readable summary CSV ({first})") from None
+    lacking = [c for c in SUMMARY_REQUIRED if c not in rows.columns]
+    if lacking:
+        raise ResultsError(f"{path}: not a study summary: no column "
+                           f"{', '.join(repr(c) for c in lacking)} (dem-size writes "
+                           "summary.csv with them)")
+    if rows.empty:
+        raise ResultsError(f"{path}: no runs (a header only)")
+    blank = rows.index[rows["run_id"].isna() | (rows["run_id"].astype(str).str.strip() == "")]
+    if len(blank):
+        raise ResultsError(f"{path}: line {int(blank[0]) + 2}: no run_id")
+    bad = sorted(set(rows["status"].dropna()) - set(STATUSES)) + (
+        ["(empty)"] if rows["status"].isna().any() else [])
+    if bad:
+        raise ResultsError(f"{path}: column 'status' holds {', '.join(map(str, bad))}; "
+                           f"expected {', '.join(STATUSES)}")
+    for k in NUMERIC_COLUMNS:
+        if k in rows:
+            rows[k] = pd.to_numeric(rows[k], errors="coerce")
+    rows["end_friction"] = rows["end_friction"].map(
+        lambda v: end_friction_label(None if pd.isna(v) else v))
+    files = rows["file"] if "file" in rows else pd.Series("", index=rows.index)
+    rows["path"] = [str(path.parent / f) if s == "done" and isinstance(f, str) and f
+                    and (path.parent / f).is_file() and is_complete(path.parent / f) else ""
+                    for s, f in zip(rows["status"], files.fillna(""))]
+    return rows
+
+
+def source_rows(source: Path) -> pd.DataFrame:
+    """The rows of one report source: a results folder (`results_rows`), a
+    summary CSV (`summary_rows`) or a run file (`single_run_row`)."""
+    if source.is_dir():
+        return results_rows(source)
+    if source.is_file() and source.suffix.lower() == ".csv":
+        return summary_rows(source)
+    if source.is_file():
+        return single_run_row(source)
+    raise ResultsError(f"{source}: no such results folder, summary CSV or run file")
+
+
+INTEGER_COLUMNS = ("seed", "n_particles", "n_bonds", "steps", "threads")
+
+
+def _rank(status: str, path: str) -> int:
+    """Which of two rows of one run a merged report keeps: a done run with its
+    file, then one done without (a summary row), then failed, then missing."""
+    if status == "done":
+        return 3 if path else 2
+    return 1 if status == "failed" else 0
+
+
+def merged_rows(sources) -> tuple[pd.DataFrame, list[str]]:
+    """The rows of several report sources as one study: one row per run id, in
+    the order the sources first name them, the best of its rows (`_rank`; the
+    first source's among equals); and a note for each run done in more than one
+    source whose peak stresses differ (the same id on another machine can end
+    in other last digits: the row kept is named)."""
+    best: dict[str, tuple[int, int, dict]] = {}
+    peaks: dict[str, list[tuple[float, Path]]] = {}
+    order: list[str] = []
+    for k, source in enumerate(sources):
+        rows = source_rows(Path(source))
+        for r in rows.to_dict("records"):
+            rid = r["run_id"]
+            rank = _rank(r["status"], r.get("path") or "")
+            peak = pd.to_numeric(r.get("peak_stress_mpa"), errors="coerce")
+            if r["status"] == "done" and pd.notna(peak) and math.isfinite(peak):
+                peaks.setdefault(rid, []).append((float(peak), Path(source)))
+            if rid not in best:
+                order.append(rid)
+                best[rid] = (rank, k, r)
+            elif rank > best[rid][0]:
+                best[rid] = (rank, k, r)
+    notes = []
+    for rid in order:
+        done = peaks.get(rid, [])
+        if len({round(f, 9) for f, _ in done}) > 1:
+            kept = sources[best[rid][1]]
+            notes.append(f"run {rid} is done in {len(done)} sources with peak stresses "
+                         f"{' / '.join(f'{f:.4f}' for f, _ in done)} MPa "
+                         f"({', '.join(str(s) for _, s in done)}); the row of {kept} is used")
+    if not order:
+        raise ResultsError(f"no runs in {', '.join(str(s) for s in sources)}")
+    table = pd.DataFrame([best[rid][2] for rid in order])
+    for k in INTEGER_COLUMNS:
+        if k in table:
+            table[k] = pd.to_numeric(table[k], errors="coerce").round().astype("Int64")
+    return table, notes
 
 
 def single_run_row(path: str | Path) -> pd.DataFrame:

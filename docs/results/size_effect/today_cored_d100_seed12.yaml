@@ -1,0 +1,16 @@
+# Today's default (the surface compensation on, configs/concrete.yaml): the
+# D 100 runs of studies/size_effect_cored.yaml (the same ids), the cored
+# companion at H/D 2 under steel on the packings of seeds 1 and 2, against the
+# size-effect study's cast D 100 runs. From the repository root:
+#   dem-size run docs/results/size_effect/today_cored_d100_seed12.yaml --out results/today_cored_d100_seed12 --workers 1
+name: today_cored_d100_seed12
+material: ../../../configs/concrete.yaml
+specimen:
+  diameter_mm: [100]
+  aspect_ratio: [2.0]
+  preparation: [cored]
+loading:
+  end_friction: [0.2]
+  transits_to_peak: 240
+replicates: 2
+first_seed: 1

@@ -515,7 +515,9 @@ def collect(results_dir):
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
               help="folder to write report.md and report/ into; needed for several sources "
               "or a summary CSV")
-def report(sources, run_id, out_dir):
+@click.option("--title", help="the page's title (default: 'Study' and the study's name, "
+              "else the --out folder's name)")
+def report(sources, run_id, out_dir, title):
     """Write the table per group, the figures and report.md of a results folder
     (into it and its report/ folder), or of one run file (into X_report/).
 
@@ -529,7 +531,8 @@ def report(sources, run_id, out_dir):
     Examples:
       dem-size report results/quick
       dem-size report results/quick/runs/0123456789abcdef.h5
-      dem-size report results/part1 results/part2 old/summary.csv --out results/all
+      dem-size report results/part1 results/part2 old/summary.csv --out results/all \\
+          --title "Size effect, 50-100 mm"
     """
     from .store.folder import ResultsError
     from .report import build_report
@@ -539,7 +542,7 @@ def report(sources, run_id, out_dir):
 
     try:
         rep = build_report(list(sources) if len(sources) > 1 else sources[0], run_id,
-                           out=out_dir)
+                           out=out_dir, title=title)
     except (ResultsError, RunFileError) as exc:
         fail(str(exc))
     except OSError as exc:  # an unreadable run file

@@ -438,7 +438,9 @@ def test_several_sources_make_one_report(study, report, tmp_path):
     for path in rep.figures:
         assert f"](report/{path.name})" in page
     # a summary CSV inside a results folder finds its run files: curves for all
-    inside = build_report([study["results"] / "summary.csv"], out=tmp_path / "inside")
+    inside = build_report([study["results"] / "summary.csv"], out=tmp_path / "inside",
+                          title="  The tiny\n study ")
+    assert (tmp_path / "inside" / "report.md").read_text().startswith("# The tiny study\n")
     assert not any("no run file" in t for t in inside.notes)
     assert len(inside.failure_modes) == 3
 
@@ -509,6 +511,7 @@ def test_bad_report_sources_are_named(study, tmp_path):
              ([str(res), str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")],
               ["nowhere", "no such results folder, summary CSV or run file"]),
              ([str(tmp_path / "typo.csv")], ["typo.csv", "no such"]),
+             ([str(res), "--title", "  "], ["--title is empty"]),
              ([str(header), "--out", str(tmp_path / "o")], ["header.csv", "no runs"]),
              ([str(no_id), "--out", str(tmp_path / "o")], ["no_id.csv", "line 4", "run_id"]),
              ([str(kept), "--out", str(tmp_path / "o"), "--run", study["ids"][DONE[0]]],

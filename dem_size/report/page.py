@@ -51,7 +51,8 @@ class Report:
     richart_csv: Path | None = None
 
 
-def build_report(source, run_id: str | None = None, out: str | Path | None = None) -> Report:
+def build_report(source, run_id: str | None = None, out: str | Path | None = None,
+                 title: str | None = None) -> Report:
     """Write the report of a results folder, or of a single run file. ``run_id``
     picks the run whose crack pattern is drawn (default: the first done run
     with a run file).
@@ -63,7 +64,9 @@ def build_report(source, run_id: str | None = None, out: str | Path | None = Non
     report of one run). A run given only by a
     summary row (its run file elsewhere or deleted) counts in the tables and the
     analyses and has no curve. Raises ResultsError for a source that is none of
-    these, for an unknown run id, or for several sources without ``out``."""
+    these, for an unknown run id, or for several sources without ``out``.
+    ``title`` replaces the page's title (default: "Study <name>" from the plan
+    the folders share, else the name of ``out``; "Run <file>" for a run file)."""
     sources = [Path(s) for s in (source if isinstance(source, (list, tuple)) else [source])]
     if not sources:
         raise ResultsError("no source to report: give a results folder, a summary CSV or "
@@ -75,13 +78,13 @@ def build_report(source, run_id: str | None = None, out: str | Path | None = Non
         if source.is_file():
             rows = single_run_row(source)
             out_dir = source.with_name(f"{source.stem}_report")
-            page, figure_dir, title = out_dir / "report.md", out_dir, f"Run {source.name}"
+            page, figure_dir, default_title = out_dir / "report.md", out_dir, f"Run {source.name}"
             many = False
         elif source.is_dir():
             rows = results_rows(source)
             plan = read_plan(source) or {}
             out_dir, figure_dir = source, source / "report"
-            page, title = source / "report.md", f"Study {plan.get('study', source.name)}"
+            page, default_title = source / "report.md", f"Study {plan.get('study', source.name)}"
             many = True
         else:
             raise ResultsError(f"{source}: no such results folder or run file")
@@ -102,8 +105,14 @@ def build_report(source, run_id: str | None = None, out: str | Path | None = Non
         # the study's name where every folder's plan gives the same, else the folder's
         names = {(read_plan(s) or {}).get("study") for s in sources if s.is_dir()}
         name = names.pop() if len(names) == 1 and None not in names else out_dir.resolve().name
-        title = f"Run {sources[0].name}" if one_file else f"Study {name}"
+        default_title = f"Run {sources[0].name}" if one_file else f"Study {name}"
         many = not one_file
+    if title is not None:
+        title = " ".join(str(title).split())
+        if not title:
+            raise ResultsError("--title is empty: give the page a title, or leave it out")
+    else:
+        title = default_title
     done = rows[rows["status"] == "done"]
     if run_id is not None and run_id not in set(done["run_id"]):
         raise ResultsError(f"{', '.join(str(s) for s in sources)}: no done run '{run_id}' "

@@ -244,3 +244,29 @@ def test_a_table_without_the_gauge_peak_strain_groups_with_it_left_empty():
     assert table["peak_stress_mpa_mean"].iat[0] == pytest.approx(41.0)
     assert table["peak_strain_mean"].iat[0] == pytest.approx(0.002)
     assert math.isnan(table["peak_gauge_strain_mean"].iat[0])
+
+
+def test_failure_modes_of_a_study_with_cast_and_cored_runs_are_the_cast_ones(tmp_path):
+    import yaml
+
+    from dem_size.report import build_report
+    from dem_size.store.runfile import write_run
+
+    config = yaml.safe_dump({"material": {"grading": {"aggregate_diameters_mm": [4, 8],
+                                                      "mortar_diameters_mm": [1, 2]}}})
+    both, cored = tmp_path / "both", tmp_path / "cored"
+    for folder in (both, cored):
+        (folder / "runs").mkdir(parents=True)
+    run = synthetic_run(40.0, 60.0, 0)
+    run.attrs.update(run_id="k60s0", preparation="cored")  # the lowest seed, but cored
+    write_run(both / "runs" / "k60s0.h5", run, config, 0)
+    write_run(cored / "runs" / "k60s0.h5", run, config, 0)
+    write_run(both / "runs" / "d60s1.h5", synthetic_run(41.0, 60.0, 1), config, 1)
+    rep = build_report(both)
+    assert [v for v in rep.failure_modes.values()] == [(2.0, "0.2", "d60s1")]
+    assert rep.failure_preparation == "cast"
+    page = rep.page.read_text()
+    assert "## Failure modes at D = 60 mm\n" in page and "of the cast runs" in page
+    alone = build_report(cored)
+    assert [v for v in alone.failure_modes.values()] == [(2.0, "0.2", "k60s0")]
+    assert "## Failure modes at D = 60 mm (cored)" in alone.page.read_text()

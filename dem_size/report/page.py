@@ -25,6 +25,9 @@ from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markd
                     merged_rows, results_rows, single_run_row, with_defaults)
 
 
+CAST = "cast"  # specimen.generate.CAST, without importing the kernels
+
+
 @dataclass
 class Report:
     """What `build_report` wrote: the page, the table (and its CSV), the figures
@@ -44,6 +47,7 @@ class Report:
     size_fits_csv: Path | None = None
     failure_modes: dict[Path, tuple] = field(default_factory=dict)  # path -> (H/D, friction, run)
     failure_diameter: float | None = None
+    failure_preparation: str | None = None  # the preparation of the failure modes' runs
     # (H/D, friction) -> the failure zone of the failure mode's run
     failure_zones: dict[tuple, cracks.FailureZone] = field(default_factory=dict)
     all_groups: pd.DataFrame | None = None  # every group, the confined ones too (the table)
@@ -398,6 +402,12 @@ def _draw_failure_modes(report: Report, folder: Path) -> None:
     d = float(done["diameter_mm"].max())  # the largest with run files
     report.failure_diameter = d
     largest = done[np.isclose(done["diameter_mm"], d)]
+    # one preparation: cast where there is a cast run (the mould's cylinder is
+    # the standard test), else the first there is; a cored run never stands in
+    # for a cast one
+    preparations = list(dict.fromkeys(largest["preparation"].fillna(CAST)))
+    report.failure_preparation = CAST if CAST in preparations else preparations[0]
+    largest = largest[largest["preparation"].fillna(CAST) == report.failure_preparation]
     for (a, mu), g in largest.groupby(["aspect_ratio", "end_friction"], sort=True):
         g = g.sort_values("seed")
         for rid, path in zip(g["run_id"], g["path"]):
@@ -539,8 +549,13 @@ def failure_mode_lines(report: Report, base: Path) -> list[str]:
     cells = {(a, mu): (path, rid) for path, (a, mu, rid) in report.failure_modes.items()}
     ratios = sorted({a for a, _ in cells})
     frictions = sorted({mu for _, mu in cells}, key=friction_order)
-    lines = [f"## Failure modes at D = {report.failure_diameter:g} mm", "",
-             "The crack slice of one run per H/D and end friction (the lowest seed): the bonds "
+    lines = [f"## Failure modes at D = {report.failure_diameter:g} mm"
+             + (f" ({report.failure_preparation})"
+                if report.failure_preparation not in (None, CAST) else ""), "",
+             "The crack slice of one run per H/D and end friction (the lowest seed"
+             + ("; of the cast runs where the study has others too"
+                if len(set(report.rows["preparation"].dropna())) > 1 else "")
+             + "): the bonds "
              "broken within one r_max of the diametral plane y = 0, coloured by when they "
              "broke (grey before the peak, orange to 80 % post-peak, purple after).", ""]
 

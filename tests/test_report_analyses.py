@@ -270,3 +270,23 @@ def test_failure_modes_of_a_study_with_cast_and_cored_runs_are_the_cast_ones(tmp
     alone = build_report(cored)
     assert [v for v in alone.failure_modes.values()] == [(2.0, "0.2", "k60s0")]
     assert "## Failure modes at D = 60 mm (cored)" in alone.page.read_text()
+
+
+def test_cast_and_cored_groups_are_separate_lines_in_the_figures():
+    rows = rows_of([(50, 2, "0.2", 41.0), (75, 2, "0.2", 41.5), (50, 2, "0.2", 40.0),
+                    (75, 2, "0.2", 40.5)])
+    rows["preparation"] = ["cast", "cast", "cored", "cored"]
+    groups = group_summary(rows)
+    fig = figures.peak_vs_diameter_figure(groups, figures.Styles(groups))
+    ax = fig.axes[0]
+    lines = [ln for ln in ax.get_lines()  # the data lines (error-bar caps have no line)
+             if len(ln.get_xdata()) > 1 and ln.get_linestyle() not in ("None", "none", "")]
+    # one line per preparation, each through its own two means (not a zigzag of four)
+    assert sorted(tuple(ln.get_ydata()) for ln in lines) == [(40.0, 40.5), (41.0, 41.5)]
+    hollow = [ln for ln in lines if ln.get_markerfacecolor() in ("white", (1.0, 1.0, 1.0, 1.0))]
+    assert [tuple(ln.get_ydata()) for ln in hollow] == [(40.0, 40.5)]
+    assert {t.get_text() for t in ax.get_legend().get_texts()} >= {"cast", "cored"}
+    # one preparation: no preparation entries
+    cast = group_summary(rows[rows.preparation == "cast"])
+    ax1 = figures.peak_vs_diameter_figure(cast, figures.Styles(cast)).axes[0]
+    assert not {"cast", "cored"} & {t.get_text() for t in ax1.get_legend().get_texts()}

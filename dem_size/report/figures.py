@@ -123,11 +123,28 @@ def _errorbar_series(ax, groups: pd.DataFrame, x: str, y: str, series: tuple[str
     """One error-bar line per value pair of the two ``series`` columns, through
     the groups with a finite mean, in order of ``x``."""
     have = groups[np.isfinite(groups[f"{y}_mean"])]
-    for key, g in have.groupby(list(series), sort=False):
+    prep = (have["preparation"].fillna("cast") if "preparation" in have
+            else pd.Series("cast", index=have.index))
+    for key, g in have.assign(_prep=prep).groupby([*series, "_prep"], sort=False):
         g = g.sort_values(x)
         err = np.nan_to_num(g[f"{y}_std"].to_numpy(float)) * scale
+        kwargs = style(*key[:-1])
+        if key[-1] != "cast":  # another preparation (cored): its own line, hollow markers
+            kwargs.update(markerfacecolor="white", alpha=0.8)
         ax.errorbar(g[x].to_numpy(float), g[f"{y}_mean"].to_numpy(float) * scale, yerr=err,
-                    capsize=3, **style(*key))
+                    capsize=3, **kwargs)
+
+
+def preparation_handles(groups: pd.DataFrame) -> list:
+    """Legend entries for the preparations of a table that has more than one
+    (cast: filled markers, any other: hollow), else none."""
+    if "preparation" not in groups:
+        return []
+    preps = list(dict.fromkeys(groups["preparation"].fillna("cast")))
+    if len(preps) < 2:
+        return []
+    return [Line2D([], [], color="0.3", marker="o", linestyle="none", label=p,
+                   markerfacecolor="0.3" if p == "cast" else "white") for p in preps]
 
 
 def _by_ratio(groups, ax, y, styles, scale=1.0):
@@ -137,8 +154,8 @@ def _by_ratio(groups, ax, y, styles, scale=1.0):
                                        linestyle=styles.linestyle[f], marker=styles.marker[d]),
                      scale)
     ax.set_xlabel("aspect ratio H/D [-]")
-    ax.legend(handles=styles.friction_handles(coloured=True) + styles.diameter_handles(),
-              fontsize="small")
+    ax.legend(handles=styles.friction_handles(coloured=True) + styles.diameter_handles()
+              + preparation_handles(groups), fontsize="small")
 
 
 def _by_diameter(groups, ax, y, styles, scale=1.0):
@@ -149,8 +166,8 @@ def _by_diameter(groups, ax, y, styles, scale=1.0):
                                        marker=styles.friction_marker[f]),
                      scale)
     ax.set_xlabel("diameter D [mm]")
-    ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True),
-              fontsize="small")
+    ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True)
+              + preparation_handles(groups), fontsize="small")
 
 
 def peak_vs_aspect_figure(groups: pd.DataFrame, styles: Styles) -> Figure:
@@ -183,8 +200,8 @@ def peak_vs_diameter_figure(groups: pd.DataFrame, styles: Styles, fits=()) -> Fi
                             linestyle=styles.linestyle[fit.end_friction],
                             label=f"Bažant fit, {friction_text(fit.end_friction)}"))
     if drawn:
-        ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True) + drawn,
-                  fontsize="small")
+        ax.legend(handles=styles.ratio_handles() + styles.friction_handles(marked=True)
+                  + preparation_handles(groups) + drawn, fontsize="small")
     ax.set_ylabel("peak stress [MPa]")
     ax.set_title("Peak stress against diameter (size effect)")
     return fig

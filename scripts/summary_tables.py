@@ -22,8 +22,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from dem_size.config.loading import end_friction_label
-from dem_size.report import analyses
+from dem_size.report import analyses, table
 from dem_size.report.table import group_summary, markdown_table, with_defaults
 
 
@@ -53,8 +52,11 @@ def write_merged(paths: list[str], out: str) -> None:
 
 
 def merged_rows(paths: list[str]) -> pd.DataFrame:
-    rows = raw_merged_rows(paths)
-    rows["end_friction"] = rows["end_friction"].map(end_friction_label)
+    """The rows of the files merged as `dem-size report` merges its sources
+    (`report.table.merged_rows`), for the tables."""
+    rows, notes = table.merged_rows(paths)
+    for line in notes:
+        print(f"note: {line}")
     return with_defaults(rows)
 
 

@@ -22,7 +22,7 @@ from ..store.folder import ResultsError, read_plan, write_atomic
 from ..store.runfile import read_run
 from . import analyses, cracks, figures
 from .table import (REFERENCE_ASPECT_RATIO, friction_order, group_summary, markdown_table,
-                    merged_rows, results_rows, single_run_row, with_defaults)
+                    has_file, merged_rows, results_rows, single_run_row, with_defaults)
 
 
 CAST = "cast"  # specimen.generate.CAST, without importing the kernels
@@ -121,7 +121,7 @@ def build_report(source, run_id: str | None = None, out: str | Path | None = Non
     if run_id is not None and run_id not in set(done["run_id"]):
         raise ResultsError(f"{', '.join(str(s) for s in sources)}: no done run '{run_id}' "
                            f"(done: {', '.join(done['run_id']) or 'none'})")
-    with_file = done[done["path"].fillna("").astype(str) != ""]
+    with_file = done[has_file(done)]
     if run_id is not None and run_id not in set(with_file["run_id"]):
         raise ResultsError(f"run {run_id} is known only by a summary row: no run file to draw "
                            f"its crack pattern from (runs with files: "
@@ -166,16 +166,13 @@ def load_runs(done: pd.DataFrame, crack_id: str | None,
     (files from before the gauges have none); ``heights`` run_id -> the
     specimen height [m] the strain is over."""
     curves, crack = {}, None
-    no_file = [rid for rid, path in zip(done["run_id"], done["path"])
-               if not isinstance(path, str) or not path]
+    no_file = list(done["run_id"][~has_file(done)])
     if no_file and notes is not None:
         notes.append(f"{len(no_file)} done run{'' if len(no_file) == 1 else 's'} "
                      f"{'has' if len(no_file) == 1 else 'have'} no run file among the "
                      "sources (a summary row only): in the tables and the analyses, without "
                      f"a curve ({', '.join(no_file[:8])}{', ...' if len(no_file) > 8 else ''})")
-    for rid, path in zip(done["run_id"], done["path"]):
-        if not isinstance(path, str) or not path:
-            continue
+    for rid, path in zip(done["run_id"][has_file(done)], done["path"][has_file(done)]):
         try:
             run = read_run(path)
         except (OSError, KeyError) as exc:
@@ -249,8 +246,7 @@ def _draw_all(report: Report, folder: Path, curves: dict, crack: dict | None,
         _draw_crack_plane(put, crack, notes)
     elif not len(rows[rows["status"] == "done"]):
         notes.append("no done run: no curves and no crack pattern")
-    elif not curves and not any(isinstance(p, str) and p for p in
-                                rows.loc[rows["status"] == "done", "path"]):
+    elif not curves and not has_file(rows[rows["status"] == "done"]).any():
         notes.append("no done run has a run file among the sources: no curves and no crack "
                      "pattern")
     else:
@@ -304,7 +300,7 @@ def _draw_volumetric(report: Report, folder: Path, volumetric: dict) -> None:
             "strain axis spans the curves up to their peaks; the softening branches run off "
             "to the left.")
     # of the runs whose files were read (a summary row has no file: load_runs says so)
-    read = done[done["path"].fillna("").astype(str) != ""] if "path" in done else done
+    read = done[has_file(done)]
     lacking = [r for r in read["run_id"] if r not in volumetric]
     if len(read) and lacking:
         report.notes.append(f"{len(lacking)} done run{'' if len(lacking) == 1 else 's'} "
@@ -396,7 +392,7 @@ def _draw_failure_modes(report: Report, folder: Path) -> None:
     at the largest diameter with done runs: the run of the lowest seed whose
     file can be read; and that run's failure zone (`cracks.failure_zone`)."""
     rows = report.rows
-    done = rows[(rows["status"] == "done") & (rows["path"].fillna("").astype(str) != "")]
+    done = rows[(rows["status"] == "done") & has_file(rows)]
     if not len(done) or not done["diameter_mm"].notna().any():
         return
     d = float(done["diameter_mm"].max())  # the largest with run files
@@ -411,8 +407,6 @@ def _draw_failure_modes(report: Report, folder: Path) -> None:
     for (a, mu), g in largest.groupby(["aspect_ratio", "end_friction"], sort=True):
         g = g.sort_values("seed")
         for rid, path in zip(g["run_id"], g["path"]):
-            if not isinstance(path, str) or not path:
-                continue  # a summary row: no run file to draw (load_runs says so)
             try:
                 run = read_run(path)
             except (OSError, KeyError):

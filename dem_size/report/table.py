@@ -48,6 +48,14 @@ def results_rows(results: str | Path) -> pd.DataFrame:
     return rows
 
 
+def has_file(rows: pd.DataFrame) -> pd.Series:
+    """Whether each row names a run file (`path`): a row known only from a
+    summary CSV has none."""
+    if "path" not in rows:
+        return pd.Series(True, index=rows.index)
+    return rows["path"].map(lambda p: isinstance(p, str) and p != "").astype(bool)
+
+
 # the columns a summary CSV must have to be a report's source
 SUMMARY_REQUIRED = ("run_id", "status", "diameter_mm", "aspect_ratio", "end_friction", "seed",
                     "peak_stress_mpa")

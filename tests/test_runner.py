@@ -85,6 +85,9 @@ def test_runs_once_then_skips_then_runs_only_new_values(tmp_path, cache, capsys)
         phases = {p: attrs[f"time_{p}_s"] for p in PHASES}
         assert all(v >= 0 for v in phases.values()) and phases["loading"] > 0
         assert phases["writing"] > 0 and attrs["threads"] == 1
+        # the threads a run took up mid-run from cores the study left idle: none
+        # here (one force chunk at this size, where more threads cannot help)
+        assert attrs["threads_granted"] == 0 and attrs["threads_granted_step"] == -1
         inside = phases["bonding"] + phases["loading"] + phases["sampling"]
         # the phases are parts of the run, and between them the most of it
         assert 0.5 * attrs["wall_s"] <= inside + phases["packing"] <= attrs["wall_s"] + 1e-6

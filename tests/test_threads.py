@@ -260,3 +260,99 @@ def test_two_threads_under_tbb_finish_in_bounded_time():
     assert out["layer"] == "tbb"
     assert out["identical"]
     assert out["auto_threads"] in (1, 2)
+
+
+# cores a study leaves idle, taken up by a run in flight (batch.execute.ThreadGrant) ------
+def _spare(n):
+    import multiprocessing
+    value = multiprocessing.get_context("spawn").Value("i", 0)
+    value.value = n
+    return value
+
+
+def _grant_every_sample(spare, limit=2):
+    from dem_size.batch.execute import ThreadGrant
+    return ThreadGrant(spare, limit=limit, every=1)
+
+
+def test_a_grant_takes_the_spare_core_where_the_probe_finds_it_faster(monkeypatch):
+    from dem_size.batch import execute
+    offered = []
+    monkeypatch.setattr(execute, "choose_threads",
+                        lambda sim, limit, free: offered.append((limit, free)) or limit)
+    sim = helpers.breaking_block(threads=1)
+    spare = _spare(1)
+    grant = _grant_every_sample(spare)
+    assert grant.observe(sim, None) is None
+    assert offered == [(2, 2)] and sim.threads == 2
+    assert spare.value == 0 and grant.granted == 1 and grant.granted_step == sim.step_count
+    grant.observe(sim, None)  # at its limit: asks no more
+    assert offered == [(2, 2)] and grant.done
+    grant.release()
+    assert spare.value == 1 and grant.taken == 0
+    grant.release()  # once only
+    assert spare.value == 1
+
+
+def test_a_grant_gives_the_core_back_when_more_threads_do_not_pay(monkeypatch):
+    from dem_size.batch import execute
+    calls = []
+    monkeypatch.setattr(execute, "choose_threads",
+                        lambda sim, limit, free: calls.append(limit) or 1)
+    sim = helpers.breaking_block(threads=1)
+    spare = _spare(1)
+    grant = _grant_every_sample(spare)
+    grant.observe(sim, None)
+    assert sim.threads == 1 and spare.value == 1 and grant.granted == 0 and grant.done
+    grant.observe(sim, None)  # asks no more
+    assert calls == [2]
+
+
+def test_a_grant_waits_for_a_spare_core_and_samples_only_every_few(monkeypatch):
+    from dem_size.batch import execute
+    from dem_size.batch.execute import ThreadGrant
+    monkeypatch.setattr(execute, "choose_threads", lambda sim, limit, free: limit)
+    sim = helpers.breaking_block(threads=1)
+    spare = _spare(0)
+    grant = ThreadGrant(spare, limit=2, every=3)
+    for _ in range(6):
+        grant.observe(sim, None)
+    assert sim.threads == 1 and not grant.done  # nothing idle yet
+    spare.value = 1  # a run of the study ended
+    grant.observe(sim, None)
+    grant.observe(sim, None)
+    assert sim.threads == 1  # not a sample it looks at
+    grant.observe(sim, None)
+    assert sim.threads == 2 and spare.value == 0
+
+
+def test_a_failing_grant_never_stops_the_run(monkeypatch):
+    from dem_size.batch import execute
+
+    class Broken:
+        def get_lock(self):
+            raise RuntimeError("no lock")
+    sim = helpers.breaking_block(threads=1)
+    grant = _grant_every_sample(Broken())
+    assert grant.observe(sim, None) is None and grant.done and sim.threads == 1
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 Numba threads")
+def test_threads_taken_up_mid_run_give_the_numbers_of_one_thread(monkeypatch):
+    """The grant's probe for real, then the rest of the run on what it chose."""
+    from dem_size.batch import execute
+    monkeypatch.setattr(execute, "choose_threads",
+                        lambda sim, limit, free: threads.choose_threads(sim, limit, free))
+    grown = helpers.breaking_block(threads=1)
+    grown.run(300)
+    spare = _spare(1)
+    grant = _grant_every_sample(spare)
+    grant.observe(grown, None)
+    assert grown.threads in (1, 2) and spare.value + grant.taken == 1
+    grown.threads = 2  # whatever the probe chose, the rest runs on 2
+    grown.run(300)
+    one = helpers.breaking_block(threads=1)
+    one.run(600)
+    assert int(one.bond_state.astype(bool).sum()) > 0  # bonds broke: contacts in play
+    for k in STATE:
+        np.testing.assert_array_equal(getattr(grown, k), getattr(one, k), err_msg=k)

@@ -8,6 +8,7 @@ process pool or a Dask cluster, possibly on other machines) ran the runs.
 
 from __future__ import annotations
 
+import logging
 import os
 import socket
 import time
@@ -21,11 +22,21 @@ from ..config.material import Material
 from ..config.study import RunSpec
 from ..core import InstabilityError
 from ..experiment.compression import run_compression
+from ..experiment.observers import Observer
 from ..experiment.protocol import TestResult
 from ..experiment.triaxial import triaxial_loading
 from ..specimen.cache import cached_packing
 from ..specimen.generate import CAST
 from ..specimen.wall_layer import wall_layer_of
+from ..threads import allowed_cores, choose_threads
+
+log = logging.getLogger(__name__)
+
+#: the idle cores of a local study that its runs in flight may take up: a
+#: multiprocessing.Value("i") shared by the runner and its pool's workers (set
+#: in each worker by `runner._worker_init`); None elsewhere (a Dask worker, a
+#: run outside a study)
+SPARE_CORES = None
 
 
 @dataclass(frozen=True)
@@ -54,6 +65,84 @@ class RunOutcome:
     @property
     def ok(self) -> bool:
         return self.result is not None
+
+
+class ThreadGrant(Observer):
+    """A run in flight takes up cores that its study leaves idle.
+
+    Once no run is left to start, the runner adds the threads of each run that
+    ends to ``spare`` (and the cores idle then). Every ``every`` samples this
+    observer claims what ``spare`` holds, up to ``limit`` threads for the run
+    in all, and keeps the extra threads where `choose_threads`'s probe of the
+    scene (on a copy) finds them faster; otherwise it gives them back and asks
+    no more. `release` returns what it took (`execute_run` calls it however
+    the run ends). The numbers are the same bit for bit on any number of
+    threads (`dem_size.threads`): only the time changes. It never raises: a
+    grant that fails leaves the run on the threads it has."""
+
+    def __init__(self, spare, limit: int, every: int = 5):
+        self.spare, self.limit, self.every = spare, int(limit), max(1, int(every))
+        self.taken = 0          # cores taken from ``spare`` and not yet given back
+        self.granted = 0        # extra threads the run got, in all
+        self.granted_step = -1  # the step at which it last got some
+        self.samples = 0
+        self.done = False
+
+    def observe(self, sim, sample):
+        self.samples += 1
+        if not self.done and self.samples % self.every == 0:
+            try:
+                self._claim(sim)
+            except Exception as exc:  # noqa: BLE001 - the run goes on as it was
+                log.debug("thread grant failed (%s): the run keeps its threads", exc)
+                self.done = True
+        return None
+
+    def _give(self, n: int) -> None:
+        if n > 0:
+            with self.spare.get_lock():
+                self.spare.value += n
+
+    def _claim(self, sim) -> None:
+        current = max(1, int(sim.threads or 1))
+        room = self.limit - current
+        if room <= 0:
+            self.done = True
+            return
+        with self.spare.get_lock():
+            k = min(int(self.spare.value), room)
+            if k <= 0:
+                return
+            self.spare.value -= k
+        self.taken += k
+        try:
+            chosen = choose_threads(sim, limit=current + k, free=current + k)
+        except Exception:
+            chosen = current
+        if chosen > current:
+            sim.threads = chosen
+            self.granted += chosen - current
+            self.granted_step = sim.step_count
+            log.info("threads: %d -> %d at step %d (cores left idle by the study)",
+                     current, chosen, sim.step_count)
+        else:
+            self.done = True  # more threads do not pay on this scene
+        unused = current + k - max(chosen, current)
+        self.taken -= unused
+        self._give(unused)
+
+    def release(self) -> None:
+        """Give back the cores taken (once)."""
+        taken, self.taken = self.taken, 0
+        self._give(taken)
+        self.done = True
+
+
+def core_limit() -> int:
+    """The most threads a run of this process can use: its cores and Numba's limit."""
+    import numba
+
+    return max(1, min(allowed_cores(), numba.config.NUMBA_NUM_THREADS))
 
 
 def run_config(material: Material, specimen: dict, loading: Loading, **extra) -> str:
@@ -128,9 +217,15 @@ def execute_run(task: RunTask) -> RunOutcome:
                              "preparation": spec.preparation,
                              "packing": record["file"], "seed": spec.seed},
                             loading, run_id=task.run_id)
-        result = run_compression(packing, task.material.model_parameters(), loading,
-                                 threads=task.threads, diameter=d, seed=spec.seed,
-                                 capped=capped(spec.preparation))
+        grant = None if SPARE_CORES is None else ThreadGrant(SPARE_CORES, core_limit())
+        try:
+            result = run_compression(packing, task.material.model_parameters(), loading,
+                                     threads=task.threads, diameter=d, seed=spec.seed,
+                                     capped=capped(spec.preparation),
+                                     observers=() if grant is None else (grant,))
+        finally:
+            if grant is not None:
+                grant.release()
         result.attrs.update(specimen_attrs(packing, d, spec.aspect_ratio * d, task.material,
                                            spec.preparation))
     except InstabilityError as exc:
@@ -147,7 +242,9 @@ def execute_run(task: RunTask) -> RunOutcome:
                          "transits_to_peak": spec.transits_to_peak,
                          "gauge_length_ratio": spec.gauge_length_ratio,
                          "confinement_mpa": spec.confinement_mpa, "worker": worker,
-                         "threads": task.threads})
+                         "threads": task.threads,
+                         "threads_granted": 0 if grant is None else grant.granted,
+                         "threads_granted_step": -1 if grant is None else grant.granted_step})
     wall = time.perf_counter() - t0
     # wall_s: the whole run as the study sees it, packing included; the phases
     # (run_test's, the packing here, the writing in store.runfile) and when the

@@ -138,9 +138,10 @@ class _Signals:
                 raise Interrupted(signum)
 
 
-def _worker_init(threads: int) -> None:
+def _worker_init(threads: int, spare=None) -> None:
     """In each pool worker: the parent alone answers Ctrl-C, the worker dies with
-    the parent (even when the parent is SIGKILLed), and Numba uses ``threads``."""
+    the parent (even when the parent is SIGKILLed), Numba uses ``threads``, and
+    the runs take up the cores ``spare`` counts (`execute.ThreadGrant`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError, AttributeError):
         libc = ctypes.CDLL(None, use_errno=True)
@@ -148,7 +149,9 @@ def _worker_init(threads: int) -> None:
         if os.getppid() == 1:  # the parent died before prctl took effect
             os._exit(1)
     from ..threads import set_threads
+    from . import execute
     set_threads(threads)
+    execute.SPARE_CORES = spare
 
 
 # --- the study -------------------------------------------------------------------
@@ -338,7 +341,9 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int,
     """A spawn-started process pool, kept ``workers`` runs in flight on at most
     ``budget`` cores (default workers x threads per run): when fewer runs are
     left to start than cores idle, the last runs get more threads
-    (`run_threads`). When a worker process dies (killed, out of memory, a crash
+    (`run_threads`), and once none is left to start, the cores that runs
+    leave as they end go to the runs still in flight (`execute.ThreadGrant`,
+    through a shared counter of spare cores). When a worker process dies (killed, out of memory, a crash
     in native code), the pool breaks and every run in flight with it comes back
     unfinished; those runs are then run again one at a time, so that the run
     that kills its worker is recorded as failed and the others are not."""
@@ -354,12 +359,14 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int,
     while queue or suspects:
         alone = bool(suspects)
         size = 1 if alone else workers
+        spare = context.Value("i", 0)  # cores idle with no run left to start
         pool = cf.ProcessPoolExecutor(max_workers=size, mp_context=context,
                                       initializer=_worker_init,
-                                      initargs=(state.options.threads_per_run,))
+                                      initargs=(state.options.threads_per_run, spare))
         flying: dict[cf.Future, RunSpec] = {}
         threads: dict[cf.Future, int] = {}
         broken = False
+        lending = False  # whether the idle cores are in ``spare``
         try:
             while (suspects if alone else queue) or flying:
                 source = suspects if alone else queue
@@ -383,11 +390,19 @@ def _run_local(state: _Study, todo: list[RunSpec], tasks: dict, workers: int,
                     state.running.add(spec)
                 if not flying:
                     break
+                if not alone and not queue and not lending:
+                    lending = True  # nothing left to start: the idle cores are the runs'
+                    with spare.get_lock():
+                        spare.value += max(0, budget - sum(threads.values()))
                 state.update_bar(count=False)
                 finished, _ = cf.wait(flying, timeout=2.0, return_when=cf.FIRST_COMPLETED)
                 for future in finished:
                     spec = flying.pop(future)
-                    threads.pop(future)
+                    if lending:
+                        with spare.get_lock():
+                            spare.value += threads.pop(future)
+                    else:
+                        threads.pop(future)
                     try:
                         outcome = future.result()
                     except cf.process.BrokenProcessPool:

@@ -326,9 +326,7 @@ def test_a_grant_waits_for_a_spare_core_and_samples_only_every_few(monkeypatch):
     assert sim.threads == 2 and spare.value == 0
 
 
-def test_a_failing_grant_never_stops_the_run(monkeypatch):
-    from dem_size.batch import execute
-
+def test_a_failing_grant_never_stops_the_run():
     class Broken:
         def get_lock(self):
             raise RuntimeError("no lock")

@@ -497,7 +497,7 @@ def _platen_stiffness(r, e):
     return math.pi * r * e
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
                  us_hist, p, roll_hist, rolling):
     """Linear spring-Coulomb contact between spheres i and j.
@@ -683,7 +683,7 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
 # Every particle therefore receives the same numbers in the same order on any
 # number of threads: results are bit-for-bit identical with 1 or many.
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
                  contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us, bond_roll,
                  rolling):

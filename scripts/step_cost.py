@@ -9,8 +9,9 @@ the in-study target is measured against).
 
 Stages: before the first broken bond; then by the stress over the peak
 stress on the way up (to 50, 80, 95 and 100 %); then after the peak. Per
-stage: the steps, the seconds they took (the observer's own counting left
-out), ns per particle-step, and the mean of the bond loop's rows (intact
+stage: the steps, the seconds they took (this observer's own counting left
+out; the rest of the sampling, about 0.3 % of a run, in; from the second
+sample on, so the first interval is not in any stage), ns per particle-step, and the mean of the bond loop's rows (intact
 bonds and broken ones not yet compacted out), the intact bonds, the contact
 candidates (pairs within the Verlet skin that are not bonds) and the share of
 them that touch, and the neighbour rebuilds. Observers do not touch the
@@ -67,9 +68,10 @@ class StepClock(Observer):
                               intact=intact, candidates=len(sim.pair_i), touching=touching,
                               broken=sum(sample.broken.values()),
                               rebuilds=int(getattr(sim, "n_rebuilds", 0))))
-        if self.probe_levels and sample.stress_mpa > self.probe_levels[0]:
-            self.probes.append((self.probe_levels.pop(0), sample.stress_mpa,
-                                compaction_probe(sim)))
+        passed = [v for v in self.probe_levels if sample.stress_mpa > v]
+        if passed:  # every level this sample passed: one probe, named by the first
+            self.probe_levels = [v for v in self.probe_levels if v not in passed]
+            self.probes.append((passed[0], sample.stress_mpa, compaction_probe(sim)))
         self._out = time.perf_counter()
         return None
 
@@ -82,11 +84,15 @@ def compaction_probe(sim, steps: int = 400) -> dict:
         c = copy.deepcopy(sim)
         if name == "rebuilt":
             c.rebuild()
+        before = c.n_rebuilds
         c.run(50)
         t0 = time.perf_counter()
         c.run(steps)
         out[name] = ((time.perf_counter() - t0) / steps / sim.n * 1e9, len(c._live_i),
                      int(np.count_nonzero(c.bond_intact)), len(c.pair_i))
+        if name == "as is" and c.n_rebuilds != before:
+            print(f"  note: the copy 'as is' rebuilt {c.n_rebuilds - before} time(s) during "
+                  "its timed steps: it is partly a rebuilt one", file=sys.stderr)
     return out
 
 
@@ -100,10 +106,10 @@ def stage_of(row: dict, peak: float, after_peak: bool) -> str:
         else STAGES[4]
 
 
-def bench(packing_csv: str, n: int) -> dict:
+def bench(packing_csv: str, n: int, threads: int = 1) -> dict:
     steps = int(max(200, min(2000, 2e7 / max(n, 1))))
     out = subprocess.run([sys.executable, str(BENCH), "--packing", packing_csv, "--threads",
-                          "1", "--steps", str(steps), "--repeats", "3", "--json"],
+                          str(threads), "--steps", str(steps), "--repeats", "3", "--json"],
                          capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -111,7 +117,7 @@ def bench(packing_csv: str, n: int) -> dict:
 def main() -> None:
     p = rerun_parser(__doc__, many=False)
     p.add_argument("--bench", action="store_true",
-                   help="run bench_throughput.py on the run's packing after it, one thread")
+                   help="run bench_throughput.py on the run's packing after it, on --threads")
     p.add_argument("--compaction-probe", type=float, nargs="+", default=[], metavar="MPA",
                    help="time the scene as is and rebuilt at these stresses (see above)")
     a = p.parse_args()
@@ -162,7 +168,7 @@ def main() -> None:
               f"{mean('touching'):8.0f} {s['rebuilds']:8d}")
     total_s = sum(s["seconds"] for s in agg.values())
     total_steps = sum(s["steps"] for s in agg.values())
-    print(f"  {'all':16s} {total_steps:7d} {total_s:7.2f} "
+    print(f"  {'sampled':16s} {total_steps:7d} {total_s:7.2f} "
           f"{total_s / (total_steps * n) * 1e9:9.1f} {total_steps * n / total_s / 1e6:8.2f}")
     for level, stress, res in clock.probes:
         (t0, r0, i0, c0), (t1, r1, _, c1) = res["as is"], res["rebuilt"]
@@ -172,8 +178,8 @@ def main() -> None:
     if a.bench:
         from dem_size.batch.estimate import packing_file
         csv = str(packing_file(spec, study.material, a.cache_dir))
-        b = bench(csv, n)
-        print(f"  bench_throughput.py on the same packing, 1 thread: "
+        b = bench(csv, n, a.threads)
+        print(f"  bench_throughput.py on the same packing, {a.threads} thread(s): "
               f"{b['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s median "
               f"({1e9 / b['particle_steps_per_s']:.1f} ns a particle-step; "
               f"{b['bonds']} bonds, {b['contact_candidates']} contact candidates)")

@@ -497,6 +497,11 @@ def _platen_stiffness(r, e):
     return math.pi * r * e
 
 
+# inlined (at Numba's IR level) into `_chunk_forces`, where it was a call with 9
+# array arguments for every contact candidate and broken bond (BENCHMARKS.md,
+# "What a step of a real run costs"): inside the step it is compiled with the
+# options of `_chunk_forces`, not its own, so a fastmath or error_model set here
+# would not reach the step, and one set on `_chunk_forces` would reach this law
 @njit(cache=True, error_model="numpy", inline="always")
 def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
                  us_hist, p, roll_hist, rolling):
@@ -683,6 +688,7 @@ def contact_elastic_energy(x, radius, phase_modulus, phase, shear_ratio, pair_i,
 # Every particle therefore receives the same numbers in the same order on any
 # number of threads: results are bit-for-bit identical with 1 or many.
 
+# inlined into `_chunk_forces`, as `_contact_law` (see there)
 @njit(cache=True, error_model="numpy", inline="always")
 def _broken_pair(b, code, x, v, w, radius, phase, phase_modulus, phase_friction,
                  contact_shear_ratio, dt, bond_i, bond_j, bond_state, bond_us, bond_roll,

@@ -19,9 +19,13 @@ integrator: the rerun gives the study's numbers (its peak is printed beside
 the study's run file's where --results names the folder).
 
 With --compaction-probe MPA [MPA ...]: at the first sample past each of
-these stresses, the scene is copied twice, one copy rebuilt (its neighbour
-list made again, which moves the broken bonds out of the bond loop into the
-contact candidates), and 400 steps of each timed after 50 of warm-up: what
+these stresses, the scene is copied three times: as it is; with the broken
+bonds whose spheres cannot touch before the next rebuild taken out of the
+bond loop (`Simulation._drop_far_broken`, which the runs do as they go;
+with --no-drop they do not, as before 2026-12-24 evening); and rebuilt (its
+neighbour list made again, which moves every broken bond out of the bond
+loop into the contact candidates). The copies take turns, three rounds of
+400 steps each after 50 of warm-up, and each keeps its fastest round: what
 the broken bonds still in the bond loop cost at that stage. The copies do
 not touch the run.
 """
@@ -76,22 +80,36 @@ class StepClock(Observer):
         return None
 
 
-def compaction_probe(sim, steps: int = 400) -> dict:
-    """ns per particle-step of copies of the scene as it is and rebuilt, with
-    the bond loop's rows, intact bonds and contact candidates of each."""
-    out = {}
-    for name in ("as is", "rebuilt"):
+PROBES = ("as is", "taken out", "rebuilt")
+
+
+def compaction_probe(sim, steps: int = 400, rounds: int = 3) -> dict:
+    """ns per particle-step of copies of the scene: as it is, with the broken
+    bonds out of reach taken out (`Simulation._drop_far_broken`, forced now), and
+    rebuilt; with the bond loop's rows, intact bonds and contact candidates of
+    each. The copies take turns, ``rounds`` times ``steps`` steps each after 50
+    of warm-up, and each keeps its fastest round (the least disturbed by
+    whatever else the machine runs)."""
+    copies = {}
+    for name in PROBES:
         c = copy.deepcopy(sim)
-        if name == "rebuilt":
+        if name == "taken out":
+            c.drop_far_broken, c.drop_min = True, 1
+            c._drop_far_broken()
+        elif name == "rebuilt":
             c.rebuild()
-        before = c.n_rebuilds
         c.run(50)
-        t0 = time.perf_counter()
-        c.run(steps)
-        out[name] = ((time.perf_counter() - t0) / steps / sim.n * 1e9, len(c._live_i),
-                     int(np.count_nonzero(c.bond_intact)), len(c.pair_i))
-        if name == "as is" and c.n_rebuilds != before:
-            print(f"  note: the copy 'as is' rebuilt {c.n_rebuilds - before} time(s) during "
+        copies[name] = (c, c.n_rebuilds, len(c._live_i), [])
+    for _ in range(rounds):
+        for name, (c, _, _, times) in copies.items():
+            t0 = time.perf_counter()
+            c.run(steps)
+            times.append((time.perf_counter() - t0) / steps / sim.n * 1e9)
+    out = {}
+    for name, (c, before, rows, times) in copies.items():
+        out[name] = (min(times), rows, int(np.count_nonzero(c.bond_intact)), len(c.pair_i))
+        if name != "rebuilt" and c.n_rebuilds != before:
+            print(f"  note: the copy '{name}' rebuilt {c.n_rebuilds - before} time(s) during "
                   "its timed steps: it is partly a rebuilt one", file=sys.stderr)
     return out
 
@@ -120,7 +138,13 @@ def main() -> None:
                    help="run bench_throughput.py on the run's packing after it, on --threads")
     p.add_argument("--compaction-probe", type=float, nargs="+", default=[], metavar="MPA",
                    help="time the scene as is and rebuilt at these stresses (see above)")
+    p.add_argument("--no-drop", action="store_true",
+                   help="run without taking the broken bonds out of reach out of the bond "
+                        "loop between rebuilds (Simulation.drop_far_broken), as before")
     a = p.parse_args()
+    if a.no_drop:
+        from dem_size.core.simulation import Simulation
+        Simulation.drop_far_broken = False
     (rid,) = a.run_ids
     study, (spec,) = study_runs(a.study, [rid])
     from dem_size.batch.execute import warm_kernels
@@ -171,10 +195,12 @@ def main() -> None:
     print(f"  {'sampled':16s} {total_steps:7d} {total_s:7.2f} "
           f"{total_s / (total_steps * n) * 1e9:9.1f} {total_steps * n / total_s / 1e6:8.2f}")
     for level, stress, res in clock.probes:
-        (t0, r0, i0, c0), (t1, r1, _, c1) = res["as is"], res["rebuilt"]
+        (t0, r0, i0, c0), (t2, r2, _, _) = res["as is"], res["taken out"]
+        t1, r1, _, c1 = res["rebuilt"]
         print(f"  at {stress:.2f} MPa (past {level:g}): as is {t0:.1f} ns a particle-step "
-              f"({r0} bond rows, {i0} intact, {c0} candidates); rebuilt {t1:.1f} "
-              f"({r1} rows, {c1} candidates): {t0 / t1:.2f} times")
+              f"({r0} bond rows, {i0} intact, {c0} candidates); out of reach taken out "
+              f"{t2:.1f} ({r2} rows): {t2 / t0:.2f} of it; rebuilt {t1:.1f} "
+              f"({r1} rows, {c1} candidates): {t1 / t0:.2f} of it")
     if a.bench:
         from dem_size.batch.estimate import packing_file
         csv = str(packing_file(spec, study.material, a.cache_dir))

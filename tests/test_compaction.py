@@ -195,3 +195,54 @@ def test_compaction_is_the_same_on_one_and_two_threads():
     assert one.n_compactions > 1
     for name in ("x", "v", "force", "bond_state", "bond_kappa", "pair_us"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+
+
+def test_far_broken_bonds_leave_the_loop_between_rebuilds_and_no_number_changes():
+    """Between two rebuilds the broken bonds whose spheres cannot touch before
+    the next one are taken out of the bond loop (`_drop_far_broken`): the
+    state, the forces, the energy ledger and the break log stay the same bit
+    for bit, over chunks of steps and the rebuilds between them."""
+    on, off = breaking_block(0.01), breaking_block(0.01)
+    off.drop_far_broken = False
+    rows = []
+    for _ in range(8):
+        on.run(500)
+        off.run(500)
+        rows.append((on._live.shape[0], off._live.shape[0]))
+        for name in ("x", "v", "theta", "w", "force", "torque", "bond_state", "bond_kappa",
+                     "pair_us", "dissipation", "damping_work", "platen_slots"):
+            np.testing.assert_array_equal(getattr(on, name), getattr(off, name), err_msg=name)
+    assert on.n_bond_drops > 0 and off.n_bond_drops == 0
+    assert any(a < b for a, b in rows)  # the loop was shorter between some rebuilds
+    assert (on.n_rebuilds, on.n_compactions) == (off.n_rebuilds, off.n_compactions)
+    a, b = on.break_log(), off.break_log()
+    for name in ("step", "bond", "position"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert on.broken_count() == off.broken_count()
+
+
+@pytest.mark.parametrize("over, dropped", [(1e-6, True), (-1e-6, False)])
+def test_a_broken_bond_leaves_between_rebuilds_only_out_of_reach(over, dropped):
+    """The bound by hand: a force is evaluated only while each sphere is within
+    half the skin s of where it was at the last rebuild, so two spheres whose
+    centres were then more than r_i + r_j + s apart cannot touch before the next
+    one. A broken bond whose gap at that rebuild is s (1 + 1e-6) leaves the loop;
+    one at s (1 - 1e-6) stays. Either way its pair is a contact again once a
+    rebuild finds it within reach."""
+    prm = params()
+    skin = prm.verlet_skin_ratio * R
+    sim = bonded_pair(prm=prm, gap=skin * (1.0 + over))
+    assert sim.skin == pytest.approx(skin, rel=1e-12)
+    sim.drop_min, sim.compact_fraction = 1, 0.0
+    sim.bond_state[0] = kernels.BOND_BROKEN_TENSION
+    sim.bond_geom[0, :3] = 0.0  # (what the kernel does when a bond breaks)
+    sim._drop_far_broken()
+    assert sim._live.shape[0] == (0 if dropped else 1)
+    assert sim.n_bond_drops == (1 if dropped else 0)
+    assert sim.bond_state[0] == kernels.BOND_BROKEN_TENSION  # the record keeps it
+    delta = 1e-6
+    sim.x[1] = [2 * R - delta, 0.0, 0.0]
+    sim.rebuild()
+    assert sim._live.shape[0] == 0 and sim.pair_j.tolist() == [1]
+    sim.evaluate_forces()
+    assert sim.force[1, 0] == pytest.approx(contact_stiffness() * delta, rel=1e-9)

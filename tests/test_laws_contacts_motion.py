@@ -108,6 +108,38 @@ def test_contact_tangential_spring_coulomb_cap_and_arms(case):
     assert ft > 1.5 * mu * kn * delta  # it did slide
 
 
+@pytest.mark.parametrize("case", list(CONTACTS))
+def test_a_contact_that_parts_forgets_its_spring(case):
+    """A candidate out of reach (|d| >= r_i + r_j) carries no force, and its
+    tangential spring goes back to zero: touching again, it starts from no
+    spring. Three steps of tangential motion at dv_t build k_t 3 dt dv_t; the
+    spheres part by 1 um (still a candidate, within the skin): no force, no
+    spring; back at an overlap delta, at rest: F_j = k_n delta n exactly."""
+    r_i, r_j, p_i, p_j = CONTACTS[case]
+    prm = params(phases=PHASES, contact_shear_ratio=0.35)
+    delta = 1e-6
+    sim = contact_pair(case, delta, prm)
+    kn = contact_kn(r_i, r_j, p_i, p_j)
+    x_i = sim.x[0].copy()
+    dv_t = 0.02 * E1
+    for _ in range(3):
+        sim.v[:] = [np.zeros(3), dv_t]
+        sim.evaluate_forces()
+    np.testing.assert_allclose(sim.pair_us[0], 3 * sim.dt * dv_t, rtol=1e-12,
+                               atol=1e-12 * sim.dt * 0.02)
+    sim.x[1] = x_i + (r_i + r_j + 1e-6) * N
+    sim.v[:] = 0.0
+    sim.evaluate_forces()
+    assert sim.pair_j.tolist() == [1]
+    assert np.all(sim.force == 0.0) and np.all(sim.torque == 0.0)
+    assert np.all(sim.pair_us[0] == 0.0)
+    sim.x[1] = x_i + (r_i + r_j - delta) * N
+    sim.evaluate_forces()
+    np.testing.assert_allclose(sim.force[1], kn * delta * N, rtol=1e-9, atol=1e-12 * kn * delta)
+    np.testing.assert_allclose(sim.force[0], -kn * delta * N, rtol=1e-9,
+                               atol=1e-12 * kn * delta)
+
+
 def platen_pair(prm, end_friction, delta_bottom, delta_top, height=0.02):
     """An aggregate (r 1.6 mm) on the bottom platen at z = 0 and a mortar
     sphere (r 1.1 mm) under the top platen at z = height, far apart."""

@@ -497,11 +497,12 @@ def _platen_stiffness(r, e):
     return math.pi * r * e
 
 
-# inlined (at Numba's IR level) into `_chunk_forces`, where it was a call with 9
-# array arguments for every contact candidate and broken bond (BENCHMARKS.md,
-# "What a step of a real run costs"): inside the step it is compiled with the
-# options of `_chunk_forces`, not its own, so a fastmath or error_model set here
-# would not reach the step, and one set on `_chunk_forces` would reach this law
+# inlined (at Numba's IR level) into `_chunk_forces` (broken bonds) and
+# `_pair_forces` (contact candidates), where it was a call with 9 array arguments
+# for each (BENCHMARKS.md, "What a step of a real run costs"): inside the step it
+# is compiled with the options of those two (the same: error_model numpy, no
+# fastmath), not its own, so a fastmath or error_model set here would not reach
+# the step, and one set on either of them would reach this law
 @njit(cache=True, error_model="numpy", inline="always")
 def _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase, shear_ratio, dt,
                  us_hist, p, roll_hist, rolling):
@@ -781,6 +782,68 @@ def _add_interaction(buf, base, owner, fx, fy, fz, tx, ty, tz, i, j,
     return owner, fx, fy, fz, tx, ty, tz
 
 
+# inlined into `_pair_forces`: a candidate contact out of reach is skipped there.
+# `_contact_law` would zero its history and return zeros; adding exact zeros leaves
+# every sum as it is (a sum that starts at +0 never becomes -0, and x + 0 = x for
+# every other x), so the skip changes no number, as in the packing's
+# `normal_forces`. (The same skip in the bond loop, for broken bonds, made its
+# intact bonds 15-35 % slower however it was written; `Simulation._drop_far_broken`
+# takes most of those out of the loop instead.)
+@njit(cache=True, error_model="numpy", inline="always")
+def _out_of_reach(dx, dy, dz, reach):
+    """`_contact_law`'s test, the same operations in the same order: the
+    spheres at d = x_j - x_i, reach = r_i + r_j apart, do not touch."""
+    return dx * dx + dy * dy + dz * dz >= reach * reach
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _clear_history(us_hist, p, roll_hist, rolling):
+    """What `_contact_law` does to a contact out of reach: its tangential (and
+    rolling) history back to zero; stored only where it is not zero already.
+    (`_contact_law` keeps its own copy of these lines as it was: it is inlined
+    into the bond loop too, where every change tried made the intact bonds
+    slower; see the comment above.)"""
+    if us_hist[p, 0] != 0.0 or us_hist[p, 1] != 0.0 or us_hist[p, 2] != 0.0:
+        us_hist[p, 0] = 0.0
+        us_hist[p, 1] = 0.0
+        us_hist[p, 2] = 0.0
+    if rolling > 0.0:
+        for k in range(N_ROLL):
+            roll_hist[p, k] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _pair_forces(q0, q1, particles, pairs, law, chunk_buffer, base, dt, friction):
+    """The contact candidates q0..q1-1 of a chunk into its buffer, after its bonds
+    (`_chunk_forces`; a function of its own, so that its code does not change how
+    the compiler lays out the bond loop: inside it, it made the loop over intact
+    bonds 6-9 % slower). A candidate out of reach is skipped (`_out_of_reach`).
+    Returns ``friction`` (the chunk's slip energy so far) with theirs added, one
+    by one in their order, as the sum was always taken."""
+    x, v, w, radius, phase = particles.x, particles.v, particles.w, particles.radius, \
+        particles.phase
+    pair_i, pair_j, pair_us = pairs.i, pairs.j, pairs.us
+    owner = -1
+    fx = fy = fz = tx = ty = tz = 0.0
+    for q in range(q0, q1):
+        i = pair_i[q]
+        j = pair_j[q]
+        if _out_of_reach(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2],
+                         radius[i] + radius[j]):
+            _clear_history(pair_us, q, pairs.roll, law.rolling_friction)
+            continue
+        r = _contact_law(i, j, x, v, w, radius, law.phase_modulus, law.phase_friction, phase,
+                         law.contact_shear_ratio, dt, pair_us, q, pairs.roll,
+                         law.rolling_friction)
+        owner, fx, fy, fz, tx, ty, tz = _add_interaction(
+            chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+        friction += r[9]
+    if owner >= 0:
+        _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
+    return friction
+
+
 @njit(cache=True, error_model="numpy")
 def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     """Forces of chunk c's bonds and contacts into its buffer (rows of force and
@@ -796,7 +859,7 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
     bond_geom = geom_rows.T  # (B, N_GEOM), the view the scalar paths index by bond
     bond_kappa, bond_state, bond_start = bonds.kappa, bonds.state, bonds.start
     bond_us = bond_geom  # a broken bond keeps its contact history in its d_ij(0) columns
-    pair_i, pair_j, pair_us, pair_start = pairs.i, pairs.j, pairs.us, pairs.start
+    pair_start = pairs.start
     chunk_first, chunk_offset, chunk_buffer = chunks.first, chunks.offset, chunks.buffer
     dissipation = chunks.dissipation
     phase_modulus, phase_friction, family_params = (law.phase_modulus, law.phase_friction,
@@ -863,18 +926,8 @@ def _chunk_forces(c, particles, bonds, pairs, chunks, law, dt):
                 fjx, fjy, fjz, tix, tiy, tiz, tjx, tjy, tjz)
     if owner >= 0:
         _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
-    owner = -1
-    for q in range(pair_start[p0], pair_start[p1]):
-        i = pair_i[q]
-        j = pair_j[q]
-        r = _contact_law(i, j, x, v, w, radius, phase_modulus, phase_friction, phase,
-                         contact_shear_ratio, dt, pair_us, q, pairs.roll, law.rolling_friction)
-        owner, fx, fy, fz, tx, ty, tz = _add_interaction(
-            chunk_buffer, base, owner, fx, fy, fz, tx, ty, tz, i, j,
-            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
-        friction += r[9]
-    if owner >= 0:
-        _add6(chunk_buffer, base + owner, fx, fy, fz, tx, ty, tz)
+    friction = _pair_forces(pair_start[p0], pair_start[p1], particles, pairs, law,
+                            chunk_buffer, base, dt, friction)
     dissipation[c, DISS_FRICTION] += friction
     dissipation[c, DISS_SOFTENING] += softening
     dissipation[c, DISS_BREAKAGE] += breakage

@@ -180,6 +180,9 @@ class Simulation:
         self.rolling = params.rolling_friction > 0.0
         self._live_roll = np.zeros((nb if self.rolling else 0, kernels.N_ROLL))
         self.n_compactions = 0
+        self.n_bond_drops = 0  # times `_drop_far_broken` took bonds out
+        self._dropped_since_build = 0  # bonds it took out since the last rebuild
+        self._near_broken = 0  # broken live bonds it found within reach
 
         self.phase_modulus = params.phase_modulus()
         self.phase_friction = params.phase_friction()
@@ -458,13 +461,32 @@ class Simulation:
 
     def _compact_bonds(self):
         """Drop the broken bonds (those already in the break log) from the live
-        bond arrays if they are more than `compact_fraction` of them. Returns
-        their pairs and tangential and rolling histories (i, j, us, roll) for the
-        neighbour list, or None if nothing was dropped."""
+        bond arrays if they are more than `compact_fraction` of them (counting
+        those `_drop_far_broken` took out since the last rebuild, which are then
+        the same set as without them). Returns their pairs and tangential and
+        rolling histories (i, j, us, roll) for the neighbour list, or None if
+        nothing was dropped."""
         gone = self._live_state > 0
         n_gone = int(np.count_nonzero(gone))
-        if n_gone == 0 or n_gone <= self.compact_fraction * gone.shape[0]:
+        dropped = self._dropped_since_build
+        self._dropped_since_build = 0
+        self._near_broken = 0
+        # (a drop since the last build is made only where `_compacts` holds, and it
+        # keeps holding as bonds break: a rebuild after one always compacts)
+        if n_gone == 0 or (dropped == 0 and not self._compacts(n_gone, gone.shape[0], 0)):
             return None
+        moved = self._take_out(gone)
+        self.n_compactions += 1
+        return moved
+
+    def _compacts(self, n_gone: int, n_live: int, dropped: int) -> bool:
+        """Whether a rebuild now compacts, had the ``dropped`` bonds taken out
+        since the last one stayed in the loop (they were all broken)."""
+        return n_gone + dropped > self.compact_fraction * (n_live + dropped)
+
+    def _take_out(self, gone: np.ndarray):
+        """Remove the live bonds where ``gone`` (a mask over them) from the live
+        arrays, keeping the order of the rest; returns their (i, j, us, roll)."""
         self._sync_bonds()
         self._drain_log()  # the log holds live indices: translate them while they hold
         d0 = kernels.GEOM_D0
@@ -484,8 +506,55 @@ class Simulation:
             self._live_roll = np.ascontiguousarray(self._live_roll[keep])
         self._live_start = np.concatenate(
             [[0], np.cumsum(np.bincount(self._live_i, minlength=self.n))]).astype(np.int64)
-        self.n_compactions += 1
         return moved
+
+    #: between rebuilds, `_drop_far_broken` takes the broken bonds whose spheres
+    #: cannot touch before the next rebuild out of the bond loop (False: never)
+    drop_far_broken = True
+    #: ... once the broken bonds it has not yet looked at are this share of the
+    #: loop's rows and at least `drop_min` of them (a look costs a pass over them)
+    drop_share = 0.005
+    drop_min = 64
+
+    def _drop_far_broken(self) -> None:
+        """Take out of the bond loop, between two rebuilds, the broken bonds whose
+        spheres cannot touch before the next rebuild, so that the steps until
+        then do not evaluate them (BENCHMARKS.md, "What a step of a real run
+        costs as its specimen breaks").
+
+        A pair whose centres were more than r_i + r_j + skin apart when the
+        neighbour list was built cannot touch before the next rebuild: a force
+        is evaluated only while every particle is within half the skin of where
+        it was then (`kernels.run_chunk`). Such a broken bond is a contact out of
+        reach, which adds exact zeros to the force sums and keeps a zero
+        tangential (and rolling) history, so taking it out changes no number.
+        It is taken out only where the next rebuild would drop it with the other
+        broken bonds anyway (`_compacts`), so that rebuild moves the same pairs
+        into the neighbour list and gives the same state, bit for bit, as
+        without this. The chunks of the force sums stay as built (they cover a
+        superset of the pairs left)."""
+        if not self.drop_far_broken:
+            return
+        st = self._live_state
+        n_live = st.shape[0]
+        gone = st > 0
+        n_gone = int(np.count_nonzero(gone))
+        if (n_gone - self._near_broken < max(self.drop_min, self.drop_share * n_live)
+                or not self._compacts(n_gone, n_live, self._dropped_since_build)):
+            return
+        i, j = self._live_i[gone], self._live_j[gone]
+        d = self.x_ref[j] - self.x_ref[i]
+        reach = (self.radius[i] + self.radius[j] + self.skin) * (1.0 + 1e-9)
+        far = np.einsum("ij,ij->i", d, d) > reach * reach
+        n_far = int(np.count_nonzero(far))
+        self._near_broken = n_gone - n_far
+        if n_far == 0:
+            return
+        out = np.zeros(n_live, dtype=bool)
+        out[np.flatnonzero(gone)[far]] = True
+        self._take_out(out)
+        self._dropped_since_build += n_far
+        self.n_bond_drops += 1
 
     def _sync_bonds(self) -> None:
         """Copy the damage and states of the live bonds into `bond_kappa` and
@@ -606,6 +675,8 @@ class Simulation:
             elif code == kernels.CHUNK_LOG_FULL:
                 self._drain_log()
                 self._log_all_breaks()
+            else:
+                self._drop_far_broken()
         self._drain_log()
         self._sync_bonds()
 

@@ -1,0 +1,96 @@
+#!/usr/bin/env python
+"""Whether two results folders of the same runs hold the same numbers, bit for
+bit, and how their times compare: the check behind every "changes no number"
+of BENCHMARKS.md (a code change against the code before, one CPU against
+another).
+
+    python scripts/compare_runs.py results/before results/after
+
+For the run ids both folders have done: each summary figure (identical or
+not), every array of the run files (curves, break records, particle fields)
+compared with NaNs equal, the other attributes but the times, threads and
+versions, and after's wall and loading seconds over before's
+(median and range). Exit status 1 when any number differs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from dem_size.store.runfile import read_run
+
+FIGURES = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
+           "poisson_ratio", "post_peak_slope_gpa", "steps", "n_particles", "n_bonds")
+# attributes that say how a run was made, not what it gave
+HOW = ("wall_s", "compression_wall_s", "worker", "threads", "threads_granted", "threads_granted_step",
+       "version", "bond_compactions", "bond_drops")
+
+
+def run_files(folder: Path) -> dict[str, Path]:
+    return {p.stem: p for p in sorted((folder / "runs").glob("*.h5"))}
+
+
+def arrays(run: dict) -> dict[str, np.ndarray]:
+    out = {k: v for k, v in run.items() if isinstance(v, np.ndarray)}
+    for group in ("breaks", "particles"):
+        out.update({f"{group}/{k}": v for k, v in run[group].items()})
+    return out
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("before", type=Path)
+    p.add_argument("after", type=Path)
+    a = p.parse_args()
+    one, two = run_files(a.before), run_files(a.after)
+    ids = sorted(set(one) & set(two))
+    if not ids:
+        print(f"no run done in both {a.before} and {a.after}", file=sys.stderr)
+        return 2
+    same = {f: 0 for f in FIGURES}
+    n_arrays = n_differ = n_attrs_differ = 0
+    wall, load = [], []
+    for rid in ids:
+        r1, r2 = read_run(one[rid]), read_run(two[rid])
+        for f in FIGURES:
+            v1, v2 = r1["attrs"].get(f), r2["attrs"].get(f)
+            same[f] += v1 == v2 or (v1 != v1 and v2 != v2)
+        for k in sorted(set(r1["attrs"]) | set(r2["attrs"])):
+            if k in HOW or k.startswith("time_") or k in FIGURES:
+                continue
+            v1, v2 = r1["attrs"].get(k), r2["attrs"].get(k)
+            if not (v1 == v2 or (v1 != v1 and v2 != v2)):
+                n_attrs_differ += 1
+                print(f"  {rid}: attribute {k} differs: {v1!r} / {v2!r}")
+        x1, x2 = arrays(r1), arrays(r2)
+        for name in sorted(set(x1) | set(x2)):
+            n_arrays += 1
+            if name not in x1 or name not in x2 or not np.array_equal(
+                    x1[name], x2[name], equal_nan=x1[name].dtype.kind == "f"):
+                n_differ += 1
+                print(f"  {rid}: {name} differs")
+        for key, out in (("wall_s", wall), ("time_loading_s", load)):
+            t1, t2 = r1["attrs"].get(key), r2["attrs"].get(key)
+            if t1 and t2:
+                out.append(t2 / t1)
+    print(f"{a.after} against {a.before}: {len(ids)} run ids in both")
+    for f in FIGURES:
+        print(f"{f}: {same[f]} of {len(ids)} identical")
+    print(f"run-file arrays (curves, break records, particle fields): {n_arrays} compared, "
+          f"{n_differ} differ")
+    print(f"other attributes (energies, packing, gauges; not times, threads or versions): "
+          f"{n_attrs_differ} differ")
+    for name, r in (("wall_s", wall), ("loading alone", load)):
+        if r:
+            print(f"{name} after over before: median {np.median(r):.3f}, range "
+                  f"{min(r):.3f}-{max(r):.3f}")
+    return int(n_differ > 0 or n_attrs_differ > 0 or any(v < len(ids) for v in same.values()))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

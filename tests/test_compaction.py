@@ -211,7 +211,11 @@ def test_far_broken_bonds_leave_the_loop_between_rebuilds_and_no_number_changes(
         rows.append((on._live.shape[0], off._live.shape[0]))
         for name in ("x", "v", "theta", "w", "force", "torque", "bond_state", "bond_kappa",
                      "pair_us", "dissipation", "damping_work", "platen_slots"):
-            np.testing.assert_array_equal(getattr(on, name), getattr(off, name), err_msg=name)
+            # the bytes: a -0 where there was a +0 would count
+            assert getattr(on, name).tobytes() == getattr(off, name).tobytes(), name
+        assert on.elastic_energy() == off.elastic_energy()
+        assert on.energy_budget() == off.energy_budget()
+        assert on.unbalanced_force_ratio() == off.unbalanced_force_ratio()
     assert on.n_bond_drops > 0 and off.n_bond_drops == 0
     assert any(a < b for a, b in rows)  # the loop was shorter between some rebuilds
     assert (on.n_rebuilds, on.n_compactions) == (off.n_rebuilds, off.n_compactions)
@@ -236,13 +240,20 @@ def test_a_broken_bond_leaves_between_rebuilds_only_out_of_reach(over, dropped):
     sim.drop_min, sim.compact_fraction = 1, 0.0
     sim.bond_state[0] = kernels.BOND_BROKEN_TENSION
     sim.bond_geom[0, :3] = 0.0  # (what the kernel does when a bond breaks)
+    # the spheres have moved towards each other since the rebuild, each by less
+    # than half the skin: the test is on where they were then, not where they are
+    sim.x[0, 0] += 0.4 * skin
+    sim.x[1, 0] -= 0.4 * skin
     sim._drop_far_broken()
     assert sim._live.shape[0] == (0 if dropped else 1)
     assert sim.n_bond_drops == (1 if dropped else 0)
     assert sim.bond_state[0] == kernels.BOND_BROKEN_TENSION  # the record keeps it
     delta = 1e-6
+    sim.x[0] = 0.0
     sim.x[1] = [2 * R - delta, 0.0, 0.0]
     sim.rebuild()
+    # either way this rebuild counts one compaction, as it would without the drop
+    assert sim.n_compactions == 1
     assert sim._live.shape[0] == 0 and sim.pair_j.tolist() == [1]
     sim.evaluate_forces()
     assert sim.force[1, 0] == pytest.approx(contact_stiffness() * delta, rel=1e-9)

@@ -787,7 +787,7 @@ def _add_interaction(buf, base, owner, fx, fy, fz, tx, ty, tz, i, j,
 # every sum as it is (a sum that starts at +0 never becomes -0, and x + 0 = x for
 # every other x), so the skip changes no number, as in the packing's
 # `normal_forces`. (The same skip in the bond loop, for broken bonds, made its
-# intact bonds 15-35 % slower however it was written; `Simulation._drop_far_broken`
+# intact bonds 15-35 % slower in the four ways it was written; `Simulation._drop_far_broken`
 # takes most of those out of the loop instead.)
 @njit(cache=True, error_model="numpy", inline="always")
 def _out_of_reach(dx, dy, dz, reach):
@@ -799,14 +799,13 @@ def _out_of_reach(dx, dy, dz, reach):
 @njit(cache=True, error_model="numpy", inline="always")
 def _clear_history(us_hist, p, roll_hist, rolling):
     """What `_contact_law` does to a contact out of reach: its tangential (and
-    rolling) history back to zero; stored only where it is not zero already.
-    (`_contact_law` keeps its own copy of these lines as it was: it is inlined
-    into the bond loop too, where every change tried made the intact bonds
-    slower; see the comment above.)"""
-    if us_hist[p, 0] != 0.0 or us_hist[p, 1] != 0.0 or us_hist[p, 2] != 0.0:
-        us_hist[p, 0] = 0.0
-        us_hist[p, 1] = 0.0
-        us_hist[p, 2] = 0.0
+    rolling) history set to +0, stored whatever it holds (a test for zero would
+    leave a -0 there, which the law overwrites). (`_contact_law` keeps its own
+    copy of these lines as it was: it is inlined into the bond loop too, where
+    every change tried made the intact bonds slower; see the comment above.)"""
+    us_hist[p, 0] = 0.0
+    us_hist[p, 1] = 0.0
+    us_hist[p, 2] = 0.0
     if rolling > 0.0:
         for k in range(N_ROLL):
             roll_hist[p, k] = 0.0

@@ -456,7 +456,8 @@ class Simulation:
     # ------------------------------------------------------------------
     #: `rebuild` takes the broken bonds out of the bond loop once they are more
     #: than this fraction of the bonds in it (math.inf: never; BENCHMARKS.md,
-    #: "Skips", measures the gain)
+    #: "Skips", measures the gain). Set it before a run: a rebuild that follows
+    #: a drop by `_drop_far_broken` compacts whatever it is then
     compact_fraction = 0.01
 
     def _compact_bonds(self):
@@ -472,12 +473,14 @@ class Simulation:
         self._dropped_since_build = 0
         self._near_broken = 0
         # (a drop since the last build is made only where `_compacts` holds, and it
-        # keeps holding as bonds break: a rebuild after one always compacts)
-        if n_gone == 0 or (dropped == 0 and not self._compacts(n_gone, gone.shape[0], 0)):
+        # keeps holding as bonds break: a rebuild after one always compacts, as it
+        # would have without the drop, whatever `compact_fraction` is by then)
+        if dropped == 0 and (n_gone == 0 or not self._compacts(n_gone, gone.shape[0], 0)):
             return None
-        moved = self._take_out(gone)
         self.n_compactions += 1
-        return moved
+        if n_gone == 0:  # every broken bond left before: nothing more to move
+            return None
+        return self._take_out(gone)
 
     def _compacts(self, n_gone: int, n_live: int, dropped: int) -> bool:
         """Whether a rebuild now compacts, had the ``dropped`` bonds taken out
@@ -508,8 +511,10 @@ class Simulation:
             [[0], np.cumsum(np.bincount(self._live_i, minlength=self.n))]).astype(np.int64)
         return moved
 
-    #: between rebuilds, `_drop_far_broken` takes the broken bonds whose spheres
-    #: cannot touch before the next rebuild out of the bond loop (False: never)
+    #: between rebuilds (each time `kernels.run_chunk` returns, at most
+    #: `check_interval` steps apart), `_drop_far_broken` takes the broken bonds
+    #: whose spheres cannot touch before the next rebuild out of the bond loop
+    #: (False: never)
     drop_far_broken = True
     #: ... once the broken bonds it has not yet looked at are this share of the
     #: loop's rows and at least `drop_min` of them (a look costs a pass over them)
@@ -532,7 +537,14 @@ class Simulation:
         broken bonds anyway (`_compacts`), so that rebuild moves the same pairs
         into the neighbour list and gives the same state, bit for bit, as
         without this. The chunks of the force sums stay as built (they cover a
-        superset of the pairs left)."""
+        superset of the pairs left).
+
+        Bit for bit also needs the bond law to give a bond the same numbers
+        wherever it falls in its block (`kernels.BLOCK`): in the vectorised body
+        or in the remainder, whose fused multiply-adds (``fastmath contract``)
+        the compiler forms alike. Shown here by the tests and by whole runs
+        compared array by array (BENCHMARKS.md, "The broken bonds out of
+        reach"), not proven for every compiler and CPU."""
         if not self.drop_far_broken:
             return
         st = self._live_state

@@ -5,12 +5,16 @@ of BENCHMARKS.md (a code change against the code before, one CPU against
 another).
 
     python scripts/compare_runs.py results/before results/after
+    python scripts/compare_runs.py docs/results/size_effect/surface/summary.csv results/after
 
 For the run ids both folders have done: each summary figure (identical or
 not), every array of the run files (curves, break records, particle fields)
 compared with NaNs equal, the other attributes but the times, threads and
 versions, and after's wall and loading seconds over before's
-(median and range). Exit status 1 when any number differs.
+(median and range). Where ``before`` is a summary CSV (a committed study's,
+whose run files are not kept), the summary figures of after's run files are
+compared with its rows, which hold every figure to the last bit (Python's
+shortest repr). Exit status 1 when any number differs.
 """
 
 from __future__ import annotations
@@ -41,12 +45,36 @@ def arrays(run: dict) -> dict[str, np.ndarray]:
     return out
 
 
+def against_summary(csv: Path, after: Path) -> int:
+    import pandas as pd
+    rows = pd.read_csv(csv, dtype={"run_id": str}).set_index("run_id")
+    files = run_files(after)
+    ids = sorted(set(files) & set(rows.index))
+    if not ids:
+        print(f"no run of {after} is in {csv}", file=sys.stderr)
+        return 2
+    same = {f: 0 for f in FIGURES}
+    for rid in ids:
+        attrs = read_run(files[rid])["attrs"]
+        for f in FIGURES:
+            v1, v2 = rows.loc[rid, f], attrs.get(f)
+            same[f] += bool(v1 == v2 or (v1 != v1 and v2 != v2))
+            if not (v1 == v2 or (v1 != v1 and v2 != v2)):
+                print(f"  {rid}: {f} {v1!r} in {csv.name}, {v2!r} now")
+    print(f"{after} against {csv}: {len(ids)} run ids in both")
+    for f in FIGURES:
+        print(f"{f}: {same[f]} of {len(ids)} identical")
+    return int(any(v < len(ids) for v in same.values()))
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("before", type=Path)
     p.add_argument("after", type=Path)
     a = p.parse_args()
+    if a.before.suffix == ".csv":
+        return against_summary(a.before, a.after)
     one, two = run_files(a.before), run_files(a.after)
     ids = sorted(set(one) & set(two))
     if not ids:

@@ -1,0 +1,74 @@
+"""scripts/compare_runs.py on made-up run files: the same numbers pass, a
+change in the last bit of one figure or of one curve value is found, and a
+summary CSV is compared figure by figure."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from test_study_throughput import fake_run
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import compare_runs  # noqa: E402
+
+
+def folder(root: Path, name: str, ids=("aaaa", "bbbb")) -> Path:
+    d = root / name / "runs"
+    d.mkdir(parents=True)
+    for k, rid in enumerate(ids):
+        fake_run(d / f"{rid}.h5", 100 + k, 1000, 0.0, {"loading": 10.0 + k})
+    return root / name
+
+
+def run(argv, monkeypatch, capsys) -> tuple[int, str]:
+    monkeypatch.setattr(sys, "argv", ["compare_runs.py", *map(str, argv)])
+    code = compare_runs.main()
+    return code, capsys.readouterr().out
+
+
+def test_the_same_numbers_pass_and_one_bit_is_found(tmp_path, monkeypatch, capsys):
+    a, b = folder(tmp_path, "a"), folder(tmp_path, "b")
+    code, out = run([a, b], monkeypatch, capsys)
+    assert code == 0 and "peak_stress_mpa: 2 of 2 identical" in out
+    assert ", 0 differ" in out
+    import h5py
+    with h5py.File(b / "runs" / "bbbb.h5", "r+") as f:
+        f.attrs["peak_stress_mpa"] = np.nextafter(40.0, 50.0)  # one ulp
+    code, out = run([a, b], monkeypatch, capsys)
+    assert code == 1 and "peak_stress_mpa: 1 of 2 identical" in out
+    c = folder(tmp_path, "c")
+    with h5py.File(c / "runs" / "aaaa.h5", "r+") as f:
+        name = next(k for k in f if isinstance(f[k], h5py.Dataset) and f[k].dtype.kind == "f"
+                    and f[k].size > 1)
+        data = f[name][()]
+        data.flat[1] = np.nextafter(data.flat[1], np.inf)
+        f[name][...] = data
+    code, out = run([a, c], monkeypatch, capsys)
+    assert code == 1 and f"aaaa: {name} differs" in out and ", 1 differ" in out
+
+
+def test_a_summary_csv_is_compared_figure_by_figure(tmp_path, monkeypatch, capsys):
+    b = folder(tmp_path, "b")
+    rows = pd.DataFrame({"run_id": ["aaaa", "bbbb", "cccc"],
+                         **{f: [1.0, 1.0, 1.0] for f in compare_runs.FIGURES}})
+    for f, v in (("peak_stress_mpa", 40.0), ("peak_strain", 2e-3), ("modulus_gpa", 20.0),
+                 ("post_peak_slope_gpa", -15.0), ("steps", 1000)):
+        rows[f] = v
+    rows["n_particles"] = [100, 101, 0]
+    rows["n_bonds"] = [300, 303, 0]
+    for f in ("peak_gauge_strain", "poisson_ratio"):
+        rows[f] = np.nan  # not in the made-up files: a figure the file lacks differs
+    csv = tmp_path / "summary.csv"
+    rows.to_csv(csv, index=False)
+    code, out = run([csv, b], monkeypatch, capsys)
+    assert "2 run ids in both" in out
+    assert "peak_stress_mpa: 2 of 2 identical" in out and "n_bonds: 2 of 2 identical" in out
+    assert "poisson_ratio: 0 of 2 identical" in out and code == 1
+    rows.loc[1, "peak_stress_mpa"] = np.nextafter(40.0, 0.0)  # one ulp in the CSV
+    rows.to_csv(csv, index=False)
+    code, out = run([csv, b], monkeypatch, capsys)
+    assert "peak_stress_mpa: 1 of 2 identical" in out

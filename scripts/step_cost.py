@@ -137,7 +137,8 @@ def main() -> None:
     p.add_argument("--bench", action="store_true",
                    help="run bench_throughput.py on the run's packing after it, on --threads")
     p.add_argument("--compaction-probe", type=float, nargs="+", default=[], metavar="MPA",
-                   help="time the scene as is and rebuilt at these stresses (see above)")
+                   help="time the scene as is, with the broken bonds out of reach taken "
+                        "out, and rebuilt, at these stresses (see above)")
     p.add_argument("--no-drop", action="store_true",
                    help="run without taking the broken bonds out of reach out of the bond "
                         "loop between rebuilds (Simulation.drop_far_broken), as before")

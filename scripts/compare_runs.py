@@ -10,7 +10,7 @@ another).
 For the run ids both folders have done: each summary figure (identical or
 not), every array of the run files (curves, break records, particle fields)
 compared with NaNs equal, the other attributes but the times, threads and
-versions, and after's wall and loading seconds over before's
+versions (and the packing file's path in the config), and after's wall and loading seconds over before's
 (median and range). Where ``before`` is a summary CSV (a committed study's,
 whose run files are not kept), the summary figures of after's run files are
 compared with its rows, which hold every figure to the last bit (Python's
@@ -32,6 +32,16 @@ FIGURES = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
 # attributes that say how a run was made, not what it gave
 HOW = ("wall_s", "compression_wall_s", "worker", "threads", "threads_granted", "threads_granted_step",
        "version", "bond_compactions", "bond_drops")
+
+
+def without_packing_path(config):
+    """A run's config (YAML text) without its ``specimen.packing`` line: two
+    folders made with their own packing caches name different files for the
+    same packing (whose bytes the packing attributes and the arrays compare)."""
+    if not isinstance(config, str):
+        return config
+    return "\n".join(line for line in config.split("\n")
+                     if not line.startswith("  packing: "))
 
 
 def run_files(folder: Path) -> dict[str, Path]:
@@ -92,6 +102,8 @@ def main() -> int:
             if k in HOW or k.startswith("time_") or k in FIGURES:
                 continue
             v1, v2 = r1["attrs"].get(k), r2["attrs"].get(k)
+            if k == "config":  # where the packing file lay says how, not what
+                v1, v2 = without_packing_path(v1), without_packing_path(v2)
             if not (v1 == v2 or (v1 != v1 and v2 != v2)):
                 n_attrs_differ += 1
                 print(f"  {rid}: attribute {k} differs: {v1!r} / {v2!r}")

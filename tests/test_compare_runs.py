@@ -72,3 +72,15 @@ def test_a_summary_csv_is_compared_figure_by_figure(tmp_path, monkeypatch, capsy
     rows.to_csv(csv, index=False)
     code, out = run([csv, b], monkeypatch, capsys)
     assert "peak_stress_mpa: 1 of 2 identical" in out
+
+
+def test_only_the_packing_files_path_is_left_out_of_the_config():
+    config = ("material:\n  grading: {}\nspecimen:\n  diameter_mm: 50.0\n"
+              "  packing: /tmp/cache_a/packings/38a5.csv\n  seed: 0\n")
+    other_cache = config.replace("/tmp/cache_a/", "/tmp/cache_b/")
+    other_seed = other_cache.replace("seed: 0", "seed: 1")
+    drop = compare_runs.without_packing_path
+    assert drop(config) == drop(other_cache)
+    assert drop(config) != drop(other_seed)
+    assert "packing" not in drop(config) and "diameter_mm: 50.0" in drop(config)
+    assert drop(None) is None

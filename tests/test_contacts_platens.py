@@ -201,7 +201,8 @@ def test_neighbour_list_of_a_graded_packing_matches_brute_force(scale, skin):
 
 
 # the packing DEM's step: frictionless contacts, translations only ---------------------
-def frictionless_scene(translation_only, threads=1):
+def frictionless_scene(translation_only, threads=1, list_skin_ratio=1.0,
+                       search_skin_ratio=None):
     """A jittered lattice of spheres grown into overlap inside a wall and two
     platens: frictionless, damped, no bonds (as the packing DEM's scenes)."""
     prm = params(contact_shear_ratio=0.0, local_damping=0.7)
@@ -213,8 +214,9 @@ def frictionless_scene(translation_only, threads=1):
     order = np.random.default_rng(3).permutation(len(radius))
     return Simulation(x[order], radius[order], phase[order], BondSet.empty(), prm,
                       platens=Platens(0.0, 11.5e-3, 0.0, 0.0, wall_radius=5.2e-3),
-                      threads=threads, list_skin_ratio=1.0, translation_only=translation_only,
-                      chunk_particles=16)
+                      threads=threads, list_skin_ratio=list_skin_ratio,
+                      translation_only=translation_only, chunk_particles=16,
+                      search_skin_ratio=search_skin_ratio)
 
 
 def test_normal_forces_of_two_overlapping_spheres_by_hand():
@@ -236,18 +238,114 @@ def test_normal_forces_of_two_overlapping_spheres_by_hand():
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-def test_translation_only_steps_move_the_particles_as_the_full_step(threads):
-    full, fast = frictionless_scene(False, threads), frictionless_scene(True, threads)
+@pytest.mark.parametrize("skins", [(1.0, None), (0.3, 3.0)])
+def test_translation_only_steps_move_the_particles_as_the_full_step(threads, skins):
+    # (0.3, 3.0): the packing DEM's lists, taken from a wider one between searches
+    full = frictionless_scene(False, threads)
+    fast = frictionless_scene(True, threads, *skins)
     w0 = fast.w.copy()
     for sim in (full, fast):
         sim.run(400)
     assert full.n_rebuilds > 1  # the lists were rebuilt on the way
-    assert full.step_count == fast.step_count and full.n_rebuilds == fast.n_rebuilds
-    np.testing.assert_array_equal(fast.x, full.x)
-    np.testing.assert_array_equal(fast.v, full.v)
-    np.testing.assert_array_equal(fast.force, full.force)
+    assert full.step_count == fast.step_count
+    if skins[1] is None:
+        assert full.n_rebuilds == fast.n_rebuilds
+    else:
+        assert fast.n_searches < fast.n_rebuilds
+    # the bytes: a -0 where the full step has +0 would show here
+    for a, b in ((fast.x, full.x), (fast.v, full.v), (fast.force, full.force)):
+        assert a.tobytes() == b.tobytes()
     np.testing.assert_array_equal(fast.w, w0)  # the rotations stay as they were
     assert np.abs(full.v).max() > 1e-3  # the spheres did move
+
+
+def test_a_list_taken_from_the_wider_one_is_the_searchs_list(monkeypatch):
+    # at every rebuild of a scene with a search skin of 3 r_min, its list of 0.3
+    # r_min and its platen and wall candidates are those a search makes then
+    from dem_size.core import simulation
+
+    checked = []
+    original = simulation.Simulation.rebuild
+
+    def rebuild(self):
+        original(self)
+        start, pj, bottom, top, wall = self._candidates(self.skin)
+        for a, b in ((self.pair_start, start), (self.pair_j, pj), (self.bottom_candidates,
+                     bottom), (self.top_candidates, top), (self.wall_candidates, wall)):
+            np.testing.assert_array_equal(a, b)
+        checked.append(len(pj))
+
+    monkeypatch.setattr(simulation.Simulation, "rebuild", rebuild)
+    sim = frictionless_scene(True, 1, 0.3, 3.0)
+    sim.scale_radii(1.02)  # the radii change: the wider list is made again
+    searched = sim.n_searches
+    sim.run(600)
+    assert len(checked) > 10 and min(checked) > 0
+    assert 1 <= sim.n_searches - searched < (sim.n_rebuilds - 1) / 3
+
+
+def test_the_wider_list_is_searched_again_before_a_pair_can_be_missing():
+    # two spheres of r 1 mm, 0.3 mm (the list's skin s) + 3 mm (the search's S)
+    # + 1 um apart: in no list. Each moves (S - s) / 2 + 1 um towards the other:
+    # now 0.3 mm - 1 um apart, within the list's reach, which a list taken from
+    # the wider one of before would miss
+    r, s_list, s_search = 1e-3, 0.3e-3, 3.3e-3
+    gap = s_search + 1e-6
+    x = np.array([[0.0, 0.0, 0.0], [2 * r + gap, 0.0, 0.0]])
+    # (both resting on the bottom platen, so that a stiffness sets the time step)
+    sim = Simulation(x, np.full(2, r), np.zeros(2, np.int8), BondSet.empty(),
+                     params(contact_shear_ratio=0.0), platens=Platens(-r + 1e-9, math.inf),
+                     threads=1, translation_only=True, search_skin_ratio=s_search / r)
+    assert sim.skin == pytest.approx(s_list) and sim.search_skin == pytest.approx(s_search)
+    assert len(sim.pair_j) == 0
+    step = 0.5 * (s_search - s_list) + 1e-6
+    sim.x[0, 0] += step
+    sim.x[1, 0] -= step
+    searched = sim.n_searches
+    sim.rebuild()
+    assert sim.n_searches == searched + 1
+    assert list(sim.pair_j) == [1]
+    # a move within half the difference keeps the wider list; a sphere moved
+    # away by more than the list's skin leaves the list taken from it
+    sim.x[1, 0] -= 0.1e-3
+    sim.rebuild()
+    assert sim.n_searches == searched + 1 and list(sim.pair_j) == [1]
+    sim.x[1, 0] += 0.5e-3
+    sim.rebuild()
+    assert sim.n_searches == searched + 1 and len(sim.pair_j) == 0
+
+
+def test_search_skin_ratio_is_for_scenes_without_bonds_and_at_least_the_lists():
+    x, radius, phase = lattice((2, 2, 2))
+    from dem_size.core import create_bonds
+    bonds = create_bonds(x, radius, phase, 0.5)
+    with pytest.raises(ValueError, match="search_skin_ratio"):
+        Simulation(x, radius, phase, bonds, params(), search_skin_ratio=3.0)
+    with pytest.raises(ValueError, match="search_skin_ratio"):
+        Simulation(x, radius, phase, BondSet.empty(), params(), list_skin_ratio=1.0,
+                   search_skin_ratio=0.5)
+
+
+def test_boundary_candidates_are_numpys_test_at_the_margin():
+    # the platen and wall candidates of `kernels.boundary_candidates` against the
+    # test written with NumPy's hypot, on spheres placed a few ulp either side
+    # of the wall's skin and at random
+    rng = np.random.default_rng(4)
+    n, wall, skin = 4000, 5e-3, 0.3e-3
+    radius = rng.uniform(0.5e-3, 1.5e-3, n)
+    ang = rng.uniform(0.0, 2.0 * math.pi, n)
+    rho = wall - skin - radius
+    rho[: n // 2] = rng.uniform(0.0, wall, n // 2)
+    rho[n // 2:] = rho[n // 2:] * (1.0 + rng.integers(-4, 5, n - n // 2) * 2.2e-16)
+    x = np.column_stack([rho * np.cos(ang), rho * np.sin(ang), rng.uniform(0.0, 10e-3, n)])
+    zb, zt = 1e-3, 9e-3
+    bottom, top, near = kernels.boundary_candidates(x, radius, zb, zt, wall, skin)
+    want = np.flatnonzero(np.hypot(x[:, 0], x[:, 1]) + radius > wall - skin)
+    np.testing.assert_array_equal(near, want)
+    np.testing.assert_array_equal(bottom, np.flatnonzero(x[:, 2] - radius < zb + skin))
+    np.testing.assert_array_equal(top, np.flatnonzero(x[:, 2] + radius > zt - skin))
+    margin = want[want >= n // 2]
+    assert 0 < len(margin) < n - n // 2  # both sides of the margin were tried
 
 
 def test_translation_only_refuses_bonds_friction_and_grips():

@@ -167,27 +167,32 @@ def test_the_c_librarys_functions_are_pythons():
 
 
 def test_the_packing_dems_shortcuts_change_no_number(tiny_packing, monkeypatch):
-    # the packing DEM's list reaches PACKING_LIST_SKIN_RATIO r_min (the core's
-    # 0.3 r_min) and its steps skip the rotations: every contact is in both
-    # lists and no force can turn a frictionless sphere, so the packing is the
-    # same bit for bit as with the core's list and full step, with fewer rebuilds.
+    # the packing DEM's list is taken from a wider one (PACKING_SEARCH_SKIN_RATIO)
+    # between its neighbour searches, and its steps skip the rotations and take
+    # the contacts' forces by blocks, without a branch: every contact is in
+    # every list and no force can turn a frictionless sphere, so the packing is
+    # the same bit for bit as with the core's list, searched at every rebuild,
+    # and the full step, with far fewer searches.
     # A 16 x 12 mm cylinder (about 220 spheres, 4 times fewer than the module's):
     # the full step's packing is the suite's slowest
-    from dem_size.core import simulation
+    from dem_size.core import kernels, simulation
     from dem_size.specimen import generate
 
-    rebuilds = []
-    original = simulation.Simulation.rebuild
+    searches = []
+    original = kernels.neighbour_pairs
 
-    def counted(self):
-        rebuilds.append(self.skin / self.radius.min())
-        original(self)
+    def counted(x, radius, scale, skin, *rest):
+        searches.append(skin / radius.min())
+        return original(x, radius, scale, skin, *rest)
 
-    monkeypatch.setattr(simulation.Simulation, "rebuild", counted)
+    monkeypatch.setattr(simulation.kernels, "neighbour_pairs", counted)
     d, h = TINY
     fast, fast_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
-    n_fast, wide = len(rebuilds), generate.PACKING_LIST_SKIN_RATIO
+    n_fast = len(searches)
+    assert generate.PACKING_SEARCH_SKIN_RATIO > generate.PACKING_LIST_SKIN_RATIO
+    assert max(searches) == pytest.approx(generate.PACKING_SEARCH_SKIN_RATIO)
     monkeypatch.setattr(generate, "PACKING_LIST_SKIN_RATIO", None)
+    monkeypatch.setattr(generate, "PACKING_SEARCH_SKIN_RATIO", None)
     monkeypatch.setattr(generate, "PACKING_TRANSLATION_ONLY", False)
     full, full_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
     assert len(fast) > 150
@@ -200,9 +205,8 @@ def test_the_packing_dems_shortcuts_change_no_number(tiny_packing, monkeypatch):
     # the rotational energy of round-off torques is all the full step adds
     assert fast_report.kinetic_energy_j == pytest.approx(full_report.kinetic_energy_j,
                                                          rel=1e-9)
-    assert rebuilds[0] == pytest.approx(wide)
-    assert rebuilds[-1] == pytest.approx(0.3)
-    assert 2 * n_fast < len(rebuilds) - n_fast
+    assert max(searches[n_fast:]) == pytest.approx(0.3)
+    assert 3 * n_fast < len(searches) - n_fast
 
 
 def test_a_list_narrower_than_the_core_skin_is_refused():

@@ -1431,7 +1431,30 @@ NormalSlots = namedtuple("NormalSlots", [
     "particle_start",  # (N + 1,) the slots of particle p are particle_slots[start[p]:start[p + 1]]
     "particle_slots",  # (S,) slot numbers, each particle's in chunk order
     "buffer",          # (S, 3) the sums of force [N]
+    "stiffness",       # (P,) k_n of each pair (`_contact_stiffness`), as the list was made
+    "reach",           # (P,) r_i + r_j of each pair
 ])
+
+# pairs a chunk of `normal_forces` takes at a time: their distances and forces in
+# one pass the compiler vectorizes, their sums in a second
+NORMAL_BLOCK = 64
+
+
+@njit(cache=True, error_model="numpy")
+def normal_pair_constants(pair_i, pair_j, radius, phase, phase_modulus):
+    """(k_n, r_i + r_j) of each pair of the list, computed as `_contact_law` and
+    the full step compute them: they only change with the radii, and every
+    change of the radii rebuilds the list (`Simulation.scale_radii`)."""
+    m = pair_i.shape[0]
+    stiffness = np.empty(m)
+    reach = np.empty(m)
+    for q in range(m):
+        i = pair_i[q]
+        j = pair_j[q]
+        stiffness[q] = _contact_stiffness(radius[i], radius[j], phase_modulus[phase[i]],
+                                          phase_modulus[phase[j]])
+        reach[q] = radius[i] + radius[j]
+    return stiffness, reach
 
 
 @njit(cache=True)
@@ -1483,52 +1506,70 @@ def normal_slots(pair_i, pair_j, pair_start, chunk_first, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _chunk_normal_forces(c, x, radius, phase, phase_modulus, pairs, chunk_first, slots):
+def _chunk_normal_forces(c, x, pairs, chunk_first, slots):
     """Chunk c's contact forces into its slots, summed as `_chunk_forces` sums
     them (the owner's in registers, added once; those on j one by one), with
-    k_t = 0."""
+    k_t = 0: the same numbers bit for bit, by blocks of NORMAL_BLOCK pairs, each
+    in two passes (the forces, then the sums). The force of a pair in reach is
+    k_n (r_i + r_j - d) d_ij / d, in the operations of `_contact_law`'s normal
+    force, from the pair's k_n and r_i + r_j (`normal_pair_constants`). A pair
+    out of reach (the same test) gets the force 0 instead of being skipped, with
+    no branch: its +-0 components leave every sum as it is (a sum that starts at
+    +0 never becomes -0, and x + 0 = x for every other x), and where the owner
+    changes at such a pair, what is added in between is those zeros alone. Its
+    distance is > 0 (d^2 >= (r_i + r_j)^2), so no 0 / 0 enters."""
     pair_i, pair_j, pair_start = pairs.i, pairs.j, pairs.start
     pair_slot, owner_slot, buf = slots.pair_slot, slots.owner_slot, slots.buffer
+    stiffness, reach = slots.stiffness, slots.reach
     for s in range(slots.chunk_slots[c], slots.chunk_slots[c + 1]):
         buf[s, 0] = 0.0
         buf[s, 1] = 0.0
         buf[s, 2] = 0.0
+    tx = np.empty(NORMAL_BLOCK)
+    ty = np.empty(NORMAL_BLOCK)
+    tz = np.empty(NORMAL_BLOCK)
     owner = -1
     fx = fy = fz = 0.0
-    for q in range(pair_start[chunk_first[c]], pair_start[chunk_first[c + 1]]):
-        i = pair_i[q]
-        j = pair_j[q]
-        ri = radius[i]
-        rj = radius[j]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        dz = x[j, 2] - x[i, 2]
-        d2 = dx * dx + dy * dy + dz * dz
-        reach = ri + rj
-        if d2 >= reach * reach:
-            continue
-        dist = math.sqrt(d2)
-        delta = reach - dist
-        inv = 1.0 / dist
-        fn = _contact_stiffness(ri, rj, phase_modulus[phase[i]], phase_modulus[phase[j]]) * delta
-        fjx = fn * (dx * inv)
-        fjy = fn * (dy * inv)
-        fjz = fn * (dz * inv)
-        if i != owner:
-            if owner >= 0:
-                s = owner_slot[owner]
-                buf[s, 0] += fx
-                buf[s, 1] += fy
-                buf[s, 2] += fz
-            owner = i
-            fx = fy = fz = 0.0
-        fx -= fjx
-        fy -= fjy
-        fz -= fjz
-        s = pair_slot[q]
-        buf[s, 0] += fjx
-        buf[s, 1] += fjy
-        buf[s, 2] += fjz
+    q0 = pair_start[chunk_first[c]]
+    q1 = pair_start[chunk_first[c + 1]]
+    for b0 in range(q0, q1, NORMAL_BLOCK):
+        n = min(NORMAL_BLOCK, q1 - b0)
+        for k in range(n):
+            i = pair_i[b0 + k]
+            j = pair_j[b0 + k]
+            tx[k] = x[j, 0] - x[i, 0]
+            ty[k] = x[j, 1] - x[i, 1]
+            tz[k] = x[j, 2] - x[i, 2]
+        kn = stiffness[b0:b0 + n]
+        rr = reach[b0:b0 + n]
+        for k in range(n):
+            dx = tx[k]
+            dy = ty[k]
+            dz = tz[k]
+            d2 = dx * dx + dy * dy + dz * dz
+            dist = math.sqrt(d2)
+            inv = 1.0 / dist
+            fn = kn[k] * (rr[k] - dist) if d2 < rr[k] * rr[k] else 0.0
+            tx[k] = fn * (dx * inv)
+            ty[k] = fn * (dy * inv)
+            tz[k] = fn * (dz * inv)
+        for k in range(n):
+            i = pair_i[b0 + k]
+            if i != owner:
+                if owner >= 0:
+                    s = owner_slot[owner]
+                    buf[s, 0] += fx
+                    buf[s, 1] += fy
+                    buf[s, 2] += fz
+                owner = i
+                fx = fy = fz = 0.0
+            fx -= tx[k]
+            fy -= ty[k]
+            fz -= tz[k]
+            s = pair_slot[b0 + k]
+            buf[s, 0] += tx[k]
+            buf[s, 1] += ty[k]
+            buf[s, 2] += tz[k]
     if owner >= 0:
         s = owner_slot[owner]
         buf[s, 0] += fx
@@ -1545,7 +1586,7 @@ def normal_forces(particles, pairs, chunk_first, slots, platens, law):
     x, radius, phase, force = particles.x, particles.radius, particles.phase, particles.force
     n_chunks = chunk_first.shape[0] - 1
     for c in prange(n_chunks):
-        _chunk_normal_forces(c, x, radius, phase, law.phase_modulus, pairs, chunk_first, slots)
+        _chunk_normal_forces(c, x, pairs, chunk_first, slots)
     start, particle_slots, buf = slots.particle_start, slots.particle_slots, slots.buffer
     for p in prange(x.shape[0]):
         fx = fy = fz = 0.0
@@ -1853,6 +1894,106 @@ def neighbour_pairs(x, radius, scale, skin, bond_start, bond_j):
     for p in prange(n):
         pair_j[pair_start[p]:pair_start[p + 1]].sort()
     return pair_start, pair_j
+
+
+@njit(cache=True, parallel=True)
+def pairs_within(x, radius, skin, outer_start, outer_j):
+    """The pairs of a wider list (``outer_start``/``outer_j``, grouped by i, each
+    group in increasing order of j) with |x_j - x_i| <= r_i + r_j + skin, the
+    test of `neighbour_pairs` (scale 1) in its operations: (pair_start,
+    pair_j) as `neighbour_pairs` gives them, the same list wherever the wider
+    one holds every such pair (`Simulation`'s search_skin_ratio)."""
+    n = x.shape[0]
+    kept = np.empty(outer_j.shape[0], dtype=np.int64)
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for p in prange(n):
+        m = outer_start[p]
+        for e in range(outer_start[p], outer_start[p + 1]):
+            q = outer_j[e]
+            dx = x[q, 0] - x[p, 0]
+            dy = x[q, 1] - x[p, 1]
+            dz = x[q, 2] - x[p, 2]
+            cut = 1.0 * (radius[p] + radius[q]) + skin
+            kept[m] = q
+            m += not dx * dx + dy * dy + dz * dz > cut * cut
+        counts[p + 1] = m - outer_start[p]
+    pair_start = np.cumsum(counts)
+    pair_j = np.empty(pair_start[n], dtype=np.int64)
+    for p in prange(n):
+        o = outer_start[p]
+        for e in range(pair_start[p], pair_start[p + 1]):
+            pair_j[e] = kept[o + e - pair_start[p]]
+    return pair_start, pair_j
+
+
+@njit(cache=True)
+def largest_displacement2(x, x_then):
+    """max_p |x_p - x_then_p|^2 (NaN if a position is not finite)."""
+    most = 0.0
+    for p in range(x.shape[0]):
+        d2 = 0.0
+        for k in range(3):
+            d = x[p, k] - x_then[p, k]
+            d2 += d * d
+        if not d2 <= most:
+            most = d2
+    return most
+
+
+@njit(cache=True, inline="always")
+def _near_wall(px, py, r, wall_radius, skin):
+    """hypot(px, py) + r > wall_radius - skin, the test NumPy's hypot made, with
+    the hypot (a slow call) taken only where the squares cannot tell: rho^2
+    against (wall_radius - skin - r)^2 decides wherever they differ by more than
+    a millionth."""
+    lim = wall_radius - skin - r
+    if not lim > 0.0:
+        return math.hypot(px, py) + r > wall_radius - skin
+    q = px * px + py * py
+    if q > lim * lim * (1.0 + 1e-6):
+        return True
+    if q < lim * lim * (1.0 - 1e-6):
+        return False
+    return math.hypot(px, py) + r > wall_radius - skin
+
+
+@njit(cache=True)
+def boundary_candidates(x, radius, z_bottom, z_top, wall_radius, skin):
+    """The particles within ``skin`` of the bottom platen, the top platen and the
+    cylindrical wall (radius ``wall_radius`` about the z axis), each in
+    increasing order."""
+    n = x.shape[0]
+    bottom = np.empty(n, dtype=np.int64)
+    top = np.empty(n, dtype=np.int64)
+    wall = np.empty(n, dtype=np.int64)
+    nb = nt = nw = 0
+    for p in range(n):
+        z = x[p, 2]
+        r = radius[p]
+        bottom[nb] = p
+        nb += z - r < z_bottom + skin
+        top[nt] = p
+        nt += z + r > z_top - skin
+        wall[nw] = p
+        nw += _near_wall(x[p, 0], x[p, 1], r, wall_radius, skin)
+    return bottom[:nb].copy(), top[:nt].copy(), wall[:nw].copy()
+
+
+@njit(cache=True)
+def escaped(x, lo, hi, parked):
+    """The particles not yet parked with a coordinate below ``lo`` or above ``hi``
+    (`Simulation._park_escaped`), in increasing order."""
+    out = np.empty(x.shape[0], dtype=np.int64)
+    m = 0
+    for p in range(x.shape[0]):
+        if parked[p]:
+            continue
+        outside = False
+        for k in range(3):
+            outside |= x[p, k] < lo[k] or x[p, k] > hi[k]
+        out[m] = p
+        m += outside
+    return out[:m].copy()
 
 
 @njit(cache=True, parallel=True)

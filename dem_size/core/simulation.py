@@ -120,7 +120,7 @@ class Simulation:
                  params: ModelParameters, platens: Platens | None = None,
                  threads: int | None = None, log_capacity: int = 4096,
                  chunk_particles: int = 2048, list_skin_ratio: float | None = None,
-                 translation_only: bool = False):
+                 translation_only: bool = False, search_skin_ratio: float | None = None):
         _check_bonds(bonds, x.shape[0])
         if log_capacity < 1 or chunk_particles < 1:
             raise ValueError("log_capacity and chunk_particles must be >= 1")
@@ -190,6 +190,21 @@ class Simulation:
             raise ValueError(f"list_skin_ratio must be >= verlet_skin_ratio "
                              f"({params.verlet_skin_ratio:g}), got {list_skin_ratio}")
         self.list_skin_ratio = list_skin_ratio
+        # a wider list that the neighbour search makes and each rebuild takes its
+        # list from, while no particle has moved half the difference of the two
+        # skins since (`_list_candidates`); for a scene without bonds only, whose
+        # neighbour list nothing else changes between rebuilds
+        if search_skin_ratio is not None:
+            if len(bonds):
+                raise ValueError("search_skin_ratio is for a scene without bonds")
+            least = params.verlet_skin_ratio if list_skin_ratio is None else list_skin_ratio
+            if not search_skin_ratio >= least:
+                raise ValueError(f"search_skin_ratio must be >= the list's skin ratio "
+                                 f"({least:g}), got {search_skin_ratio}")
+        self.search_skin_ratio = search_skin_ratio
+        self.search_skin = 0.0
+        self._outer = None  # (positions, pair_start, pair_j) of the wider list
+        self.n_searches = 0  # neighbour searches made for the list
         if translation_only and (len(bonds) or params.contact_shear_ratio != 0.0):
             raise ValueError("translation_only is for a scene without bonds and with "
                              "frictionless contacts (contact_shear_ratio 0)")
@@ -271,6 +286,9 @@ class Simulation:
         self.time_step_skin = self.params.verlet_skin_ratio * r_min
         self.skin = (self.time_step_skin if self.list_skin_ratio is None
                      else self.list_skin_ratio * r_min)
+        self.search_skin = (self.skin if self.search_skin_ratio is None
+                            else self.search_skin_ratio * r_min)
+        self._outer = None  # the radii changed: the wider list no longer holds
 
     def _set_time_step(self) -> None:
         """dt = dt_safety dt_crit at the current stiffnesses (`timestep`)."""
@@ -396,7 +414,7 @@ class Simulation:
             if self.rolling:
                 old_roll = np.concatenate([old_roll, moved[3]])[order]
             old_start = np.concatenate([[0], np.cumsum(np.bincount(old_i, minlength=n))])
-        start, pj, bottom, top, wall = self._candidates(self.skin)
+        start, pj, bottom, top, wall = self._list_candidates()
         us = np.empty((pj.shape[0], 3))
         kernels.carry_history(start, pj, old_start, old_j, old_us, us)
         self.pair_start, self.pair_j, self.pair_us = start, pj, us
@@ -414,21 +432,45 @@ class Simulation:
         self.bottom_candidates, self.top_candidates, self.wall_candidates = bottom, top, wall
         self.n_rebuilds += 1
 
+    def _list_candidates(self):
+        """`_candidates` within the list's skin. With a search skin wider than it
+        (``search_skin_ratio``), the pairs are taken from the wider list that the
+        last neighbour search made (`kernels.pairs_within`) while no particle
+        has moved more than half the difference of the skins since then: every
+        pair within r_i + r_j + skin now was within r_i + r_j + search skin
+        then, so the list is the one the search would make now (the same
+        arrays); otherwise the search makes the wider list again first."""
+        if self.search_skin == self.skin:
+            self.n_searches += 1
+            return self._candidates(self.skin)
+        outer = self._outer
+        if outer is not None:
+            limit = 0.5 * (self.search_skin - self.skin) * (1.0 - 1e-9)
+            if not kernels.largest_displacement2(self.x, outer[0]) <= limit * limit:
+                outer = None
+        if outer is None:
+            start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, self.search_skin,
+                                                self._live_start, self._live_j)
+            outer = self._outer = (self.x.copy(), start, pj)
+            self.n_searches += 1
+        start, pj = kernels.pairs_within(self.x, self.radius, self.skin, outer[1], outer[2])
+        return (start, pj, *self._boundary_candidates(self.skin))
+
     def _candidates(self, skin: float):
         """The candidate contacts within ``skin`` at the current positions:
         (pair_start, pair_j) of the unbonded pairs, and the particles near the
         bottom platen, the top platen and the wall."""
         start, pj = kernels.neighbour_pairs(self.x, self.radius, 1.0, skin,
                                             self._live_start, self._live_j)
-        zb = self.platen_slots[kernels.PLATEN_Z_BOTTOM]
-        zt = self.platen_slots[kernels.PLATEN_Z_TOP]
-        z = self.x[:, 2]
-        bottom = np.flatnonzero(z - self.radius < zb + skin)
-        top = np.flatnonzero(z + self.radius > zt - skin)
-        rho = np.hypot(self.x[:, 0], self.x[:, 1])
-        wall = np.flatnonzero(
-            rho + self.radius > self.platen_slots[kernels.PLATEN_WALL_RADIUS] - skin)
-        return start, pj, bottom, top, wall
+        return (start, pj, *self._boundary_candidates(skin))
+
+    def _boundary_candidates(self, skin: float):
+        """The particles within ``skin`` of the bottom platen, the top platen and
+        the wall at the current positions."""
+        slots = self.platen_slots
+        return kernels.boundary_candidates(
+            self.x, self.radius, slots[kernels.PLATEN_Z_BOTTOM], slots[kernels.PLATEN_Z_TOP],
+            slots[kernels.PLATEN_WALL_RADIUS], skin)
 
     # ------------------------------------------------------------------
     # Parking of escaped particles (at a rebuild)
@@ -439,11 +481,9 @@ class Simulation:
         feels no damping and would fly on for ever, stretching the cell grid and
         asking for a rebuild every few hundred steps). Their kinetic energy is
         booked as ``ejected_j`` in the energy budget."""
-        out = ((self.x < self._escape_lo) | (self.x > self._escape_hi)).any(axis=1)
-        out &= ~self.parked
-        if not out.any():
+        p = kernels.escaped(self.x, self._escape_lo, self._escape_hi, self.parked)
+        if not p.shape[0]:
             return
-        p = np.flatnonzero(out)
         kinetic = 0.5 * (self.mass[p] * (self.v[p] ** 2).sum(axis=1)
                          + self.inertia[p] * (self.w[p] ** 2).sum(axis=1))
         self.ejected_energy += float(kinetic.sum())
@@ -711,15 +751,18 @@ class Simulation:
                 self._drifted = True
 
     def _normal_slots(self) -> kernels.NormalSlots:
-        """The slots of `kernels.normal_forces` for the current neighbour list
-        (made at the first call after each rebuild)."""
+        """The slots of `kernels.normal_forces` for the current neighbour list,
+        and its pairs' k_n and r_i + r_j (made at the first call after each
+        rebuild: the radii change only through `scale_radii`, which rebuilds)."""
         if self._slots_built != self.n_rebuilds:
             *index, = kernels.normal_slots(self.pair_i, self.pair_j, self.pair_start,
                                            self.chunk_first, self.n)
             rows = int(index[2][-1])
             if self._slot_buffer.shape[0] < rows:
                 self._slot_buffer = np.zeros((max(rows, 2 * self._slot_buffer.shape[0]), 3))
-            self._slots = kernels.NormalSlots(*index, self._slot_buffer)
+            stiffness, reach = kernels.normal_pair_constants(
+                self.pair_i, self.pair_j, self.radius, self.phase, self.phase_modulus)
+            self._slots = kernels.NormalSlots(*index, self._slot_buffer, stiffness, reach)
             self._slots_built = self.n_rebuilds
         return self._slots
 

@@ -143,12 +143,18 @@ class PackingReport:
 PACKING_PHASES = (Phase(2400.0, 10e9, 0.0), Phase(2400.0, 10e9, 0.0))
 PACKING_DT_SAFETY = 0.5
 # The packing DEM's neighbour list reaches this fraction of the smallest radius
-# beyond contact (the core's verlet_skin_ratio is 0.3): its particles move
-# fast, and a list rebuilt every few dozen steps cost half its time. A wider
-# list changes no number: every pair in contact is in both lists, one out of
-# contact adds an exact zero, and the time step still counts the candidates of
-# the core's skin (`Simulation.critical_time_step`).
-PACKING_LIST_SKIN_RATIO = 1.0
+# beyond contact, and its neighbour search PACKING_SEARCH_SKIN_RATIO: each
+# rebuild takes the list from the search's wider list until a particle has
+# moved half the difference (`Simulation` search_skin_ratio), so that its
+# particles, which move fast, are searched for every ~7 rebuilds, not at every
+# one (a search costs some 20 rebuilds). Neither changes a number: every pair
+# in contact is in every list, a pair out of contact adds an exact zero, the
+# list is the one a search would make, and the time step counts the
+# candidates of the core's skin (`Simulation.critical_time_step`). Until
+# 2026-12-25 the list reached 1.0 r_min and was searched at every rebuild
+# (BENCHMARKS.md, "Packing generation against the run").
+PACKING_LIST_SKIN_RATIO = 0.3
+PACKING_SEARCH_SKIN_RATIO = 3.0
 # Frictionless and unbonded, the packing DEM's forces all lie along contact
 # normals: its steps skip the rotations, which cannot move a particle
 # (`Simulation` translation_only; the same positions bit for bit).
@@ -253,7 +259,8 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
     sim = Simulation(x, r0, phase, BondSet.empty(), prm,
                      platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
                      threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
-                     translation_only=PACKING_TRANSLATION_ONLY)
+                     translation_only=PACKING_TRANSLATION_ONLY,
+                     search_skin_ratio=PACKING_SEARCH_SKIN_RATIO)
     scales = start * power(1.0 / start, np.arange(1, growth_stages + 1) / growth_stages)
     current = start
     for s in scales:
@@ -290,7 +297,8 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
         sim = Simulation(sim.x[keep], radius.copy(), phase, BondSet.empty(), prm,
                          platens=Platens(0.0, height, 0.0, 0.0, wall_radius=diameter / 2.0),
                          threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
-                         translation_only=PACKING_TRANSLATION_ONLY)
+                         translation_only=PACKING_TRANSLATION_ONLY,
+                         search_skin_ratio=PACKING_SEARCH_SKIN_RATIO)
     mean, worst = overlap_ratios(sim)
     residual_ke = sim.kinetic_energy()
     # frictionless rattlers keep drifting (local damping acts on forces, and a

@@ -355,3 +355,15 @@ def test_translation_only_refuses_bonds_friction_and_grips():
     sim = frictionless_scene(True)
     with pytest.raises(ValueError, match="translation_only"):
         sim.hold(np.ones(sim.n, dtype=bool), 0.0)
+
+
+def test_the_largest_displacement_and_a_position_not_finite():
+    # (3, 4, 0) mm is the largest move, 5 mm; a NaN anywhere makes the answer NaN,
+    # so that a broken position never passes for a small move
+    then = np.zeros((4, 3))
+    now = np.array([[1e-3, 0.0, 0.0], [3e-3, 4e-3, 0.0], [0.0, 0.0, -2e-3], [0.0, 1e-3, 0.0]])
+    assert kernels.largest_displacement2(now, then) == pytest.approx(25e-6, rel=1e-12)
+    for p in range(4):
+        bad = now.copy()
+        bad[p, 1] = np.nan
+        assert np.isnan(kernels.largest_displacement2(bad, then))

@@ -1443,8 +1443,9 @@ NORMAL_BLOCK = 64
 @njit(cache=True, error_model="numpy")
 def normal_pair_constants(pair_i, pair_j, radius, phase, phase_modulus):
     """(k_n, r_i + r_j) of each pair of the list, computed as `_contact_law` and
-    the full step compute them: they only change with the radii, and every
-    change of the radii rebuilds the list (`Simulation.scale_radii`)."""
+    the full step compute them: they only change with the radii, which
+    `Simulation.scale_radii` changes and then rebuilds the list (the packing
+    generator's one direct write of the radii is followed by it at once)."""
     m = pair_i.shape[0]
     stiffness = np.empty(m)
     reach = np.empty(m)
@@ -1936,6 +1937,8 @@ def largest_displacement2(x, x_then):
             d = x[p, k] - x_then[p, k]
             d2 += d * d
         if not d2 <= most:
+            if d2 != d2:
+                return d2
             most = d2
     return most
 

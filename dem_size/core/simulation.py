@@ -753,7 +753,9 @@ class Simulation:
     def _normal_slots(self) -> kernels.NormalSlots:
         """The slots of `kernels.normal_forces` for the current neighbour list,
         and its pairs' k_n and r_i + r_j (made at the first call after each
-        rebuild: the radii change only through `scale_radii`, which rebuilds)."""
+        rebuild: change the radii through `scale_radii`, which rebuilds; a
+        direct write of ``radius`` must be followed by it, as the packing
+        generator's is)."""
         if self._slots_built != self.n_rebuilds:
             *index, = kernels.normal_slots(self.pair_i, self.pair_j, self.pair_start,
                                            self.chunk_first, self.n)

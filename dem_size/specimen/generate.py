@@ -147,12 +147,13 @@ PACKING_DT_SAFETY = 0.5
 # rebuild takes the list from the search's wider list until a particle has
 # moved half the difference (`Simulation` search_skin_ratio), so that its
 # particles, which move fast, are searched for every ~7 rebuilds, not at every
-# one (a search costs some 20 rebuilds). Neither changes a number: every pair
-# in contact is in every list, a pair out of contact adds an exact zero, the
-# list is the one a search would make, and the time step counts the
-# candidates of the core's skin (`Simulation.critical_time_step`). Until
-# 2026-12-25 the list reached 1.0 r_min and was searched at every rebuild
-# (BENCHMARKS.md, "Packing generation against the run").
+# one (a search costs 10-14 rebuilds taken from the wider list). Neither
+# changes a number: every pair in contact is in every list, a pair out of
+# contact adds an exact zero, the list is the one a search would make, and the
+# time step counts the candidates of the core's skin
+# (`Simulation.critical_time_step`). Until 2026-12-25 the list reached 1.0
+# r_min and was searched at every rebuild (BENCHMARKS.md, "Packing generation
+# against the run" and its "The list taken from a wider one").
 PACKING_LIST_SKIN_RATIO = 0.3
 PACKING_SEARCH_SKIN_RATIO = 3.0
 # Frictionless and unbonded, the packing DEM's forces all lie along contact

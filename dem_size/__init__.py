@@ -2,4 +2,4 @@
 
 __version__ = "0.1.0"
 # Bumped whenever a change alters the numbers a run produces (part of every run id).
-MODEL_VERSION = "4"
+MODEL_VERSION = "5"

@@ -141,6 +141,7 @@ def main(argv=None) -> int:
         "state_sha256": hashlib.sha256(np.ascontiguousarray(sim.x).tobytes()
                                        + sim.v.tobytes() + sim.theta.tobytes()).hexdigest(),
         "numba": numba.__version__,
+        "time_unix_s": time.time(),  # when it ended: a log of benches beside a study
     }
     if args.json:
         print(json.dumps(out))

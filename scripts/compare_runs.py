@@ -15,6 +15,19 @@ versions (and the packing file's path in the config), and after's wall and loadi
 whose run files are not kept), the summary figures of after's run files are
 compared with its rows, which hold every figure to the last bit (Python's
 shortest repr). Exit status 1 when any number differs.
+
+    python scripts/compare_runs.py --by-parameters results/model4 results/model5
+
+With --by-parameters, for runs of two model versions (whose run ids differ):
+the runs are matched by diameter, aspect ratio, preparation, end friction,
+confinement and seed (each side a results folder or a summary CSV), and each
+summary figure's relative difference after - before is printed (median and
+largest in size, and the mean with its sign) beside the scatter of that
+figure between the seeds of a case (the coefficient of variation of before's
+seeds, median over the cases): what a change of rounding moves against what
+the packing moves; then the same for the means of each case over its seeds,
+beside the standard error of before's mean. Exit status 0 (a report, not a
+check).
 """
 
 from __future__ import annotations
@@ -77,12 +90,68 @@ def against_summary(csv: Path, after: Path) -> int:
     return int(any(v < len(ids) for v in same.values()))
 
 
+CASE = ("diameter_mm", "aspect_ratio", "preparation", "end_friction", "confinement_mpa",
+        "seed")
+
+
+def _summary(path: Path):
+    import pandas as pd
+    csv = path if path.suffix == ".csv" else path / "summary.csv"
+    rows = pd.read_csv(csv, dtype={"run_id": str})
+    return rows[rows["status"] == "done"] if "status" in rows else rows
+
+
+def by_parameters(before: Path, after: Path) -> int:
+    one, two = _summary(before), _summary(after)
+    both = one.merge(two, on=list(CASE), suffixes=("_1", "_2"))
+    if both.empty:
+        print(f"no case done in both {before} and {after}", file=sys.stderr)
+        return 2
+    print(f"{after} against {before}: {len(both)} runs matched by {', '.join(CASE)}")
+    cases = [c for c in CASE if c != "seed"]
+    print(f"{'figure':<22} {'identical':>9} {'median |rel|':>13} {'largest |rel|':>14} "
+          f"{'mean rel':>10} {'seed CV':>9}")
+    for f in FIGURES:
+        a, b = both[f + "_1"].to_numpy(float), both[f + "_2"].to_numpy(float)
+        same = int(np.sum((a == b) | (np.isnan(a) & np.isnan(b))))
+        ok = np.isfinite(a) & np.isfinite(b) & (a != 0)
+        rel = (b[ok] - a[ok]) / np.abs(a[ok])
+        spread = one.groupby(cases)[f].agg(lambda v: np.std(v, ddof=1) / abs(np.mean(v))
+                                           if len(v) > 1 and np.mean(v) != 0 else np.nan)
+        cv = float(np.nanmedian(spread)) if np.isfinite(spread).any() else float("nan")
+        if rel.size:
+            print(f"{f:<22} {same:>5}/{len(both):<3} {np.median(np.abs(rel)):>13.2e} "
+                  f"{np.abs(rel).max():>14.2e} {rel.mean():>+10.2e} {cv:>9.2e}")
+        else:
+            print(f"{f:<22} {same:>5}/{len(both):<3} {'':>13} {'':>14} {'':>10} {cv:>9.2e}")
+    # the cases' means over the seeds both have done, against the standard error of
+    # before's mean (its seeds' standard deviation over the square root of their number)
+    print(f"case means over their seeds ({both.groupby(cases).ngroups} cases):")
+    print(f"{'figure':<22} {'median |rel|':>13} {'largest |rel|':>14} {'std error':>10}")
+    for f in FIGURES[:6]:
+        g = both.groupby(cases)
+        m1, m2 = g[f + "_1"].mean(), g[f + "_2"].mean()
+        se = g[f + "_1"].agg(lambda v: np.std(v, ddof=1) / np.sqrt(len(v)) / abs(np.mean(v))
+                             if len(v) > 1 and np.mean(v) != 0 else np.nan)
+        ok = np.isfinite(m1) & np.isfinite(m2) & (m1 != 0)
+        rel = ((m2[ok] - m1[ok]) / m1[ok].abs()).abs()
+        if len(rel):
+            print(f"{f:<22} {rel.median():>13.2e} {rel.max():>14.2e} "
+                  f"{float(np.nanmedian(se)) if np.isfinite(se).any() else float('nan'):>10.2e}")
+    return 0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("before", type=Path)
     p.add_argument("after", type=Path)
+    p.add_argument("--by-parameters", action="store_true",
+                   help="match runs by their parameters (two model versions) and print "
+                        "the relative differences")
     a = p.parse_args()
+    if a.by_parameters:
+        return by_parameters(a.before, a.after)
     if a.before.suffix == ".csv":
         return against_summary(a.before, a.after)
     one, two = run_files(a.before), run_files(a.after)

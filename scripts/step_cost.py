@@ -22,7 +22,9 @@ With --compaction-probe MPA [MPA ...]: at the first sample past each of
 these stresses, the scene is copied three times: as it is; with the broken
 bonds whose spheres cannot touch before the next rebuild taken out of the
 bond loop (`Simulation._drop_far_broken`, which the runs do as they go;
-with --no-drop they do not, as before 2026-12-24 evening); and rebuilt (its
+with --no-drop they do not, as before 2026-12-24 evening; with --no-handover
+the run does not hand its broken bonds over to the neighbour list every 200
+steps, and gives model version 4's numbers); and rebuilt (its
 neighbour list made again, which moves every broken bond out of the bond
 loop into the contact candidates). The copies take turns, three rounds of
 400 steps each after 50 of warm-up, and each keeps its fastest round: what
@@ -142,10 +144,16 @@ def main() -> None:
     p.add_argument("--no-drop", action="store_true",
                    help="run without taking the broken bonds out of reach out of the bond "
                         "loop between rebuilds (Simulation.drop_far_broken), as before")
+    p.add_argument("--no-handover", action="store_true",
+                   help="run without handing the broken bonds over to the neighbour list "
+                        "every Simulation.handover_interval steps (the numbers of model "
+                        "version 4)")
     a = p.parse_args()
+    from dem_size.core.simulation import Simulation
     if a.no_drop:
-        from dem_size.core.simulation import Simulation
         Simulation.drop_far_broken = False
+    if a.no_handover:
+        Simulation.handover_interval = 0
     (rid,) = a.run_ids
     study, (spec,) = study_runs(a.study, [rid])
     from dem_size.batch.execute import warm_kernels

@@ -18,6 +18,16 @@ warm-up, the writing of the last file and the summary included). The cores:
 per run), else this machine's. With --bench, `scripts/bench_throughput.py`
 runs on one thread on the packing of the run whose particle count is nearest
 the mean (from the packing cache), and the ratio is printed beside it.
+
+    python scripts/study_throughput.py results/X --cores 1 --bench-log benches.jsonl
+
+With --bench-log, the bench is the one that ran *during* the study: a file of
+`bench_throughput.py --json` lines (their `time_unix_s`), written by a loop
+of it on the core the study left free (a study of one worker on a machine
+of two). Only the benches that ended within the runs' interval count; their
+median, quartiles and range are printed, and the study per core and its
+loading alone over their median. The same machine at the same time: a
+machine whose speed drifts within the hour (BENCHMARKS.md) moves both alike.
 """
 
 from __future__ import annotations
@@ -27,6 +37,7 @@ import json
 import math
 import os
 import re
+import statistics
 import subprocess
 import sys
 import time
@@ -105,6 +116,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cores", type=int, help="cores the study ran on (default: from run.log)")
     ap.add_argument("--bench", action="store_true",
                     help="run bench_throughput.py at the mean particle count, beside it")
+    ap.add_argument("--bench-log", type=Path, metavar="JSONL",
+                    help="bench_throughput.py --json lines written beside the study: the "
+                         "ratio against those that ran during it")
     args = ap.parse_args(argv)
     if args.cores is not None and args.cores < 1:
         ap.error(f"--cores must be >= 1, got {args.cores}")
@@ -184,6 +198,35 @@ def main(argv=None) -> int:
     if not walls:
         print("no wall time: no run records its start and end, and run.log has no finished "
               "invocation")
+    if args.bench_log is not None:
+        spans = [(a, b) for a, b in zip(done["time_start_unix_s"], done["time_end_unix_s"])
+                 if math.isfinite(a) and math.isfinite(b)]
+        if not spans:
+            print("bench log: no run records its start and end")
+            return 0
+        t0, t1 = min(a for a, _ in spans), max(b for _, b in spans)
+        rates = []
+        for line in args.bench_log.read_text().splitlines():
+            if line.strip():
+                b = json.loads(line)
+                t = b.get("time_unix_s", b.get("t_unix"))
+                if t is not None and t0 <= t <= t1:
+                    rates.append(b["particle_steps_per_s"])
+                    particles = b["particles"]
+        if not rates:
+            print(f"bench log {args.bench_log}: no bench ended within the runs' interval")
+            return 0
+        rates.sort()
+        med = statistics.median(rates)
+        q1, _, q3 = statistics.quantiles(rates, n=4) if len(rates) > 1 else (med, med, med)
+        load = done["time_loading_s"]
+        work_load = float(done.loc[load.notna(), "work"].sum())
+        loading = work_load / float(load.sum()) if load.notna().any() else math.nan
+        print(f"bench log {args.bench_log}: {len(rates)} benches ({particles} particles) "
+              f"within the runs' interval, medians {med / 1e6:.2f} M particle-steps/s "
+              f"(quartiles {q1 / 1e6:.2f}-{q3 / 1e6:.2f}, range {rates[0] / 1e6:.2f}-"
+              f"{rates[-1] / 1e6:.2f}); the study per core over their median: "
+              f"{100 * per_core / med:.0f} %, its loading alone: {100 * loading / med:.0f} %")
     if args.bench:
         mean_n = float(done["n_particles"].mean())
         nearest = done.iloc[(done["n_particles"] - mean_n).abs().argsort().iloc[0]]

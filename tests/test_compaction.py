@@ -204,6 +204,9 @@ def test_far_broken_bonds_leave_the_loop_between_rebuilds_and_no_number_changes(
     for bit, over chunks of steps and the rebuilds between them."""
     on, off = breaking_block(0.01), breaking_block(0.01)
     off.drop_far_broken = False
+    # (without handovers, which would take most broken bonds out before the drop
+    # could: `test_handovers_do_not_depend_on_how_a_run_is_split` drops with them)
+    on.handover_interval = off.handover_interval = 0
     rows = []
     for _ in range(8):
         on.run(500)
@@ -257,3 +260,128 @@ def test_a_broken_bond_leaves_between_rebuilds_only_out_of_reach(over, dropped):
     assert sim._live.shape[0] == 0 and sim.pair_j.tolist() == [1]
     sim.evaluate_forces()
     assert sim.force[1, 0] == pytest.approx(contact_stiffness() * delta, rel=1e-9)
+
+
+def _lattice_with_broken_bonds(n_broken, fraction):
+    """A touching 4 x 4 x 6 lattice (spacing 2 r, so every face-bonded pair is in
+    contact), compressed by 1e-4 along z, with its first ``n_broken`` bonds
+    broken by hand; a rebuild compacts above ``fraction`` of the bonds."""
+    from dem_size.core import Simulation, create_bonds
+    from helpers import lattice
+    prm = params()
+    x, radius, phase = lattice((4, 4, 6), jitter=0.0, seed=2, aggregate_fraction=0.3,
+                               spacing=2.0)
+    bonds = create_bonds(x, radius, phase, prm.gamma)
+    sim = Simulation(x, radius, phase, bonds, prm, threads=1, chunk_particles=30)
+    sim.x[:, 2] -= 1e-4 * (x[:, 2] - x[:, 2].mean())
+    sim.bond_state[:n_broken] = kernels.BOND_BROKEN_TENSION
+    sim.bond_geom[:n_broken, :3] = 0.0  # (what the kernel does when a bond breaks)
+    sim.compact_fraction = fraction
+    sim.reset_energy_reference()  # (the compression is the state the run starts from)
+    return sim
+
+
+@pytest.mark.parametrize("extra, handed_over", [(0, False), (1, True)])
+def test_broken_bonds_are_handed_over_once_a_rebuild_would_compact(extra, handed_over):
+    """At a multiple of `handover_interval` steps, `_hand_over_broken` rebuilds
+    once the broken bonds are more than `compact_fraction` of the loop's rows:
+    with 0.1 and B bonds, floor(0.1 B) broken bonds stay in the loop and one
+    more is handed over (not at a step count between the multiples). The
+    handed-over pairs within reach are contact candidates with the forces they
+    had, to round-off (the order of the sums changes), and the next steps follow
+    the copy that keeps them in the bond loop."""
+    fraction = 0.1
+    n_bonds = _lattice_with_broken_bonds(0, fraction)._live.shape[0]
+    k = math.floor(fraction * n_bonds) + extra
+    assert (k > fraction * n_bonds) == handed_over
+    sim, kept = _lattice_with_broken_bonds(k, fraction), _lattice_with_broken_bonds(k, fraction)
+    kept.handover_interval = 0
+    sim.evaluate_forces()
+    before = sim.force.copy()
+    rebuilds = sim.n_rebuilds
+    sim.step_count = 7  # between two multiples: nothing
+    sim._hand_over_broken()
+    assert sim.n_handovers == 0 and sim._live.shape[0] == n_bonds
+    sim.step_count = 2 * sim.handover_interval
+    sim._hand_over_broken()
+    kept._hand_over_broken()
+    assert kept.n_handovers == 0 and kept._live.shape[0] == n_bonds
+    assert sim.n_handovers == int(handed_over)
+    assert sim._live.shape[0] == (n_bonds - k if handed_over else n_bonds)
+    assert sim.n_rebuilds == rebuilds + int(handed_over)
+    if handed_over:
+        # the broken pairs within r_i + r_j + skin (the face neighbours, which touch:
+        # spacing 2 r, compressed) are now candidates; the face diagonals (2.83 r
+        # apart) are not within reach and are in no list
+        listed = set(zip(sim.pair_i.tolist(), sim.pair_j.tolist()))
+        i, j = sim.bonds.i[:k], sim.bonds.j[:k]
+        gap = np.linalg.norm(sim.x[j] - sim.x[i], axis=1) - sim.radius[i] - sim.radius[j]
+        near = gap < sim.skin
+        assert near.sum() > 5 and (~near).sum() > 5
+        assert all((a, b) in listed for a, b in zip(i[near].tolist(), j[near].tolist()))
+        assert not any((a, b) in listed for a, b in zip(i[~near].tolist(), j[~near].tolist()))
+    sim.evaluate_forces()
+    scale = np.abs(before).max()
+    assert scale > 0.0
+    np.testing.assert_allclose(sim.force, before, rtol=0.0, atol=1e-12 * scale)
+    sim.step_count = kept.step_count = 0
+    for s in (sim, kept):
+        s.run(50)
+    np.testing.assert_allclose(sim.x, kept.x, rtol=0.0, atol=1e-12 * np.abs(kept.x).max())
+    np.testing.assert_allclose(sim.v, kept.v, rtol=0.0,
+                               atol=1e-9 * np.abs(kept.v).max() + 1e-300)
+
+
+STATE = ("x", "v", "theta", "w", "force", "torque", "bond_state", "bond_kappa", "pair_us",
+         "dissipation", "damping_work", "platen_slots")
+
+
+def test_a_run_hands_over_its_broken_bonds_and_records_every_break_once():
+    """Over a breaking run, at every multiple of `handover_interval` steps the
+    bonds broken since the last compaction are at most `compact_fraction` of
+    the loop's rows; every break is recorded once, and the energy budget
+    closes as without."""
+    sim = breaking_block(0.01)
+    for _ in range(20):
+        sim.run(sim.handover_interval)
+        n_live = sim._live.shape[0]
+        n_gone = int(np.count_nonzero(sim._live_state > 0))
+        assert not sim._compacts(n_gone, n_live, sim._dropped_since_build)
+    assert sim.n_handovers > 0
+    log = sim.break_log()
+    broken = np.flatnonzero(sim.bond_state != 0)
+    assert len(broken) > 20
+    assert sorted(log.bond.tolist()) == broken.tolist()
+    assert sim.energy_budget()["balance_error"] < 0.02
+
+
+def test_handovers_do_not_depend_on_how_a_run_is_split():
+    """The same steps in one call of `run` and in calls of 137, 263 and 1,600
+    steps, with the far broken bonds dropped and not, and with a small break
+    log (drained as it fills): the same state, bit for bit, with handovers."""
+    whole = breaking_block(0.01)
+    whole.run(2000)
+    assert whole.n_handovers > 0
+    for drop, log in ((True, None), (False, 16)):
+        split = breaking_block(0.01)
+        split.drop_far_broken = drop
+        split.drop_min, split.drop_share = 1, 0.0  # (drops as often as they can)
+        if log is not None:
+            for name in ("log_step", "log_bond"):
+                setattr(split, name, getattr(split, name)[:log].copy())
+            split.log_position = split.log_position[:log].copy()
+        for n in (137, 263, 1600):
+            split.run(n)
+        for name in STATE:
+            assert getattr(split, name).tobytes() == getattr(whole, name).tobytes(), name
+        assert (split.n_handovers, split.n_compactions) == (whole.n_handovers,
+                                                             whole.n_compactions)
+        assert (split.n_bond_drops > 0) == drop
+
+
+def test_a_handover_never_rebuilds_without_compacting():
+    """Where a rebuild would not compact (`compact_fraction` above the broken
+    share), no handover is made: a rebuild then would move nothing."""
+    sim = _lattice_with_broken_bonds(40, math.inf)
+    sim._hand_over_broken()
+    assert sim.n_handovers == 0 and sim._live.shape[0] == len(sim.bonds)

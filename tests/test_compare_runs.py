@@ -84,3 +84,35 @@ def test_only_the_packing_files_path_is_left_out_of_the_config():
     assert drop(config) != drop(other_seed)
     assert "packing" not in drop(config) and "diameter_mm: 50.0" in drop(config)
     assert drop(None) is None
+
+
+def test_by_parameters_matches_cases_and_gives_relative_differences(tmp_path, monkeypatch,
+                                                                    capsys):
+    """Two model versions (different run ids): runs matched by their case and
+    seed; peak stress 40 -> 40.5 and 50 -> 49.375 is +1.25 % and -1.25 %:
+    median and largest |rel| 1.25e-2, mean 0; the seeds' scatter of before's case
+    (40 and 50: std 7.071 over mean 45) 1.571e-1."""
+    case = dict(diameter_mm=50.0, aspect_ratio=2.0, preparation="cast", end_friction=0.02,
+                confinement_mpa=0.0, status="done")
+    cols = [c for c in compare_runs.FIGURES if c != "peak_stress_mpa"]
+
+    def csv(name, ids, stresses):
+        rows = [dict(case, run_id=r, seed=s, peak_stress_mpa=p, **{c: 1.0 for c in cols})
+                for s, (r, p) in enumerate(zip(ids, stresses))]
+        path = tmp_path / f"{name}.csv"
+        pd.DataFrame(rows).to_csv(path, index=False)
+        return path
+
+    before = csv("v4", ("aaaa", "bbbb"), (40.0, 50.0))
+    after = csv("v5", ("cccc", "dddd"), (40.5, 49.375))
+    code, out = run(["--by-parameters", before, after], monkeypatch, capsys)
+    assert code == 0 and "2 runs matched" in out
+    row = next(line for line in out.splitlines() if line.startswith("peak_stress_mpa"))
+    assert row.split()[1:] == ["0/2", "1.25e-02", "1.25e-02", "+0.00e+00", "1.57e-01"]
+    row = next(line for line in out.splitlines() if line.startswith("modulus_gpa"))
+    assert row.split()[1:4] == ["2/2", "0.00e+00", "0.00e+00"]
+    # the case's mean: 45 -> 44.9375, 1.389e-3; the standard error of before's mean
+    # 7.071 / sqrt(2) / 45 = 0.1111
+    means = out[out.index("case means over their seeds (1 cases)"):]
+    row = next(line for line in means.splitlines() if line.startswith("peak_stress_mpa"))
+    assert row.split()[1:] == ["1.39e-03", "1.39e-03", "1.11e-01"]

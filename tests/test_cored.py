@@ -83,8 +83,13 @@ def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
     assert cache_paths(key)[0].name == "c671acd0204858d29567.csv"
 
 
-def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
+def test_cast_run_ids_are_unchanged_and_cored_ones_differ(monkeypatch):
+    import dem_size.config.study as study_module
     study = load_study(ROOT / "studies" / "quick.yaml")
+    today = [r.run_id(study.material) for r in study.runs]
+    # (model version 5 changed the order of the force sums, and so every id: the
+    # pins below are of model version 4, which the id function must still give)
+    monkeypatch.setattr(study_module, "MODEL_VERSION", "4")
     # the ids of studies/quick.yaml at model version 4 with the bonds'
     # strength_weibull_modulus, pinned: a cast run's id has no preparation in it,
     # so it must not move when preparations are added or changed. Against the
@@ -103,6 +108,8 @@ def test_cast_run_ids_are_unchanged_and_cored_ones_differ():
     assert [r.run_id(study.material) for r in study.runs] == [
         "247768cb53093000", "b84559f964b71769", "e2d536067afca88c", "dcb75695dab53592",
         "8314bb3473272c57", "acf82ff191a39cdf", "5293c4e8c87299df", "e6f3b0c256e0e6cd"]
+    # a new model version is a new run, every one of them
+    assert not set(today) & {r.run_id(study.material) for r in study.runs}
     run = study.runs[0]
     assert run.preparation == "cast"
     assert "preparation" not in run.resolved(study.material)["specimen"]

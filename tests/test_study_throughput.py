@@ -68,3 +68,26 @@ def test_a_folder_without_runs_is_an_error(tmp_path, capsys):
     assert "error" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         study_throughput.main([str(tmp_path), "--cores", "0"])
+
+
+def test_the_benches_that_ran_beside_the_study(tmp_path, capsys):
+    """--bench-log: the runs of `test_figures_of_a_made_up_study` (6.67 M per
+    core over 15 s on 2 cores; loading alone 2e8 / 12 s = 16.67 M), and benches
+    of 5, 6, 8 and 100 M of which the last ended after the runs: the median of
+    the three within is 6 M, so the study per core is 111 % of it and its
+    loading alone 278 %."""
+    import json
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    phases = {"packing": 2.0, "bonding": 1.0, "loading": 6.0, "sampling": 1.0}
+    fake_run(runs / "a.h5", 1000, 100_000, 1e9, phases)
+    fake_run(runs / "b.h5", 1000, 100_000, 1e9 + 5, phases)
+    log = tmp_path / "benches.jsonl"
+    log.write_text("".join(json.dumps({"time_unix_s": 1e9 + t, "particles": 1000,
+                                       "particle_steps_per_s": r}) + "\n"
+                           for t, r in ((3, 5e6), (8, 6e6), (14, 8e6), (30, 1e8))))
+    assert study_throughput.main([str(tmp_path), "--cores", "2", "--bench-log", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "3 benches (1000 particles) within the runs' interval, medians 6.00 M" in out
+    assert "range 5.00-8.00" in out
+    assert "the study per core over their median: 111 %, its loading alone: 278 %" in out

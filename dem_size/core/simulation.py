@@ -181,6 +181,7 @@ class Simulation:
         self._live_roll = np.zeros((nb if self.rolling else 0, kernels.N_ROLL))
         self.n_compactions = 0
         self.n_bond_drops = 0  # times `_drop_far_broken` took bonds out
+        self.n_handovers = 0  # rebuilds `_hand_over_broken` made
         self._dropped_since_build = 0  # bonds it took out since the last rebuild
         self._near_broken = 0  # broken live bonds it found within reach
 
@@ -608,6 +609,45 @@ class Simulation:
         self._dropped_since_build += n_far
         self.n_bond_drops += 1
 
+    #: every this many steps (counted from the run's first step), a rebuild is
+    #: made if it would compact (`_compacts`: the bonds broken since the last
+    #: compaction are more than `compact_fraction` of the loop's rows), so that
+    #: broken bonds within reach of their spheres do not wait in the bond loop
+    #: for the skin to call a rebuild (`_hand_over_broken`; 0: never, as up to
+    #: model version 4)
+    handover_interval = 200
+
+    def _hand_over_broken(self) -> None:
+        """At a step count that is a multiple of `handover_interval`, rebuild if
+        the rebuild would compact: it moves the broken bonds out of the bond loop
+        into the neighbour list as contact candidates, with their tangential and
+        rolling springs (`rebuild`, `_compact_bonds`). A broken bond within reach
+        costs several times in the bond loop what it costs as a candidate
+        (BENCHMARKS.md, "The broken bonds handed over"), and before the peak
+        the particles move too little for the skin to call a rebuild.
+
+        The forces are the same up to the order of their sums: the pair's force
+        is now added after the chunk's bonds instead of among them, so the
+        numbers differ from model version 4's in their last bits, and the run
+        from then on as any change of rounding makes it (BENCHMARKS.md). The
+        decision depends on the step count and on the bonds broken since the
+        last compaction, whether or not `_drop_far_broken` has taken some out,
+        and `_run` ends a chunk of steps at every multiple of the interval: so
+        the numbers do not depend on how the steps are split into calls of
+        `run` (nor on the drop, nor on when the break log is drained). Called
+        where a chunk of steps has ended with its last drift not yet made (the
+        state x_n, v_{n+1/2}, F_n)."""
+        interval = self.handover_interval
+        if not interval or self.step_count % interval:
+            return
+        n_live = self._live_state.shape[0]
+        n_gone = int(np.count_nonzero(self._live_state > 0))
+        dropped = self._dropped_since_build
+        if n_gone + dropped == 0 or not self._compacts(n_gone, n_live, dropped):
+            return
+        self.rebuild()
+        self.n_handovers += 1
+
     def _sync_bonds(self) -> None:
         """Copy the damage and states of the live bonds into `bond_kappa` and
         `bond_state`, which cover every bond (nothing to do while the live arrays
@@ -712,9 +752,12 @@ class Simulation:
             return
         prm = self.params
         remaining = int(n_steps)
+        interval = self.handover_interval
         while remaining > 0:
+            # (a chunk ends at each multiple of the handover interval)
+            n = min(remaining, interval - self.step_count % interval) if interval else remaining
             done, code, self.n_logged = kernels.run_chunk(
-                remaining, self.step_count, self._drifted, self.dt, prm.local_damping,
+                n, self.step_count, self._drifted, self.dt, prm.local_damping,
                 0.5 * self.skin, self.platen_speed, self._particles(), self._live_bonds(),
                 self._pairs(), self._chunks(), self._platen_state(), self._law(),
                 self._break_records(), self.n_logged)
@@ -727,8 +770,10 @@ class Simulation:
             elif code == kernels.CHUNK_LOG_FULL:
                 self._drain_log()
                 self._log_all_breaks()
+                self._hand_over_broken()
             else:
                 self._drop_far_broken()
+                self._hand_over_broken()
         self._drain_log()
         self._sync_bonds()
 

@@ -63,7 +63,8 @@ class Compression(LoadingTest):
         return {"modulus_gpa": modulus / 1e3, "platen_modulus_gpa": platen_modulus / 1e3,
                 "poisson_ratio": poisson, "dilation_onset_stress_mpa": onset,
                 "modulus_definition": "ASTM C469 chord on the gauge strain",
-                "bond_compactions": sim.n_compactions, "bond_drops": sim.n_bond_drops}
+                "bond_compactions": sim.n_compactions, "bond_drops": sim.n_bond_drops,
+                "bond_handovers": sim.n_handovers}
 
 
 class CappedCompression(HeldEnds, Compression):

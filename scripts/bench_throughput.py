@@ -64,6 +64,7 @@ def warm_up(threads: int) -> None:
 
 
 def main(argv=None) -> int:
+    started = time.time()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--packing", type=Path, default=DEFAULT_PACKING,
                     help="packing CSV (metres); default: the reference packing of 6,711 "
@@ -141,7 +142,9 @@ def main(argv=None) -> int:
         "state_sha256": hashlib.sha256(np.ascontiguousarray(sim.x).tobytes()
                                        + sim.v.tobytes() + sim.theta.tobytes()).hexdigest(),
         "numba": numba.__version__,
-        "time_unix_s": time.time(),  # when it ended: a log of benches beside a study
+        # when it started and ended: a log of benches beside a study
+        "time_start_unix_s": started,
+        "time_unix_s": time.time(),
     }
     if args.json:
         print(json.dumps(out))

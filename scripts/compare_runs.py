@@ -44,7 +44,7 @@ FIGURES = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
            "poisson_ratio", "post_peak_slope_gpa", "steps", "n_particles", "n_bonds")
 # attributes that say how a run was made, not what it gave
 HOW = ("wall_s", "compression_wall_s", "worker", "threads", "threads_granted", "threads_granted_step",
-       "version", "bond_compactions", "bond_drops")
+       "version", "bond_compactions", "bond_drops", "bond_handovers")
 
 
 def without_packing_path(config):
@@ -103,7 +103,13 @@ def _summary(path: Path):
 
 def by_parameters(before: Path, after: Path) -> int:
     one, two = _summary(before), _summary(after)
-    both = one.merge(two, on=list(CASE), suffixes=("_1", "_2"))
+    for side, rows in ((before, one), (after, two)):
+        twice = rows.duplicated(list(CASE))
+        if twice.any():
+            print(f"{side}: {int(twice.sum())} runs share their case and seed with another "
+                  "(another material, rate or gauge?): not matched", file=sys.stderr)
+            return 2
+    both = one.merge(two, on=list(CASE), suffixes=("_1", "_2"), validate="one_to_one")
     if both.empty:
         print(f"no case done in both {before} and {after}", file=sys.stderr)
         return 2

@@ -24,7 +24,8 @@ the mean (from the packing cache), and the ratio is printed beside it.
 With --bench-log, the bench is the one that ran *during* the study: a file of
 `bench_throughput.py --json` lines (their `time_unix_s`), written by a loop
 of it on the core the study left free (a study of one worker on a machine
-of two). Only the benches that ended within the runs' interval count; their
+of two). Only the benches that ran wholly within the runs' interval (from
+the first start to the last end) count; their
 median, quartiles and range are printed, and the study per core and its
 loading alone over their median. The same machine at the same time: a
 machine whose speed drifts within the hour (BENCHMARKS.md) moves both alike.
@@ -108,6 +109,47 @@ def bench(packing: str, n: int) -> dict:
            str(steps), "--repeats", "3", "--json"]
     done = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def bench_log(path: Path, done, per_core: float) -> None:
+    """--bench-log: the benches of ``path`` (bench_throughput.py --json lines)
+    that ran wholly within the study's runs' interval, against the study."""
+    spans = [(a, b) for a, b in zip(done["time_start_unix_s"], done["time_end_unix_s"])
+             if math.isfinite(a) and math.isfinite(b)]
+    if not spans:
+        print("bench log: no run records its start and end")
+        return
+    t0, t1 = min(a for a, _ in spans), max(b for _, b in spans)
+    rates, sizes = [], set()
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        b = json.loads(line)
+        # (a log written before bench_throughput.py stamped its times holds the
+        # start its loop stamped as t_unix)
+        start = b.get("time_start_unix_s", b.get("t_unix"))
+        end = b.get("time_unix_s")
+        if ((start is None or start >= t0) and (end is None or end <= t1)
+                and (start is not None or end is not None)):
+            rates.append(b["particle_steps_per_s"])
+            sizes.add(b["particles"])
+    if not rates:
+        print(f"bench log {path}: no bench ran within the runs' interval")
+        return
+    rates.sort()
+    med = statistics.median(rates)
+    q1, _, q3 = (statistics.quantiles(rates, n=4, method="inclusive") if len(rates) > 1
+                 else (med, med, med))
+    load = done["time_loading_s"]
+    loading = (float(done.loc[load.notna(), "work"].sum()) / float(load.sum())
+               if load.notna().any() else math.nan)
+    size = (f"{sizes.pop()} particles" if len(sizes) == 1
+            else f"MIXED SIZES {sorted(sizes)}: the ratio is not of one packing")
+    print(f"bench log {path}: {len(rates)} benches ({size}) within the runs' interval, "
+          f"medians {med / 1e6:.2f} M particle-steps/s (quartiles {q1 / 1e6:.2f}-"
+          f"{q3 / 1e6:.2f}, range {rates[0] / 1e6:.2f}-{rates[-1] / 1e6:.2f}); the study "
+          f"per core over their median: {100 * per_core / med:.0f} %, its loading alone: "
+          f"{100 * loading / med:.0f} %")
 
 
 def main(argv=None) -> int:
@@ -199,34 +241,7 @@ def main(argv=None) -> int:
         print("no wall time: no run records its start and end, and run.log has no finished "
               "invocation")
     if args.bench_log is not None:
-        spans = [(a, b) for a, b in zip(done["time_start_unix_s"], done["time_end_unix_s"])
-                 if math.isfinite(a) and math.isfinite(b)]
-        if not spans:
-            print("bench log: no run records its start and end")
-            return 0
-        t0, t1 = min(a for a, _ in spans), max(b for _, b in spans)
-        rates = []
-        for line in args.bench_log.read_text().splitlines():
-            if line.strip():
-                b = json.loads(line)
-                t = b.get("time_unix_s", b.get("t_unix"))
-                if t is not None and t0 <= t <= t1:
-                    rates.append(b["particle_steps_per_s"])
-                    particles = b["particles"]
-        if not rates:
-            print(f"bench log {args.bench_log}: no bench ended within the runs' interval")
-            return 0
-        rates.sort()
-        med = statistics.median(rates)
-        q1, _, q3 = statistics.quantiles(rates, n=4) if len(rates) > 1 else (med, med, med)
-        load = done["time_loading_s"]
-        work_load = float(done.loc[load.notna(), "work"].sum())
-        loading = work_load / float(load.sum()) if load.notna().any() else math.nan
-        print(f"bench log {args.bench_log}: {len(rates)} benches ({particles} particles) "
-              f"within the runs' interval, medians {med / 1e6:.2f} M particle-steps/s "
-              f"(quartiles {q1 / 1e6:.2f}-{q3 / 1e6:.2f}, range {rates[0] / 1e6:.2f}-"
-              f"{rates[-1] / 1e6:.2f}); the study per core over their median: "
-              f"{100 * per_core / med:.0f} %, its loading alone: {100 * loading / med:.0f} %")
+        bench_log(args.bench_log, done, per_core)
     if args.bench:
         mean_n = float(done["n_particles"].mean())
         nearest = done.iloc[(done["n_particles"] - mean_n).abs().argsort().iloc[0]]

@@ -340,7 +340,8 @@ def test_a_run_hands_over_its_broken_bonds_and_records_every_break_once():
     """Over a breaking run, at every multiple of `handover_interval` steps the
     bonds broken since the last compaction are at most `compact_fraction` of
     the loop's rows; every break is recorded once, and the energy budget
-    closes as without."""
+    closes within the tolerance of the runs without handovers
+    (`test_a_run_with_compaction_records_every_break_once`)."""
     sim = breaking_block(0.01)
     for _ in range(20):
         sim.run(sim.handover_interval)
@@ -355,14 +356,21 @@ def test_a_run_hands_over_its_broken_bonds_and_records_every_break_once():
     assert sim.energy_budget()["balance_error"] < 0.02
 
 
-def test_handovers_do_not_depend_on_how_a_run_is_split():
+def test_handovers_do_not_depend_on_how_a_run_is_split(monkeypatch):
     """The same steps in one call of `run` and in calls of 137, 263 and 1,600
     steps, with the far broken bonds dropped and not, and with a small break
-    log (drained as it fills): the same state, bit for bit, with handovers."""
+    log (drained as it fills): the same state and break log, bit for bit, with
+    handovers."""
+    from dem_size.core.simulation import Simulation
     whole = breaking_block(0.01)
     whole.run(2000)
     assert whole.n_handovers > 0
+    fills = []
+    log_all = Simulation._log_all_breaks
+    monkeypatch.setattr(Simulation, "_log_all_breaks",
+                        lambda self: (fills.append(self.step_count), log_all(self))[1])
     for drop, log in ((True, None), (False, 16)):
+        fills.clear()
         split = breaking_block(0.01)
         split.drop_far_broken = drop
         split.drop_min, split.drop_share = 1, 0.0  # (drops as often as they can)
@@ -377,6 +385,10 @@ def test_handovers_do_not_depend_on_how_a_run_is_split():
         assert (split.n_handovers, split.n_compactions) == (whole.n_handovers,
                                                              whole.n_compactions)
         assert (split.n_bond_drops > 0) == drop
+        assert (len(fills) > 0) == (log is not None)  # the small log filled, mid-chunk
+        a, b = split.break_log(), whole.break_log()
+        for name in ("step", "bond", "position"):
+            assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 
 
 def test_a_handover_never_rebuilds_without_compacting():
@@ -385,3 +397,11 @@ def test_a_handover_never_rebuilds_without_compacting():
     sim = _lattice_with_broken_bonds(40, math.inf)
     sim._hand_over_broken()
     assert sim.n_handovers == 0 and sim._live.shape[0] == len(sim.bonds)
+
+
+@pytest.mark.parametrize("interval", [-200, 200.0, None])
+def test_a_handover_interval_that_is_not_a_count_of_steps_is_refused(interval):
+    sim = breaking_block(0.01)
+    sim.handover_interval = interval
+    with pytest.raises(ValueError, match="handover_interval"):
+        sim.run(10)

@@ -116,3 +116,17 @@ def test_by_parameters_matches_cases_and_gives_relative_differences(tmp_path, mo
     means = out[out.index("case means over their seeds (1 cases)"):]
     row = next(line for line in means.splitlines() if line.startswith("peak_stress_mpa"))
     assert row.split()[1:] == ["1.39e-03", "1.39e-03", "1.11e-01"]
+
+
+def test_by_parameters_refuses_runs_it_cannot_pair(tmp_path, monkeypatch, capsys):
+    """Two runs of the same case and seed on one side (say two materials): no
+    pairing by parameters, exit status 2."""
+    row = dict(diameter_mm=50.0, aspect_ratio=2.0, preparation="cast", end_friction=0.02,
+               confinement_mpa=0.0, seed=0, status="done",
+               **{c: 1.0 for c in compare_runs.FIGURES})
+    one = tmp_path / "one.csv"
+    pd.DataFrame([dict(row, run_id="aaaa"), dict(row, run_id="bbbb")]).to_csv(one, index=False)
+    two = tmp_path / "two.csv"
+    pd.DataFrame([dict(row, run_id="cccc")]).to_csv(two, index=False)
+    code, _ = run(["--by-parameters", one, two], monkeypatch, capsys)
+    assert code == 2

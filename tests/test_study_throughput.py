@@ -83,11 +83,14 @@ def test_the_benches_that_ran_beside_the_study(tmp_path, capsys):
     fake_run(runs / "a.h5", 1000, 100_000, 1e9, phases)
     fake_run(runs / "b.h5", 1000, 100_000, 1e9 + 5, phases)
     log = tmp_path / "benches.jsonl"
+    # (and one that began before the runs, 1e9 - 5 to 1e9 + 2: out too)
     log.write_text("".join(json.dumps({"time_unix_s": 1e9 + t, "particles": 1000,
                                        "particle_steps_per_s": r}) + "\n"
-                           for t, r in ((3, 5e6), (8, 6e6), (14, 8e6), (30, 1e8))))
+                           for t, r in ((3, 5e6), (8, 6e6), (14, 8e6), (30, 1e8)))
+                   + json.dumps({"time_start_unix_s": 1e9 - 5, "time_unix_s": 1e9 + 2,
+                                 "particles": 1000, "particle_steps_per_s": 2e8}) + "\n")
     assert study_throughput.main([str(tmp_path), "--cores", "2", "--bench-log", str(log)]) == 0
     out = capsys.readouterr().out
     assert "3 benches (1000 particles) within the runs' interval, medians 6.00 M" in out
-    assert "range 5.00-8.00" in out
+    assert "(quartiles 5.50-7.00, range 5.00-8.00)" in out
     assert "the study per core over their median: 111 %, its loading alone: 278 %" in out

@@ -629,7 +629,10 @@ class Simulation:
         The forces are the same up to the order of their sums: the pair's force
         is now added after the chunk's bonds instead of among them, so the
         numbers differ from model version 4's in their last bits, and the run
-        from then on as any change of rounding makes it (BENCHMARKS.md). The
+        from then on as any change of rounding makes it (BENCHMARKS.md). (A
+        rebuild also parks the particles that have flown out of the box,
+        `_park_escaped`: with more rebuilds, a fragment thrown off after failure
+        is stopped sooner.) The
         decision depends on the step count and on the bonds broken since the
         last compaction, whether or not `_drop_far_broken` has taken some out,
         and `_run` ends a chunk of steps at every multiple of the interval: so
@@ -753,6 +756,9 @@ class Simulation:
         prm = self.params
         remaining = int(n_steps)
         interval = self.handover_interval
+        if not (isinstance(interval, (int, np.integer)) and interval >= 0):
+            raise ValueError(f"handover_interval must be a whole number of steps >= 0 "
+                             f"(0: never), got {interval!r}")
         while remaining > 0:
             # (a chunk ends at each multiple of the handover interval)
             n = min(remaining, interval - self.step_count % interval) if interval else remaining

@@ -621,10 +621,11 @@ class Simulation:
         """At a step count that is a multiple of `handover_interval`, rebuild if
         the rebuild would compact: it moves the broken bonds out of the bond loop
         into the neighbour list as contact candidates, with their tangential and
-        rolling springs (`rebuild`, `_compact_bonds`). A broken bond within reach
-        costs several times in the bond loop what it costs as a candidate
-        (BENCHMARKS.md, "The broken bonds handed over"), and before the peak
-        the particles move too little for the skin to call a rebuild.
+        rolling springs (`rebuild`, `_compact_bonds`). Before the peak the
+        particles move too little for the skin to call a rebuild, and with its
+        broken bonds still in the bond loop a D 50 run's step at 33-37 MPa took
+        1.5-2.0 times as long as the same scene rebuilt (BENCHMARKS.md, "The
+        broken bonds out of reach").
 
         The forces are the same up to the order of their sums: the pair's force
         is now added after the chunk's bonds instead of among them, so the
@@ -632,8 +633,8 @@ class Simulation:
         from then on as any change of rounding makes it (BENCHMARKS.md). (A
         rebuild also parks the particles that have flown out of the box,
         `_park_escaped`: with more rebuilds, a fragment thrown off after failure
-        is stopped sooner.) The
-        decision depends on the step count and on the bonds broken since the
+        is stopped sooner.) The decision depends on the step count and on the
+        bonds broken since the
         last compaction, whether or not `_drop_far_broken` has taken some out,
         and `_run` ends a chunk of steps at every multiple of the interval: so
         the numbers do not depend on how the steps are split into calls of
@@ -646,7 +647,7 @@ class Simulation:
         n_live = self._live_state.shape[0]
         n_gone = int(np.count_nonzero(self._live_state > 0))
         dropped = self._dropped_since_build
-        if n_gone + dropped == 0 or not self._compacts(n_gone, n_live, dropped):
+        if not self._compacts(n_gone, n_live, dropped):  # (never with nothing broken)
             return
         self.rebuild()
         self.n_handovers += 1

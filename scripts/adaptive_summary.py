@@ -12,12 +12,28 @@ rows give the changes from 480 to 960 transits in peak stress / peak strain /
 post-peak slope. Example:
 
     python scripts/adaptive_summary.py benchmarks/adaptive/*.csv
+
+With ``--over-seeds``, the CSVs are one case's measurement on several packings
+(named CASE_sSEED.csv, as `bench_accuracy.py --adaptive --seed SEED` is run in
+benchmarks/adaptive/seeds/): each point is paired with the 960-transit
+reference on the same packing, and its signed errors (point / reference - 1)
+are averaged over the packings, with their standard error. The mean is the
+rate's systematic error; one run's error adds the packing's own chaotic
+scatter, which no loading rate removes (the reference itself is one such run).
+The verdict takes the mean signed errors against 2 % / 5 % / 5 % and the mean
+steps against half the defaults'; it is marked * where a bound lies within
+two standard errors of its mean (the packings do not resolve it):
+
+    python scripts/adaptive_summary.py --over-seeds benchmarks/adaptive/seeds/*.csv
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import math
+import re
+import statistics
 import sys
 from pathlib import Path
 
@@ -92,10 +108,94 @@ def table(path: Path) -> tuple[list[str], list[bool]]:
     return out, verdicts
 
 
+FIGURES = (("peak_stress_mpa", "err_peak_stress"), ("peak_strain", "err_peak_strain"),
+           ("post_peak_slope_gpa", "err_post_peak_slope"), ("modulus_gpa", None))
+
+
+def mean_se(values: list[float]) -> tuple[float, float]:
+    """Mean and its standard error (NaN for one value)."""
+    m = statistics.fmean(values)
+    se = statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else math.nan
+    return m, se
+
+
+def signed(v: float) -> str:
+    return f"{100 * v:+.2f}"
+
+
+def over_seeds(paths: list[Path]) -> tuple[list[str], bool]:
+    """The table of one case over several packings (see the module's doc)."""
+    runs = {}
+    for path in paths:
+        m = re.fullmatch(r"(.+)_s(\d+)", path.stem)
+        if m is None:
+            raise SystemExit(f"{path}: not named CASE_sSEED.csv")
+        runs.setdefault(m.group(1), {})[int(m.group(2))] = {r["point"]: r for r in rows_of(path)}
+    out, every_case = [], True
+    for case, by_seed in sorted(runs.items()):
+        seeds = sorted(by_seed)
+        refs = {p.split("transits_to_peak=")[1].split()[0]: p for p in by_seed[seeds[0]]
+                if p.startswith("reference refinement:")}
+        if "960" not in refs or "480" not in refs or DEFAULTS not in by_seed[seeds[0]]:
+            raise SystemExit(f"{case}: seed {seeds[0]} lacks the 480- or 960-transit "
+                             "reference or the defaults' point (made with --levels 1 or "
+                             "--reference-npz?)")
+        fine, coarse = refs["960"], refs["480"]
+        points = [p for p in by_seed[seeds[0]] if not p.startswith("reference refinement:")]
+        missing = [(s, p) for s in seeds for p in [fine, coarse] + points if p not in by_seed[s]]
+        if missing:
+            raise SystemExit(f"{case}: seed {missing[0][0]} lacks the point {missing[0][1]!r}")
+        default_steps = statistics.fmean(by_seed[s][DEFAULTS]["steps"] for s in seeds)
+        out += [f"### {case}: {len(seeds)} packings (seeds {', '.join(map(str, seeds))})", "",
+                "mean signed error against the 960-transit reference on the same packing, % "
+                "(+- standard error over the packings); mean |error| of one run in brackets; "
+                "a verdict marked * has a bound within two standard errors of its mean", "",
+                "| point | steps (mean) | of defaults | peak stress | peak strain "
+                "| post-peak slope | modulus | target |",
+                "|---|---:|---:|---:|---:|---:|---:|---|"]
+        verdicts = []
+        for name in [coarse] + points:
+            steps = statistics.fmean(by_seed[s][name]["steps"] for s in seeds)
+            cells, ok = [], steps <= TARGET["steps"] * default_steps
+            close = False  # a bound within two standard errors of a mean
+            for col, err in FIGURES:
+                e = [by_seed[s][name][col] / by_seed[s][fine][col] - 1.0 for s in seeds]
+                m, se = mean_se(e)
+                one = statistics.fmean(abs(v) for v in e)
+                cells.append(f"{signed(m)} +- {100 * se:.2f} [{100 * one:.2f}]")
+                if err is not None:
+                    ok &= abs(m) <= TARGET[err]
+                    close |= abs(abs(m) - TARGET[err]) <= 2.0 * se
+            r = by_seed[seeds[0]][name]
+            if name == coarse:
+                label, verdict = "ref: 480 transits, against 960", ""
+            elif r.get("rate") == "adaptive":
+                label = (f"adaptive, tol {r['unbalanced_force_tolerance']:g}, floor "
+                         f"{r['min_rate_factor']:g}")
+                verdict = ("meets" if ok else "misses") + (" *" if close else "")
+                verdicts.append(ok)
+            else:
+                label = "defaults" if name == DEFAULTS else name
+                verdict = ""
+            out.append(f"| {label} | {steps:,.0f} | {steps / default_steps:.2f} | "
+                       + " | ".join(cells) + f" | {verdict} |")
+        out.append("")
+        every_case &= any(verdicts)
+    return out, every_case
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("csv", nargs="+", type=Path)
+    ap.add_argument("--over-seeds", action="store_true",
+                    help="the CSVs are CASE_sSEED.csv: means over the packings of each case")
     args = ap.parse_args(argv)
+    if args.over_seeds:
+        lines, every_case = over_seeds(args.csv)
+        print("\n".join(lines))
+        print("an adaptive point meets the target (mean errors) on every case:",
+              "yes" if every_case else "no")
+        return 0
     every_case = True
     for path in args.csv:
         lines, verdicts = table(path)

@@ -104,6 +104,11 @@ def _summary(path: Path):
 def by_parameters(before: Path, after: Path) -> int:
     one, two = _summary(before), _summary(after)
     for side, rows in ((before, one), (after, two)):
+        lacking = [c for c in CASE if c not in rows]
+        if lacking:
+            print(f"{side}: no column {', '.join(lacking)}: its runs cannot be matched",
+                  file=sys.stderr)
+            return 2
         twice = rows.duplicated(list(CASE))
         if twice.any():
             print(f"{side}: {int(twice.sum())} runs share their case and seed with another "
@@ -114,10 +119,15 @@ def by_parameters(before: Path, after: Path) -> int:
         print(f"no case done in both {before} and {after}", file=sys.stderr)
         return 2
     print(f"{after} against {before}: {len(both)} runs matched by {', '.join(CASE)}")
+    figures = [f for f in FIGURES if f in one and f in two]
+    for f in FIGURES:
+        if f not in figures:
+            sides = [str(p) for p, rows in ((before, one), (after, two)) if f not in rows]
+            print(f"{f}: not in {' nor '.join(sides)}; not compared")
     cases = [c for c in CASE if c != "seed"]
     print(f"{'figure':<22} {'identical':>9} {'median |rel|':>13} {'largest |rel|':>14} "
           f"{'mean rel':>10} {'seed CV':>9}")
-    for f in FIGURES:
+    for f in figures:
         a, b = both[f + "_1"].to_numpy(float), both[f + "_2"].to_numpy(float)
         same = int(np.sum((a == b) | (np.isnan(a) & np.isnan(b))))
         ok = np.isfinite(a) & np.isfinite(b) & (a != 0)
@@ -134,7 +144,7 @@ def by_parameters(before: Path, after: Path) -> int:
     # before's mean (its seeds' standard deviation over the square root of their number)
     print(f"case means over their seeds ({both.groupby(cases).ngroups} cases):")
     print(f"{'figure':<22} {'median |rel|':>13} {'largest |rel|':>14} {'std error':>10}")
-    for f in FIGURES[:6]:
+    for f in [f for f in FIGURES[:6] if f in figures]:
         g = both.groupby(cases)
         m1, m2 = g[f + "_1"].mean(), g[f + "_2"].mean()
         se = g[f + "_1"].agg(lambda v: np.std(v, ddof=1) / np.sqrt(len(v)) / abs(np.mean(v))

@@ -130,3 +130,27 @@ def test_by_parameters_refuses_runs_it_cannot_pair(tmp_path, monkeypatch, capsys
     pd.DataFrame([dict(row, run_id="cccc")]).to_csv(two, index=False)
     code, _ = run(["--by-parameters", one, two], monkeypatch, capsys)
     assert code == 2
+
+
+def test_by_parameters_leaves_out_a_figure_one_side_lacks(tmp_path, monkeypatch, capsys):
+    """An older summary without peak_gauge_strain: the other figures are
+    compared and the lacking one is named; without a case column, refused."""
+    row = dict(diameter_mm=50.0, aspect_ratio=2.0, preparation="cast", end_friction=0.02,
+               confinement_mpa=0.0, seed=0, status="done",
+               **{c: 1.0 for c in compare_runs.FIGURES})
+    old = {k: v for k, v in row.items() if k != "peak_gauge_strain"}
+    one = tmp_path / "one.csv"
+    pd.DataFrame([dict(old, run_id="aaaa")]).to_csv(one, index=False)
+    two = tmp_path / "two.csv"
+    pd.DataFrame([dict(row, run_id="cccc", peak_stress_mpa=1.01)]).to_csv(two, index=False)
+    code, out = run(["--by-parameters", one, two], monkeypatch, capsys)
+    assert code == 0
+    assert f"peak_gauge_strain: not in {one}; not compared" in out
+    assert not any(x.startswith("peak_gauge_strain ") for x in out.splitlines())
+    line = next(x for x in out.splitlines() if x.startswith("peak_stress_mpa"))
+    assert line.split()[1:3] == ["0/1", "1.00e-02"]
+    pd.DataFrame([{k: v for k, v in dict(row, run_id="aaaa").items()
+                   if k != "confinement_mpa"}]).to_csv(one, index=False)
+    monkeypatch.setattr(sys, "argv", ["compare_runs.py", "--by-parameters", str(one), str(two)])
+    assert compare_runs.main() == 2
+    assert f"{one}: no column confinement_mpa" in capsys.readouterr().err

@@ -265,3 +265,99 @@ def test_pack_makes_and_caches_a_cored_packing(tmp_path, monkeypatch):
     assert np.all(np.hypot(x[:, 0], x[:, 1]) < 6e-3 * (1 + 1e-8))
     assert np.all(x[:, 2] - r >= -1e-11) and np.all(x[:, 2] + r <= 12e-3 + 1e-11)
     assert not np.array_equal(packing.x, read_packing_csv(tmp_path / "cast.csv").x)
+
+
+def _slab_volume(c, r, z1, z2):
+    """The volume of the sphere of centre height c and radius r between the planes z1 < z2."""
+    a, b = max(z1, c - r), min(z2, c + r)
+    if b <= a:
+        return 0.0
+    return math.pi * (r * r * (b - a) - ((b - c) ** 3 - (a - c) ** 3) / 3.0)
+
+
+def test_the_volume_of_a_sphere_within_a_cylinder_by_hand():
+    from dem_size.specimen.wall_layer import _lens_area, volume_within_circles
+
+    # two unit circles a radius apart overlap in 2 pi / 3 - sqrt(3) / 2
+    assert _lens_area(np.array([1.0]), np.array([1.0]), np.array([1.0]))[0] == pytest.approx(
+        2 * math.pi / 3 - math.sqrt(3) / 2, rel=1e-12)
+    # a disk wholly inside, a circle wholly inside the disk, apart
+    np.testing.assert_allclose(_lens_area(np.array([1.0, 3.0, 1.0]), np.array([2.0, 0.5, 5.0]),
+                                          np.array([4.0, 1.0, 2.0])),
+                               [math.pi, math.pi, 0.0], rtol=1e-12)
+    # a sphere on the axis: within rho < r lies 4 pi / 3 (r^3 - (r^2 - rho^2)^(3/2)), the
+    # sphere less its napkin ring; within rho >= r all of it
+    r, rho = 2.0, np.array([0.5, 1.0, 1.5, 1.9, 2.0, 3.0])
+    v = 4 * math.pi / 3 * r ** 3
+    exact = 4 * math.pi / 3 * (r ** 3 - np.maximum(r * r - rho ** 2, 0.0) ** 1.5)
+    got = volume_within_circles(np.array([0.0]), np.array([r]), rho)[0]
+    np.testing.assert_allclose(got, exact, rtol=0, atol=1e-3 * v)  # a kink in the sections
+    # a sphere off the axis, wholly inside: all of it
+    assert volume_within_circles(np.array([5.0]), np.array([r]), np.array([7.0]))[0, 0] == \
+        pytest.approx(v, rel=1e-9)
+    # ... and cut by circles, as at a mould's wall: against an independent integral, over
+    # the height and the radius rho' about the axis of the angle the section spans there,
+    # 2 acos((rho'^2 + d^2 - a^2) / (2 rho' d)), by the midpoint rule on 2,000 x 2,000 cells
+    d, circles = 30.0, np.array([28.5, 29.0, 30.0, 31.0, 31.5])
+    n = 2000
+    z = -r + (np.arange(n) + 0.5) * (2 * r / n)
+    a2 = r * r - z * z
+    ref = []
+    for c in circles:
+        lo = d - r
+        q = lo + (np.arange(n) + 0.5) * ((c - lo) / n)  # rho' from the sphere's nearest to c
+        cos = (q[None, :] ** 2 + d * d - a2[:, None]) / (2 * q[None, :] * d)
+        span = np.where(cos < -1, 2 * math.pi, 2 * np.arccos(np.clip(cos, -1, 1)))
+        ref.append(np.sum(span * q[None, :]) * (c - lo) / n * (2 * r / n))
+    got = volume_within_circles(np.array([d]), np.array([r]), circles)[0]
+    np.testing.assert_allclose(got, ref, rtol=0, atol=2e-4 * v)
+    # no circle below radius 0, a single radius as a number
+    assert volume_within_circles(np.array([0.0]), np.array([1.0]), np.array([-0.5]))[0, 0] == 0.0
+    assert volume_within_circles(np.array([0.0]), np.array([1.0]), 3.0).shape == (1, 1)
+
+
+def test_depth_profile_takes_each_sphere_in_slabs_by_hand():
+    from dem_size.specimen.wall_layer import depth_profile
+
+    mm = 1e-3
+    edges = np.arange(0.0, 5.01, 1.0) * mm
+    D, H = 400 * mm, 40 * mm
+    # A: an aggregate 2.5 mm above the bottom, B: mortar 2.5 mm below the top (both deep
+    # below the mantle), C: mortar 2.5 mm below the mantle at mid-height, E: in the bulk
+    # F: a corner sphere, 2.5 mm from the mantle and the bottom (in neither profile nor
+    # the bulk); G: mortar poking 1 mm through the bottom plane (only what lies above it)
+    rows = [((0, 0, 2.5), 2.0, AGGREGATE), ((10, 0, 37.5), 2.0, MORTAR),
+            ((197.5, 0, 20), 2.0, MORTAR), ((-50, 0, 20), 1.5, AGGREGATE),
+            ((0, -197.5, 2.5), 2.0, AGGREGATE), ((0, 50, 1.0), 2.0, MORTAR)]
+    packing = Packing(np.array([r[0] for r in rows], float) * mm,
+                      np.array([r[1] for r in rows]) * mm,
+                      np.array([r[2] for r in rows], dtype=np.int8))
+    got = depth_profile(packing, D, H, edges)
+    r = 2.0 * mm
+    slabs = np.array([_slab_volume(2.5 * mm, r, a, a + mm) for a in edges[:-1]])
+    g = np.array([_slab_volume(1.0 * mm, r, a, a + mm) for a in edges[:-1]])
+    end_v = 2 * math.pi * (200 * mm - 5 * mm) ** 2 * mm  # both ends, deeper than 5 mm in
+    # A and B alike, and G above the plane: A's and B's slabs and G's over the slab volume
+    np.testing.assert_allclose(got["end_solid"], (2 * slabs + g) / end_v, rtol=1e-9)
+    assert np.sum(g) < 4 / 3 * math.pi * r ** 3  # G's part below the plane is not counted
+    # the aggregate share: A's slab over A's, B's and G's
+    np.testing.assert_allclose(got["end_aggregate"], slabs / (2 * slabs + g), rtol=1e-9)
+    # C: annuli of a radius 100 times its own are its slabs to within 1 %, and
+    # the five hold all of it
+    radial_v = math.pi * ((200 * mm - edges[:-1]) ** 2 - (200 * mm - edges[1:]) ** 2) * (H - 10 * mm)
+    np.testing.assert_allclose(got["radial_solid"], slabs / radial_v, rtol=0.01)
+    assert np.sum(got["radial_solid"] * radial_v) == pytest.approx(4 / 3 * math.pi * r ** 3,
+                                                                   rel=1e-4)
+    np.testing.assert_allclose(got["radial_aggregate"], 0.0, atol=1e-12)
+    # E alone in the bulk, its whole volume, all of it aggregate
+    bulk_v = math.pi * (195 * mm) ** 2 * (H - 10 * mm)
+    assert got["bulk_solid"] == pytest.approx(4 / 3 * math.pi * (1.5 * mm) ** 3 / bulk_v, rel=1e-12)
+    assert got["bulk_aggregate"] == 1.0
+    # an empty bin gives NaN for its share, a profile deeper than the cylinder allows is refused
+    far = Packing(np.array([[0.0, 0.0, 20 * mm]]), np.array([1e-3]), np.array([MORTAR], np.int8))
+    empty = depth_profile(far, D, H, edges)
+    assert np.all(empty["end_solid"] == 0) and np.all(np.isnan(empty["end_aggregate"]))
+    with pytest.raises(ValueError, match="leaves no bulk"):
+        depth_profile(far, 8 * mm, H, edges)
+    with pytest.raises(ValueError, match="increase from 0"):
+        depth_profile(far, D, H, edges[1:])

@@ -21,8 +21,10 @@ are averaged over the packings, with their standard error. The mean is the
 rate's systematic error; one run's error adds the packing's own chaotic
 scatter, which no loading rate removes (the reference itself is one such run).
 The verdict takes the mean signed errors against 2 % / 5 % / 5 % and the mean
-steps against half the defaults'; it is marked * where a bound lies within
-two standard errors of its mean (the packings do not resolve it):
+steps against half the defaults'. It is marked * where the packings do not
+resolve it: a pass with a bound within two standard errors of its mean, or a
+miss whose every failing figure lies within two standard errors of its bound
+(a miss on the steps, which are exact, is never marked):
 
     python scripts/adaptive_summary.py --over-seeds benchmarks/adaptive/seeds/*.csv
 """
@@ -149,23 +151,28 @@ def over_seeds(paths: list[Path]) -> tuple[list[str], bool]:
         out += [f"### {case}: {len(seeds)} packings (seeds {', '.join(map(str, seeds))})", "",
                 "mean signed error against the 960-transit reference on the same packing, % "
                 "(+- standard error over the packings); mean |error| of one run in brackets; "
-                "a verdict marked * has a bound within two standard errors of its mean", "",
+                "* : the packings do not resolve the verdict (a pass with a bound within two "
+                "standard errors of its mean, or a miss whose every failing figure is)", "",
                 "| point | steps (mean) | of defaults | peak stress | peak strain "
                 "| post-peak slope | modulus | target |",
                 "|---|---:|---:|---:|---:|---:|---:|---|"]
         verdicts = []
         for name in [coarse] + points:
             steps = statistics.fmean(by_seed[s][name]["steps"] for s in seeds)
-            cells, ok = [], steps <= TARGET["steps"] * default_steps
-            close = False  # a bound within two standard errors of a mean
+            steps_ok = steps <= TARGET["steps"] * default_steps
+            cells, within, over = [], [], []  # each bound's margin against 2 standard errors
             for col, err in FIGURES:
                 e = [by_seed[s][name][col] / by_seed[s][fine][col] - 1.0 for s in seeds]
                 m, se = mean_se(e)
                 one = statistics.fmean(abs(v) for v in e)
                 cells.append(f"{signed(m)} +- {100 * se:.2f} [{100 * one:.2f}]")
                 if err is not None:
-                    ok &= abs(m) <= TARGET[err]
-                    close |= abs(abs(m) - TARGET[err]) <= 2.0 * se
+                    near = abs(abs(m) - TARGET[err]) <= 2.0 * se
+                    (within if abs(m) <= TARGET[err] else over).append(near)
+            ok = steps_ok and not over
+            # unresolved: a pass with a bound within two standard errors, or a miss
+            # whose every failing figure is within them (the steps are exact)
+            close = any(within) if ok else (steps_ok and all(over))
             r = by_seed[seeds[0]][name]
             if name == coarse:
                 label, verdict = "ref: 480 transits, against 960", ""

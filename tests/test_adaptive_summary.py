@@ -63,7 +63,17 @@ def test_over_seeds_misses_on_a_mean_over_the_target_and_refuses_a_lacking_point
     write(tmp_path / "c_s1.csv", 40.0, 41.0, -10.0, 40000)
     adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s0.csv"), str(tmp_path / "c_s1.csv")])
     out = capsys.readouterr().out
-    assert "| misses |" in out and out.strip().endswith("no")  # 2.5 % +- 0: not marked
+    assert "| misses |" in out and out.strip().endswith("no")  # 2.5 % +- 0: resolved
+    # +2.5 % and +1.75 %: mean +2.125 +- 0.375, over the 2 % bound by less than two
+    # standard errors, and the only failing figure: unresolved
+    write(tmp_path / "c_s1.csv", 40.0, 40.7, -10.0, 40000)
+    adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s0.csv"), str(tmp_path / "c_s1.csv")])
+    assert "| misses * |" in capsys.readouterr().out
+    # the same figures with 0.6 of the defaults' steps: a miss on the exact steps, resolved
+    write(tmp_path / "c_s0.csv", 40.0, 41.0, -10.0, 60000)
+    write(tmp_path / "c_s1.csv", 40.0, 40.7, -10.0, 60000)
+    adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s0.csv"), str(tmp_path / "c_s1.csv")])
+    assert "| misses |" in capsys.readouterr().out
     lines = (tmp_path / "c_s1.csv").read_text().splitlines()
     (tmp_path / "c_s1.csv").write_text("\n".join(lines[:-1]) + "\n")  # the adaptive point gone
     with pytest.raises(SystemExit, match="seed 1 lacks the point"):

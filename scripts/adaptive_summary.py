@@ -27,6 +27,11 @@ miss whose every failing figure lies within two standard errors of its bound
 (a miss on the steps, which are exact, is never marked):
 
     python scripts/adaptive_summary.py --over-seeds benchmarks/adaptive/seeds/*.csv
+    python scripts/adaptive_summary.py --over-seeds --reference-transits 1920 \
+        benchmarks/adaptive/seeds/d30_hd2_s*.csv benchmarks/adaptive/seeds/d50_hd2_s*.csv
+
+Beside an adaptive point's verdict it prints its rate factor at the peak: the
+mean over the 21 samples about each run's peak, from the .npz beside its CSV.
 """
 
 from __future__ import annotations
@@ -125,39 +130,66 @@ def signed(v: float) -> str:
     return f"{100 * v:+.2f}"
 
 
-def over_seeds(paths: list[Path]) -> tuple[list[str], bool]:
-    """The table of one case over several packings (see the module's doc)."""
-    runs = {}
+# a fixed-rate reference level: "transits_to_peak=N elastic_rate_factor=1 dt_safety=1",
+# as the refinement writes it or as a point appended with --point
+REFERENCE = re.compile(r"(?:reference refinement: )?transits_to_peak=(\d+) "
+                       r"elastic_rate_factor=1 dt_safety=1")
+
+
+def rate_near_peak(npz: Path, point: str, half: int = 10) -> float:
+    """The mean rate factor of an adaptive run over the samples within ``half``
+    of its peak's (its curve in the .npz beside its CSV); NaN without one."""
+    import numpy as np
+
+    if not npz.exists():
+        return math.nan
+    z = np.load(npz)
+    if f"{point}|rate_factor" not in z.files:
+        return math.nan
+    stress, f = z[f"{point}|stress_mpa"], z[f"{point}|rate_factor"]
+    n = min(len(stress), len(f))
+    i = int(np.argmax(stress[:n]))
+    return float(np.mean(f[max(0, i - half):i + half + 1]))
+
+
+def over_seeds(paths: list[Path], reference: int = 960) -> tuple[list[str], bool]:
+    """The table of one case over several packings (see the module's doc),
+    against the fixed-rate level of ``reference`` transits."""
+    runs, files = {}, {}
     for path in paths:
         m = re.fullmatch(r"(.+)_s(\d+)", path.stem)
         if m is None:
             raise SystemExit(f"{path}: not named CASE_sSEED.csv")
         runs.setdefault(m.group(1), {})[int(m.group(2))] = {r["point"]: r for r in rows_of(path)}
+        files[m.group(1), int(m.group(2))] = path
     out, every_case = [], True
     for case, by_seed in sorted(runs.items()):
         seeds = sorted(by_seed)
-        refs = {p.split("transits_to_peak=")[1].split()[0]: p for p in by_seed[seeds[0]]
-                if p.startswith("reference refinement:")}
-        if "960" not in refs or "480" not in refs or DEFAULTS not in by_seed[seeds[0]]:
-            raise SystemExit(f"{case}: seed {seeds[0]} lacks the 480- or 960-transit "
-                             "reference or the defaults' point (made with --levels 1 or "
-                             "--reference-npz?)")
-        fine, coarse = refs["960"], refs["480"]
-        points = [p for p in by_seed[seeds[0]] if not p.startswith("reference refinement:")]
-        missing = [(s, p) for s in seeds for p in [fine, coarse] + points if p not in by_seed[s]]
+        refs = {int(m.group(1)): p for p in by_seed[seeds[0]]
+                if (m := REFERENCE.fullmatch(p))}
+        if reference not in refs or len(refs) < 2 or DEFAULTS not in by_seed[seeds[0]]:
+            raise SystemExit(f"{case}: seed {seeds[0]} lacks the {reference}-transit "
+                             "reference, another level or the defaults' point (made with "
+                             "--levels 1 or --reference-npz?)")
+        fine = refs[reference]
+        others = [refs[k] for k in sorted(refs) if k != reference]
+        points = [p for p in by_seed[seeds[0]] if p not in refs.values()]
+        missing = [(s, p) for s in seeds for p in [fine] + others + points if p not in by_seed[s]]
         if missing:
             raise SystemExit(f"{case}: seed {missing[0][0]} lacks the point {missing[0][1]!r}")
         default_steps = statistics.fmean(by_seed[s][DEFAULTS]["steps"] for s in seeds)
         out += [f"### {case}: {len(seeds)} packings (seeds {', '.join(map(str, seeds))})", "",
-                "mean signed error against the 960-transit reference on the same packing, % "
-                "(+- standard error over the packings); mean |error| of one run in brackets; "
-                "* : the packings do not resolve the verdict (a pass with a bound within two "
-                "standard errors of its mean, or a miss whose every failing figure is)", "",
+                f"mean signed error against the {reference}-transit reference on the same "
+                "packing, % (+- standard error over the packings); mean |error| of one run in "
+                "brackets; * : the packings do not resolve the verdict (a pass with a bound "
+                "within two standard errors of its mean, or a miss whose every failing figure "
+                "is); rate factor: an adaptive run's mean over the 21 samples about its peak "
+                "(the fixed rate's is 1 there), its range over the packings", "",
                 "| point | steps (mean) | of defaults | peak stress | peak strain "
-                "| post-peak slope | modulus | target |",
-                "|---|---:|---:|---:|---:|---:|---:|---|"]
+                "| post-peak slope | modulus | target | rate factor at the peak |",
+                "|---|---:|---:|---:|---:|---:|---:|---|---:|"]
         verdicts = []
-        for name in [coarse] + points:
+        for name in others + points:
             steps = statistics.fmean(by_seed[s][name]["steps"] for s in seeds)
             steps_ok = steps <= TARGET["steps"] * default_steps
             cells, within, over = [], [], []  # each bound's margin against 2 standard errors
@@ -174,18 +206,23 @@ def over_seeds(paths: list[Path]) -> tuple[list[str], bool]:
             # whose every failing figure is within them (the steps are exact)
             close = any(within) if ok else (steps_ok and all(over))
             r = by_seed[seeds[0]][name]
-            if name == coarse:
-                label, verdict = "ref: 480 transits, against 960", ""
+            rate = ""
+            if name in others:
+                label = f"ref: {REFERENCE.fullmatch(name).group(1)} transits, against {reference}"
+                verdict = ""
             elif r.get("rate") == "adaptive":
                 label = (f"adaptive, tol {r['unbalanced_force_tolerance']:g}, floor "
                          f"{r['min_rate_factor']:g}")
                 verdict = ("meets" if ok else "misses") + (" *" if close else "")
                 verdicts.append(ok)
+                f = [rate_near_peak(files[case, s].with_suffix(".npz"), name) for s in seeds]
+                f = [v for v in f if math.isfinite(v)]
+                rate = f"{min(f):.2f}-{max(f):.2f}" if f else ""
             else:
                 label = "defaults" if name == DEFAULTS else name
                 verdict = ""
             out.append(f"| {label} | {steps:,.0f} | {steps / default_steps:.2f} | "
-                       + " | ".join(cells) + f" | {verdict} |")
+                       + " | ".join(cells) + f" | {verdict} | {rate} |")
         out.append("")
         every_case &= any(verdicts)
     return out, every_case
@@ -196,9 +233,12 @@ def main(argv=None) -> int:
     ap.add_argument("csv", nargs="+", type=Path)
     ap.add_argument("--over-seeds", action="store_true",
                     help="the CSVs are CASE_sSEED.csv: means over the packings of each case")
+    ap.add_argument("--reference-transits", type=int, default=960, metavar="N",
+                    help="--over-seeds: the fixed-rate level the errors are taken against "
+                         "(default 960; 1920 where that level was appended with --point)")
     args = ap.parse_args(argv)
     if args.over_seeds:
-        lines, every_case = over_seeds(args.csv)
+        lines, every_case = over_seeds(args.csv, args.reference_transits)
         print("\n".join(lines))
         print("an adaptive point meets the target (mean errors) on every case:",
               "yes" if every_case else "no")

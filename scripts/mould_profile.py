@@ -155,18 +155,28 @@ def report(case: str, mould_d: float, rows: list[dict], edges: np.ndarray, d_max
           f"+- standard error, and over the bulk's mean")
     r_out = mould_d / 2
     vol = math.pi * ((r_out - edges[:-1]) ** 2 - (r_out - edges[1:]) ** 2)
+
+    def layer_figures(lo):
+        """Solid fraction and aggregate share of each seed's layer from lo."""
+        w = vol * layer_weights(edges, lo, lo + layer)
+        solid = arr["radial_solid"] @ w / w.sum()
+        agg = (arr["radial_aggregate"] * arr["radial_solid"]) @ w / (arr["radial_solid"] @ w)
+        return solid, agg
+
+    agg_now = layer_figures(margin_now * d_max)[1]
+    print("  (paired: each seed's aggregate share over its own at today's margin, less 1, "
+          "mean +- standard error)")
     for m in np.arange(0.25, (deep - layer) / d_max + 1e-9, 0.25):
         lo = m * d_max
-        w = vol * layer_weights(edges, lo, lo + layer)
-        solid = arr["radial_solid"] @ w / w.sum()  # per seed
-        agg = (arr["radial_aggregate"] * arr["radial_solid"]) @ w / (arr["radial_solid"] @ w)
-        (sm, sse), (am, ase) = mean_se(solid), mean_se(agg)
+        solid, agg = layer_figures(lo)
+        (sm, sse), (am, ase), (pm, pse) = mean_se(solid), mean_se(agg), mean_se(agg / agg_now - 1)
         margins.append({"margin_d_max": float(m), "depth_mm": [lo * 1e3, (lo + layer) * 1e3],
                         "solid": float(sm), "solid_rel": float(sm / bs),
-                        "aggregate": float(am), "aggregate_rel": float(am / ba)})
+                        "aggregate": float(am), "aggregate_rel": float(am / ba),
+                        "aggregate_paired": float(pm), "aggregate_paired_se": float(pse)})
         print(f"  margin {m:4.2f} d_max ({lo * 1e3:4.1f}-{(lo + layer) * 1e3:4.1f} mm): solid "
               f"{sm:.3f} +- {sse:.3f} ({sm / bs:.3f}), aggregate share {am:.3f} +- {ase:.3f} "
-              f"({am / ba:.3f})")
+              f"({am / ba:.3f}; paired {100 * pm:+.1f} +- {100 * pse:.1f} %)")
     return margins
 
 

@@ -27,7 +27,8 @@ of it on the core the study left free (a study of one worker on a machine
 of two). Only the benches that ran wholly within the runs' interval (from
 the first start to the last end) count; their
 median, quartiles and range are printed, and the study per core and its
-loading alone over their median. The same machine at the same time: a
+loading alone over their median (and the study over their mean and harmonic
+mean). The same machine at the same time: a
 machine whose speed drifts within the hour (BENCHMARKS.md) moves both alike.
 """
 
@@ -149,7 +150,9 @@ def bench_log(path: Path, done, per_core: float) -> None:
           f"medians {med / 1e6:.2f} M particle-steps/s (quartiles {q1 / 1e6:.2f}-"
           f"{q3 / 1e6:.2f}, range {rates[0] / 1e6:.2f}-{rates[-1] / 1e6:.2f}); the study "
           f"per core over their median: {100 * per_core / med:.0f} %, its loading alone: "
-          f"{100 * loading / med:.0f} %")
+          f"{100 * loading / med:.0f} %; over their mean / harmonic mean (the time-weighted "
+          f"one): {100 * per_core / statistics.fmean(rates):.0f} / "
+          f"{100 * per_core / statistics.harmonic_mean(rates):.0f} %")
 
 
 def main(argv=None) -> int:

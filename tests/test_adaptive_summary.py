@@ -83,8 +83,40 @@ def test_over_seeds_misses_on_a_mean_over_the_target_and_refuses_a_lacking_point
     with pytest.raises(SystemExit, match="lacks the point"):
         adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s0.csv"),
                                str(tmp_path / "c_s1.csv")])
-    with pytest.raises(SystemExit, match="960-transit reference"):
+    with pytest.raises(SystemExit, match="960-transit reference, another level"):
         adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s1.csv")])
     with pytest.raises(SystemExit, match="CASE_sSEED"):
         adaptive_summary.main(["--over-seeds", str(tmp_path / "c_s0.csv"),
                                str(tmp_path / "other.csv")])
+
+
+def test_over_seeds_against_another_level_and_the_rate_at_the_peak(tmp_path, capsys):
+    import numpy as np
+
+    for s, peak in ((0, 40.0), (1, 50.0)):
+        path = tmp_path / f"c_s{s}.csv"
+        write(path, peak, 1.01 * peak, -10.0, 40000)
+        # a 1,920-transit level appended as a point: 1 % weaker than the 960 one
+        with open(path, "a", newline="") as f:
+            csv.writer(f).writerow(["transits_to_peak=1920 elastic_rate_factor=1 dt_safety=1",
+                                    "fixed", "", "", 800000, 0.99 * peak, 0.002, -10.0, 30.0])
+        # the adaptive run's curve: the peak at sample 15 of 40, the rate factor 2 within
+        # ten samples of it and 4 elsewhere: a mean of 2 over the 21 samples about it
+        stress = np.concatenate([np.linspace(0, 1, 16), np.linspace(0.99, 0.5, 24)])
+        rate = np.where(np.abs(np.arange(40) - 15) <= 10, 2.0, 4.0) + s  # 2 and 3
+        np.savez(path.with_suffix(".npz"), **{f"{ADAPT}|stress_mpa": stress,
+                                              f"{ADAPT}|rate_factor": rate})
+    files = [str(tmp_path / "c_s0.csv"), str(tmp_path / "c_s1.csv")]
+    assert adaptive_summary.main(["--over-seeds", "--reference-transits", "1920", *files]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    # the 960 level against the 1,920 one: 1 / 0.99 - 1 = +1.01 %
+    ref = next(x for x in lines if x.startswith("| ref: 960 transits, against 1920"))
+    assert ref.split("|")[4].strip() == "+1.01 +- 0.00 [1.01]"
+    assert any(x.startswith("| ref: 480 transits, against 1920") for x in lines)
+    row = next(x for x in lines if x.startswith("| adaptive, tol 0.02"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[3] == "+2.02 +- 0.00 [2.02]"  # 1.01 / 0.99 - 1
+    assert cells[8] == "2.00-3.00"  # the rate factor at the peak, over the two packings
+    with pytest.raises(SystemExit, match="lacks the 3840-transit reference"):
+        adaptive_summary.main(["--over-seeds", "--reference-transits", "3840", *files])

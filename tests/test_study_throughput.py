@@ -94,3 +94,5 @@ def test_the_benches_that_ran_beside_the_study(tmp_path, capsys):
     assert "3 benches (1000 particles) within the runs' interval, medians 6.00 M" in out
     assert "(quartiles 5.50-7.00, range 5.00-8.00)" in out
     assert "the study per core over their median: 111 %, its loading alone: 278 %" in out
+    # mean 6.33 M, harmonic mean 3 / (1/5 + 1/6 + 1/8) = 6.10 M: 6.67 M over each
+    assert "over their mean / harmonic mean (the time-weighted one): 105 / 109 %" in out

@@ -246,14 +246,18 @@ def material(material_path, overrides):
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
                                       "packing")
+@click.option("--generator", type=click.Choice(["1", "2"]), default="2", show_default=True,
+              help="the packing generator's version: 2 places the spheres at size and relaxes "
+                   "them by FIRE; 1 (every packing before 2026-12-25) grows them in the damped "
+                   "DEM, about 5 times slower")
 @material_options("material YAML whose grading is used")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="packing CSV to write (x,y,z,radius,phase in metres)")
 @click.option("--cache-dir", type=click.Path(file_okay=False),
               help="packing cache (default: $DEM_SIZE_CACHE or ~/.cache/dem-size)")
 @no_limits_option
-def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides, out, cache_dir,
-         no_limits):
+def pack(diameter_mm, aspect_ratio, seed, preparation, generator, material_path, overrides, out,
+         cache_dir, no_limits):
     """Make (or take from the cache) a dense random packing of a cylinder.
 
     \b
@@ -283,7 +287,7 @@ def pack(diameter_mm, aspect_ratio, seed, preparation, material_path, overrides,
     except ConfigError as exc:
         fail(str(exc))
     packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
-                                     preparation=preparation)
+                                     preparation=preparation, generator=generator)
     write_packing_csv(packing, out)
     click.echo(f"{out}: {describe(record['report'])}")
 
@@ -597,6 +601,9 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
+@click.option("--generator", type=click.Choice(["1", "2"]), default="2", show_default=True,
+              help="the packing generator's version (as `pack --generator`; the default "
+                   "concrete was calibrated on version 1's packings)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
@@ -609,8 +616,8 @@ def export_vtk(run_file, out_dir):
 @click.option("--cache-dir", type=click.Path(file_okay=False), help="packing cache")
 @no_limits_option
 def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, peak_strain_on,
-              diameter_mm, aspect_ratio, end_friction, seed, transits, max_runs, material_path,
-              overrides, out, threads, cache_dir, no_limits):
+              diameter_mm, aspect_ratio, end_friction, seed, generator, transits, max_runs,
+              material_path, overrides, out, threads, cache_dir, no_limits):
     """Fit a material's bond moduli, strengths and moment factor to a concrete.
 
     Runs one cylinder a few times: the stiffnesses are scaled for the modulus,
@@ -650,9 +657,10 @@ def calibrate(target_peak_stress_mpa, target_modulus_gpa, target_peak_strain, pe
                       peak_strain_on=peak_strain_on)
     d = diameter_mm * 1e-3
     packing, _ = cached_packing(d, aspect_ratio * d, base.grading(), seed, cache_dir,
-                                threads=threads)
+                                threads=threads, generator=generator)
     specimen = (f"a {diameter_mm:g} x {aspect_ratio * diameter_mm:g} mm cylinder "
-                f"({len(packing)} particles, seed {seed}), end friction {end_friction}")
+                f"({len(packing)} particles, seed {seed}, packing generator {generator}), "
+                f"end friction {end_friction}")
     click.echo(f"calibrating {base.source} on {specimen}")
     strain_column = f"peak_strain ({peak_strain_on})"
     width = len(strain_column)
@@ -711,6 +719,8 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
                                       "packing, its sawn ends capped (docs/model.md)")
+@click.option("--generator", type=click.Choice(["1", "2"]), default=None,
+              help="the packing generator's version (as `pack --generator`; default 2)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,
@@ -740,8 +750,9 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--quiet", is_flag=True, help="no progress display")
 @no_limits_option
 def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, packing_path,
-             seed, preparation, transits, elastic_rate_factor, rate, gauge_length_ratio, test,
-             confinement_mpa, threads, out, cache_dir, quiet, no_limits):
+             seed, preparation, generator, transits, elastic_rate_factor, rate,
+             gauge_length_ratio, test, confinement_mpa, threads, out, cache_dir, quiet,
+             no_limits):
     """Compress one cylinder to failure and write its run file.
 
     \b
@@ -767,6 +778,12 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     if packing_path and preparation != "cast":
         fail("--preparation makes the packing from the grading; it cannot be used with "
              "--packing FILE")
+    if packing_path and generator is not None:
+        fail("--generator makes the packing from the grading; it cannot be used with "
+             "--packing FILE")
+    if generator is None:
+        from .specimen.generate import GENERATOR_VERSION
+        generator = GENERATOR_VERSION
     if diameter_mm is not None and not diameter_mm > 0:
         fail(f"--diameter-mm must be > 0, got {diameter_mm}")
     if aspect_ratio is not None and not aspect_ratio > 0:
@@ -807,14 +824,17 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
                       (str(packing_path), "--transits"), limits_of(no_limits))
             packing = packing.sorted_spatially()
             source = str(packing_path)
+            packing_report["generator"] = "file"  # not made here: no generator of ours
         else:
             check_specimen_request(mat, diameter_mm, aspect_ratio, transits, no_limits,
                                    preparation, end_friction=mu)
             d = diameter_mm * 1e-3
             packing, record = cached_packing(d, aspect_ratio * d, mat.grading(), seed, cache_dir,
-                                             threads=threads, preparation=preparation)
+                                             threads=threads, preparation=preparation,
+                                             generator=generator)
             source = record["file"]
             packing_report = {f"packing_{k}": v for k, v in record["report"].items()}
+            packing_report["generator"] = generator
         packing_report["time_packing_s"] = time.perf_counter() - t_packing
     except (ConfigError, PackingError) as exc:
         fail(str(exc))
@@ -843,7 +863,9 @@ def simulate(diameter_mm, aspect_ratio, end_friction, material_path, overrides, 
     except (InstabilityError, ValueError) as exc:
         fail(str(exc))
     config = run_config(mat, {"diameter_mm": diameter_mm, "aspect_ratio": aspect_ratio,
-                              "preparation": preparation, "packing": source, "seed": seed},
+                              "preparation": preparation,
+                              "generator": packing_report["generator"], "packing": source,
+                              "seed": seed},
                         loading, test=test)
     result.attrs.update(packing_report)
     if packing_path:  # over the packing's own extent

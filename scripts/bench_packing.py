@@ -20,6 +20,7 @@ process (no IN_STUDY_EFFICIENCY: it would slow both alike).
 
     python scripts/bench_packing.py --case cast:45:2 --case cored:45:2 --seeds 0 1
     python scripts/bench_packing.py --case cast:45:2 --profile 25   # cProfile, top 25
+    python scripts/bench_packing.py --case cored:50:2 --generator 2  # FIRE (version 2)
 
 Cases are PREPARATION:D_MM:H_OVER_D. The kernels are compiled (or loaded from
 Numba's cache) before anything is timed.
@@ -73,6 +74,8 @@ def main(argv=None) -> int:
                     help="one-thread particle-steps/s of the core (default: measured now)")
     ap.add_argument("--profile", type=int, default=0, metavar="N",
                     help="cProfile each packing and print the top N functions")
+    ap.add_argument("--generator", default=None,
+                    help="the packing generator's version (default: GENERATOR_VERSION)")
     ap.add_argument("--json", action="store_true", help="one JSON line per packing too")
     args = ap.parse_args(argv)
     cases = args.case or ["cast:100:2", "cored:100:2", "cored:45:2", "cast:45:2"]
@@ -81,7 +84,7 @@ def main(argv=None) -> int:
     from dem_size.batch.execute import warm_kernels
     from dem_size.config.material import load_material
     from dem_size.config.study import RunSpec, estimated_cost, packing_particles
-    from dem_size.specimen.generate import make_packing
+    from dem_size.specimen.generate import GENERATOR_VERSION, make_packing
     from dem_size.specimen.packing import read_packing_csv, write_packing_csv
     from dem_size.threads import set_threads
 
@@ -105,6 +108,8 @@ def main(argv=None) -> int:
               f"{tp.bench_particles} particles, load {tp.load_average:.2f})")
     else:
         rate = args.throughput
+    generator = args.generator or GENERATOR_VERSION
+    print(f"generator version {generator}")
     rebuilds = count_rebuilds()
     print(f"load {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
     print("case           seed  particles  dem_particles  steps  rebuilds  cpu_s   wall_s  "
@@ -124,7 +129,8 @@ def main(argv=None) -> int:
                 t0 = time.perf_counter()
                 if prof:
                     prof.enable()
-                packing, report = make_packing(d, ratio * d, grading, seed, prep, threads=1)
+                packing, report = make_packing(d, ratio * d, grading, seed, prep, threads=1,
+                                               generator=generator)
                 if prof:
                     prof.disable()
                 t1 = time.perf_counter()
@@ -144,7 +150,7 @@ def main(argv=None) -> int:
                                   "generate_s": t1 - t0, "csv_s": t2 - t1,
                                   "cpu_s": cpu, "loading_cpu_s": loading,
                                   "load": os.getloadavg()[0],
-                                  "share": share, "hash": packing_hash(packing),
+                                  "share": share, "hash": packing_hash(packing), "generator": generator,
                                   "solid_fraction": report.solid_fraction,
                                   "mean_overlap_ratio": report.mean_overlap_ratio,
                                   "max_overlap_ratio": report.max_overlap_ratio}), flush=True)

@@ -26,7 +26,8 @@ thread with `pack_cylinder`, and prints
 Every "relative" figure is a ratio of means: the mean over the seeds of the
 bin's (or layer's) figure over the mean of the bulk's. The +- is the standard
 error over the seeds of the figure itself. ``--trace`` prints the mean and
-largest overlap at every check of the relaxation (every 500 steps).
+largest overlap at every check of the relaxation (every 500 steps; version 2
+of the generator, every 100).
 ``--from-json FILE`` prints the tables again from the JSON lines of an
 earlier ``--json`` run (the profiles are in them), without packing (with
 ``--json``, the JSON line again, its margin table recomputed).
@@ -59,15 +60,17 @@ def phase_counters():
 
     c = {"phase": "growth", "cpu_s": {}, "steps": {}, "rebuilds": {}}
     S = simulation.Simulation
-    run, scale, rebuild = S.run, S.scale_radii, S.rebuild
+    run, scale, rebuild, minimize = S.run, S.scale_radii, S.rebuild, S.minimize
 
-    def counted_run(self, n, *a, **k):
-        t = time.process_time()
-        out = run(self, n, *a, **k)
-        p = c["phase"]
-        c["cpu_s"][p] = c["cpu_s"].get(p, 0.0) + time.process_time() - t
-        c["steps"][p] = c["steps"].get(p, 0) + n
-        return out
+    def counted(method):
+        def wrapped(self, n, *a, **k):
+            t = time.process_time()
+            out = method(self, n, *a, **k)
+            p = c["phase"]
+            c["cpu_s"][p] = c["cpu_s"].get(p, 0.0) + time.process_time() - t
+            c["steps"][p] = c["steps"].get(p, 0) + n
+            return out
+        return wrapped
 
     def counted_scale(self, factor):
         if factor == 1.0:  # `_pack` rounds the radii to their sizes: the growth is over
@@ -79,7 +82,8 @@ def phase_counters():
         c["rebuilds"][p] = c["rebuilds"].get(p, 0) + 1
         return rebuild(self)
 
-    S.run, S.scale_radii, S.rebuild = counted_run, counted_scale, counted_rebuild
+    S.run, S.scale_radii, S.rebuild = counted(run), counted_scale, counted_rebuild
+    S.minimize = counted(minimize)
     return c
 
 
@@ -192,6 +196,9 @@ def main(argv=None) -> int:
                     help="the generator's growth stages (default: its own, 24)")
     ap.add_argument("--steps-per-stage", type=int, default=None,
                     help="the generator's steps per growth stage (default: its own, 300)")
+    ap.add_argument("--generator", default=None,
+                    help="the generator's version (default: GENERATOR_VERSION; 2 has no "
+                         "growth, its steps all count as the relaxation's)")
     ap.add_argument("--trace", action="store_true",
                     help="print the overlaps at every relaxation check")
     ap.add_argument("--from-json", type=argparse.FileType("r"), default=None, metavar="FILE",
@@ -200,7 +207,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from dem_size.config.material import load_material
-    from dem_size.specimen.generate import CAST, CORING_MARGIN, coring_mould, pack_cylinder
+    from dem_size.specimen.generate import (CAST, CORING_MARGIN, FIRE_GENERATOR,
+                                            GENERATOR_VERSION, coring_mould, pack_cylinder)
     from dem_size.specimen.wall_layer import WALL_LAYER_PER_D_MAX, depth_profile
 
     grading = load_material().grading()
@@ -231,10 +239,12 @@ def main(argv=None) -> int:
         options["growth_stages"] = args.growth_stages
     if args.steps_per_stage is not None:
         options["steps_per_stage"] = args.steps_per_stage
+    if args.generator is not None:
+        options["generator"] = args.generator
     depth = 2.0 * d_max if args.depth_mm is None else args.depth_mm * 1e-3
     nb = int(round(depth / (args.bin_mm * 1e-3)))
     edges = np.linspace(0.0, depth, nb + 1)
-    pack_cylinder(0.02, 0.02, grading, 0, threads=1)  # the kernels compiled or loaded first
+    pack_cylinder(0.02, 0.02, grading, 0, threads=1, **options)  # the kernels compiled first
     counters = phase_counters()
     if args.trace:
         relaxation_trace()
@@ -250,7 +260,8 @@ def main(argv=None) -> int:
         for seed in args.seeds:
             for key in ("cpu_s", "steps", "rebuilds"):
                 counters[key].clear()
-            counters["phase"] = "growth"
+            counters["phase"] = ("relaxation" if options.get("generator", GENERATOR_VERSION)
+                                 == FIRE_GENERATOR else "growth")
             c0 = time.process_time()
             packing, rep = pack_cylinder(mould_d, mould_h, grading, seed, threads=1, **options)
             cpu = time.process_time() - c0

@@ -47,7 +47,7 @@ def run_packing(study, spec, threads: int = 1, cache_dir: str | None = None):
     d = spec.diameter_mm * 1e-3
     packing, _ = cached_packing(d, spec.aspect_ratio * d, study.material.grading(),
                                 spec.seed, cache_dir, threads=threads,
-                                preparation=spec.preparation)
+                                preparation=spec.preparation, generator=spec.generator)
     return packing
 
 

@@ -1,6 +1,7 @@
 """Cored specimens beside cast ones (issue 16, section 2): the coring, its cache
 key and run ids, the wall-layer figures, the capped ends, and bad input."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -78,9 +79,12 @@ def test_cored_packings_have_their_own_cache_key_and_cast_keys_are_unchanged():
     # the D 30 x 60 mm seed 0 packing of the default grading (every material file
     # here has the same), as keyed before there
     # was a preparation (computed on commit aa1c0d3): cast runs find it again
+    # (generator version 1's: version 2, the default since, has its own key)
     study = load_study(ROOT / "studies" / "size_effect_30_60.yaml")
-    key = packing_key(0.03, 0.06, study.material.grading(), 0)
+    key = packing_key(0.03, 0.06, study.material.grading(), 0, generator="1")
     assert cache_paths(key)[0].name == "c671acd0204858d29567.csv"
+    assert cache_paths(packing_key(0.03, 0.06, study.material.grading(), 0))[0] != \
+        cache_paths(key)[0]
 
 
 def test_cast_run_ids_are_unchanged_and_cored_ones_differ(monkeypatch):
@@ -88,8 +92,11 @@ def test_cast_run_ids_are_unchanged_and_cored_ones_differ(monkeypatch):
     study = load_study(ROOT / "studies" / "quick.yaml")
     today = [r.run_id(study.material) for r in study.runs]
     # (model version 5 changed the order of the force sums, and so every id: the
-    # pins below are of model version 4, which the id function must still give)
+    # pins below are of model version 4 and the packing generator's version 1,
+    # which the id function must still give)
     monkeypatch.setattr(study_module, "MODEL_VERSION", "4")
+    study = dataclasses.replace(study, runs=tuple(dataclasses.replace(r, generator="1")
+                                                  for r in study.runs))
     # the ids of studies/quick.yaml at model version 4 with the bonds'
     # strength_weibull_modulus, pinned: a cast run's id has no preparation in it,
     # so it must not move when preparations are added or changed. Against the

@@ -61,11 +61,12 @@ def test_study_makespan_lets_a_run_that_would_wait_for_its_packing_go_later():
 
 
 def test_packing_steps_follow_the_generator_records():
-    assert packing_steps(500) == 7200 + 31000  # small packings: the longest relaxation
+    # version 1 (the damped DEM), whose records these are; version 2: tests/test_fire.py
+    assert packing_steps(500, "1") == 7200 + 31000  # small packings: the longest relaxation
     # 10 times the particles: the relaxation 10^-0.72 = 0.1905 times as long
-    assert packing_steps(10000) == pytest.approx(7200 + 31000 * 0.19055, rel=1e-4)
+    assert packing_steps(10000, "1") == pytest.approx(7200 + 31000 * 0.19055, rel=1e-4)
     for n, recorded in ((1211, 34200), (3366, 20700), (7202, 15700), (7213, 13700)):
-        assert packing_steps(n) == pytest.approx(recorded, rel=0.1)
+        assert packing_steps(n, "1") == pytest.approx(recorded, rel=0.1)
 
 
 def test_size_factor_follows_the_benchmark_scaling():
@@ -155,14 +156,16 @@ def test_plan_prints_the_wall_time_from_the_cached_throughput(tmp_path, monkeypa
                          "bench_particles": 6000, "measured_utc": "2026-12-15 20:00:00 UTC"}}))
     res = CliRunner().invoke(main, ["plan", str(path), "--workers", "2"])
     assert res.exit_code == 0, res.output
-    # two runs of one packing on 2 workers: the first also makes the packing, and
-    # that one ends last
-    n, steps = estimated_cost(study.runs[0], study.material)
-    n_pack = packing_particles(study.runs[0], study.material)
+    # two runs of one packing on 2 workers: the first to start (the longer, the
+    # steel one) also makes the packing, and that one ends last
+    first, second = longest_first(list(study.runs), study)
+    n, steps = estimated_cost(first, study.material)
+    n_pack = packing_particles(first, study.material)
     seconds = (n * steps / 1e3 + n_pack * packing_steps(n_pack) / 2e3) / IN_STUDY_EFFICIENCY
     assert f"about {seconds / 3600:.1f} h on 2 cores" in res.output
     assert "measured 2026-12-15 20:00:00 UTC" in res.output and "busy" not in res.output
     one = CliRunner().invoke(main, ["plan", str(path), "--workers", "1"])
+    n, steps = estimated_cost(second, study.material)
     both = seconds + n * steps / (1e3 * IN_STUDY_EFFICIENCY)
     assert round(both / 3600, 1) != round(seconds / 3600, 1)
     assert f"about {both / 3600:.1f} h on 1 core" in one.output

@@ -18,16 +18,20 @@ SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
                 aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
 D, H = 0.024, 0.02
 TINY = (0.016, 0.012)  # about 220 spheres, for the tests that pack several times
+# the packings of this module are the first generator's (version 1, the damped
+# DEM), whose bytes every run before 2026-12-25 stands on; version 2's (FIRE,
+# the default since) are tests/test_fire.py's, and pinned below too
+V1 = "1"
 
 
 @pytest.fixture(scope="module")
 def small_packing():
-    return pack_cylinder(D, H, SMALL, seed=11, threads=1)
+    return pack_cylinder(D, H, SMALL, seed=11, threads=1, generator=V1)
 
 
 @pytest.fixture(scope="module")
 def tiny_packing():
-    return pack_cylinder(*TINY, SMALL, seed=11, threads=1)
+    return pack_cylinder(*TINY, SMALL, seed=11, threads=1, generator=V1)
 
 
 def test_fuller_sampling_reproduces_the_grading_curve():
@@ -78,10 +82,10 @@ def test_packing_is_dense_contained_and_nearly_overlap_free(small_packing):
 
 def test_same_seed_same_packing_other_seed_other_packing(small_packing):
     pk, _ = small_packing
-    again, _ = pack_cylinder(D, H, SMALL, seed=11, threads=2)
+    again, _ = pack_cylinder(D, H, SMALL, seed=11, threads=2, generator=V1)
     np.testing.assert_array_equal(pk.x, again.x)
     np.testing.assert_array_equal(pk.radius, again.radius)
-    other, _ = pack_cylinder(D, H, SMALL, seed=12, threads=1)
+    other, _ = pack_cylinder(D, H, SMALL, seed=12, threads=1, generator=V1)
     assert other.x.shape != pk.x.shape or not np.array_equal(other.x, pk.x)
 
 
@@ -118,10 +122,11 @@ except ImportError:
     print("unknown")
 grading = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
                   aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
-pk, _ = pack_cylinder(0.016, 0.012, grading, seed=11, threads=1)
+pk, _ = pack_cylinder(0.016, 0.012, grading, seed=11, threads=1, generator="1")
+fire, _ = pack_cylinder(0.016, 0.012, grading, seed=11, threads=1, generator="2")
 bonds = create_bonds(pk.x, pk.radius, pk.phase, 1.0)
 mid = 0.5 * (pk.x[bonds.i] + pk.x[bonds.j])
-parts = [pk.x, pk.radius, *sphere_mass_inertia(pk.radius, np.full(len(pk), 2400.0)),
+parts = [pk.x, pk.radius, fire.x, fire.radius, *sphere_mass_inertia(pk.radius, np.full(len(pk), 2400.0)),
          strength_factors(bonds.family, (5.0, 10.0), 3),
          strength_factors(bonds.family, (5.0, 10.0), 3, mid, 4e-3),
          Membrane(2e-3, 0.008, 0.012).inward]
@@ -131,9 +136,10 @@ for a in parts:
 
 
 def test_numpys_avx512_builds_change_no_number():
-    """The packing, the sphere masses, the bond strength factors (independent and
-    correlated) and the membrane's directions, computed by NumPy's AVX-512 builds
-    and (NPY_DISABLE_CPU_FEATURES=X86_V4) by its AVX2 ones: the same bytes."""
+    """The packings of both generators, the sphere masses, the bond strength
+    factors (independent and correlated) and the membrane's directions, computed
+    by NumPy's AVX-512 builds and (NPY_DISABLE_CPU_FEATURES=X86_V4) by its AVX2
+    ones: the same bytes."""
     import os
     import subprocess
     import sys
@@ -187,14 +193,14 @@ def test_the_packing_dems_shortcuts_change_no_number(tiny_packing, monkeypatch):
 
     monkeypatch.setattr(simulation.kernels, "neighbour_pairs", counted)
     d, h = TINY
-    fast, fast_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
+    fast, fast_report = pack_cylinder(d, h, SMALL, seed=11, threads=1, generator=V1)
     n_fast = len(searches)
     assert generate.PACKING_SEARCH_SKIN_RATIO > generate.PACKING_LIST_SKIN_RATIO
     assert max(searches) == pytest.approx(generate.PACKING_SEARCH_SKIN_RATIO)
     monkeypatch.setattr(generate, "PACKING_LIST_SKIN_RATIO", None)
     monkeypatch.setattr(generate, "PACKING_SEARCH_SKIN_RATIO", None)
     monkeypatch.setattr(generate, "PACKING_TRANSLATION_ONLY", False)
-    full, full_report = pack_cylinder(d, h, SMALL, seed=11, threads=1)
+    full, full_report = pack_cylinder(d, h, SMALL, seed=11, threads=1, generator=V1)
     assert len(fast) > 150
     np.testing.assert_array_equal(fast.x, full.x)
     np.testing.assert_array_equal(fast.radius, full.radius)

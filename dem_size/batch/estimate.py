@@ -42,6 +42,7 @@ from pathlib import Path
 from .. import MODEL_VERSION
 from ..config.study import RunSpec, Study, estimated_cost, packing_particles
 from ..specimen.cache import cache_paths, packing_key, usable_record
+from ..specimen.generate import FIRE_GENERATOR, GENERATOR_VERSION
 
 #: the throughput file in the cache folder
 THROUGHPUT_FILE = "throughput.json"
@@ -49,6 +50,10 @@ THROUGHPUT_FILE = "throughput.json"
 THROUGHPUT_ENV = "DEM_SIZE_THROUGHPUT"
 #: the bench's packing: a cylinder of this diameter and height [m], default grading
 BENCH_PACKING_M = (0.025, 0.025)
+#: the generator of the bench's packing, whose particle-steps per second
+#: `Throughput.packing_particle_steps_per_s` is (version 1: the bench's
+#: specimen of every measurement before version 2 existed)
+BENCH_GENERATOR = "1"
 #: the bench's specimen: the packing stacked along z to about this many particles
 BENCH_PARTICLES = 6000
 #: timed steps per repeat, and repeats (the best counts: another job's burst
@@ -71,6 +76,15 @@ SIZE_COST = ((6711, 1.0), (20133, 1.28), (67110, 1.33))
 #: 30,700 at 1,700-2,100, 20,700 at 3,366, 13,700-16,200 at 7,200; beyond that
 #: an extrapolation)
 GROWTH_STEPS, RELAX_STEPS, RELAX_EXPONENT = 24 * 300, 31000.0, -0.72
+#: generator version 2 (FIRE, no growth): its steps, FIRE_STEPS x (n /
+#: 1,000)^FIRE_EXPONENT but at least FIRE_MIN_STEPS (fitted to the means of 5
+#: seeds: 17,020 steps at 1,191 particles and 12,780 at 1,670, where the narrow
+#: mould jams and mortar spheres are taken out, 2,260 at 10,000; 1,000-1,700
+#: from 18,600 to 126,800 particles, BENCHMARKS.md "A packing relaxed by
+#: FIRE"), and the cost of its particle-step over version 1's, which
+#: `measure_throughput` times (FIRE's sums and its more frequent rebuilds: 1.5-1.6
+#: on cast D 50 and D 100 and cored D 45 and D 50 packings)
+FIRE_STEPS, FIRE_EXPONENT, FIRE_MIN_STEPS, FIRE_STEP_COST = 20000.0, -0.95, 1300.0, 1.5
 
 
 @dataclass(frozen=True)
@@ -157,7 +171,8 @@ def measure_throughput() -> Throughput:
     warm_kernels()
     material = load_material()
     t0 = time.perf_counter()
-    packing, report = pack_cylinder(*BENCH_PACKING_M, material.grading(), seed=0, threads=1)
+    packing, report = pack_cylinder(*BENCH_PACKING_M, material.grading(), seed=0, threads=1,
+                                    generator=BENCH_GENERATOR)
     packing_rate = len(packing) * report.steps / (time.perf_counter() - t0)
     specimen = _stacked(packing, max(1, round(BENCH_PARTICLES / len(packing))))
     params = material.model_parameters()
@@ -240,9 +255,13 @@ def size_factor(n: float) -> float:
     return f0
 
 
-def packing_steps(n: float) -> float:
+def packing_steps(n: float, generator: str = GENERATOR_VERSION) -> float:
     """The packing generator's steps for a packing of ``n`` particles, roughly
-    (`GROWTH_STEPS`, `RELAX_STEPS`)."""
+    (`GROWTH_STEPS`, `RELAX_STEPS`), in steps of version 1's cost: version 2's
+    (`FIRE_STEPS`, `FIRE_MIN_STEPS`) times `FIRE_STEP_COST`."""
+    if generator == FIRE_GENERATOR:
+        steps = FIRE_STEPS * (max(n, 1.0) / 1000.0) ** FIRE_EXPONENT
+        return max(FIRE_MIN_STEPS, steps) * FIRE_STEP_COST
     return GROWTH_STEPS + RELAX_STEPS * min(1.0, (max(n, 1.0) / 1000.0) ** RELAX_EXPONENT)
 
 
@@ -280,7 +299,7 @@ def packing_file(spec: RunSpec, material, packings: Path | str | None = None) ->
 def _packing_key(spec: RunSpec, material) -> dict:
     d = spec.diameter_mm * 1e-3
     return packing_key(d, spec.aspect_ratio * d, material.grading(), spec.seed,
-                       spec.preparation)
+                       spec.preparation, spec.generator)
 
 
 def run_estimates(study: Study, throughput: Throughput, packings: Path | None = None
@@ -300,8 +319,8 @@ def run_estimates(study: Study, throughput: Throughput, packings: Path | None = 
         # as not cached
         if str(csv) not in made and usable_record(key, packings) is None:
             n_pack = packing_particles(spec, study.material)
-            packing = n_pack * packing_steps(n_pack) / (throughput.packing_particle_steps_per_s
-                                                        * IN_STUDY_EFFICIENCY)
+            packing = n_pack * packing_steps(n_pack, spec.generator) / (
+                throughput.packing_particle_steps_per_s * IN_STUDY_EFFICIENCY)
         made.add(str(csv))
         out.append(RunEstimate(spec, n, steps, loading, packing, str(csv)))
     return out

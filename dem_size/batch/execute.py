@@ -26,7 +26,7 @@ from ..experiment.observers import Observer
 from ..experiment.protocol import TestResult
 from ..experiment.triaxial import triaxial_loading
 from ..specimen.cache import cached_packing
-from ..specimen.generate import CAST
+from ..specimen.generate import CAST, FIRE_GENERATOR
 from ..specimen.wall_layer import wall_layer_of
 from ..threads import allowed_cores, choose_threads
 
@@ -210,11 +210,12 @@ def execute_run(task: RunTask) -> RunOutcome:
     try:
         packing, record = cached_packing(d, spec.aspect_ratio * d, task.material.grading(),
                                          spec.seed, task.cache_dir, threads=task.threads,
-                                         preparation=spec.preparation)
+                                         preparation=spec.preparation,
+                                         generator=spec.generator)
         packing_s = time.perf_counter() - t0
         config = run_config(task.material,
                             {"diameter_mm": spec.diameter_mm, "aspect_ratio": spec.aspect_ratio,
-                             "preparation": spec.preparation,
+                             "preparation": spec.preparation, "generator": spec.generator,
                              "packing": record["file"], "seed": spec.seed},
                             loading, run_id=task.run_id)
         grant = None if SPARE_CORES is None else ThreadGrant(SPARE_CORES, core_limit())
@@ -228,6 +229,7 @@ def execute_run(task: RunTask) -> RunOutcome:
                 grant.release()
         result.attrs.update(specimen_attrs(packing, d, spec.aspect_ratio * d, task.material,
                                            spec.preparation))
+        result.attrs["generator"] = spec.generator
     except InstabilityError as exc:
         return RunOutcome(task.run_id, None, config, f"unstable: {exc}",
                           traceback.format_exc(), time.perf_counter() - t0, worker)
@@ -266,6 +268,7 @@ def warm_kernels() -> float:
     t0 = time.perf_counter()
     grading = Grading((2.0e-3, 2.5e-3), 0.5, 0.3, (1.6e-3, 2.0e-3))
     packing, _ = pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1)
+    pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1, generator=FIRE_GENERATOR)
     run_compression(packing, ModelParameters(), Loading(transits_to_peak=2.0, strain_limit=3e-3),
                     threads=1)
     return time.perf_counter() - t0

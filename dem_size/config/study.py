@@ -22,7 +22,8 @@ from typing import Any
 
 from .. import MODEL_VERSION
 from ..specimen.generate import (CAST, CORING_MARGIN, CORING_VERSION, GENERATOR_VERSION,
-                                 PREPARATIONS, SOLID_FRACTION, coring_mould, expected_particles)
+                                 GENERATORS, PREPARATIONS, SOLID_FRACTION, coring_mould,
+                                 expected_particles)
 from .limits import DEFAULT_LIMITS, Limits, check_run, check_study_size
 from .loading import FIXED_RATE, RATES, Loading, parse_end_friction
 from .material import (ConfigError, Material, all_keys, check_section, load_material,
@@ -33,7 +34,8 @@ STUDY_KEYS = {
     "name": None,
     "material": None,
     "overrides": None,
-    "specimen": {"diameter_mm": None, "aspect_ratio": None, "preparation": None},
+    "specimen": {"diameter_mm": None, "aspect_ratio": None, "preparation": None,
+                 "generator": None},
     "loading": {"end_friction": None, "transits_to_peak": None, "gauge_length_ratio": None,
                 "confinement_mpa": None, "rate": None},
     "replicates": None,
@@ -66,6 +68,7 @@ class RunSpec:
     preparation: str = CAST  # one of PREPARATIONS
     confinement_mpa: float = 0.0  # > 0: the triaxial test (`experiment.triaxial`)
     rate: str = FIXED_RATE  # `Loading.rate`: 'fixed' or 'adaptive'
+    generator: str = GENERATOR_VERSION  # the packing generator's version (GENERATORS)
 
     @property
     def height_mm(self) -> float:
@@ -105,7 +108,7 @@ class RunSpec:
                             **adaptive},
                 "model_version": MODEL_VERSION,
                 # the packing generator makes the specimen: a new one is a new run
-                "packing": {"generator_version": GENERATOR_VERSION,
+                "packing": {"generator_version": self.generator,
                             "solid_fraction": SOLID_FRACTION}}
 
     def run_id(self, material: Material) -> str:
@@ -152,6 +155,18 @@ def _number_list(value: Any, key: str, source: str, rule, words: str,
     if len(set(map(str, out))) != len(out):
         raise ConfigError(f"{source}: '{key}' lists a value twice: {quote(items)}")
     return out
+
+
+def generator_version(value: Any, key: str, source: str) -> str:
+    """The packing generator a study names: one of GENERATORS, as a number or
+    a string."""
+    text = (str(value) if isinstance(value, int) and not isinstance(value, bool)
+            else value.strip() if isinstance(value, str) else None)
+    if text not in GENERATORS:
+        raise ConfigError(f"{source}: '{key}' must be one of {' or '.join(GENERATORS)} (1: "
+                          f"grown in the damped DEM; 2: placed at size and relaxed by FIRE), "
+                          f"got {quote(value)}")
+    return text
 
 
 def preparation_list(value: Any, key: str, source: str) -> list[str]:
@@ -232,6 +247,8 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                           lambda v: v > 0, "aspect ratios > 0")
     preparations = preparation_list(data["specimen"].get("preparation", CAST),
                                     "specimen.preparation", source)
+    generator = generator_version(data["specimen"].get("generator", GENERATOR_VERSION),
+                                  "specimen.generator", source)
     frictions = _number_list(data["loading"]["end_friction"], "loading.end_friction", source,
                              lambda v: v >= 0, "frictions >= 0 or 'fixed'", allow=("fixed",))
     transits = data["loading"].get("transits_to_peak", 240.0)
@@ -282,7 +299,8 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
     # the friction that takes the most steps at the largest aspect ratio
     longest = max(frictions, key=lambda f: step_factor(max(ratios), f))
     largest = RunSpec(max(diameters), max(ratios), longest, first_seed, transits[0],
-                      preparation=next((p for p in preparations if p != CAST), CAST))
+                      preparation=next((p for p in preparations if p != CAST), CAST),
+                      generator=generator)
     n, steps = estimated_cost(largest, material)
     check_run(n, steps, f"the run of D {largest.diameter_mm:g} mm x H {largest.height_mm:g} mm",
               (f"{source}: 'specimen.diameter_mm'", f"{source}: 'loading.transits_to_peak'"),
@@ -293,7 +311,7 @@ def load_study(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Study:
                   "specimen is cored from", (f"{source}: 'specimen.diameter_mm'",
                                              f"{source}: 'loading.transits_to_peak'"), limits)
     runs = tuple(RunSpec(d, a, f, first_seed + r, transits[0], gauge_length_ratio=gauge[0],
-                         preparation=p, confinement_mpa=c, rate=rate)
+                         preparation=p, confinement_mpa=c, rate=rate, generator=generator)
                  for d, a, p, f, c, r in itertools.product(diameters, ratios, preparations,
                                                            frictions, confinements,
                                                            range(replicates)))

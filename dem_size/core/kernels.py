@@ -1676,6 +1676,100 @@ def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, 
 
 
 # --------------------------------------------------------------------------
+# FIRE, the packing generator's minimiser (generator version 2): the Fast
+# Inertial Relaxation Engine of Bitzek et al., Phys. Rev. Lett. 97, 170201
+# (2006), in the form of Guenole et al., Comput. Mater. Sci. 175, 109584
+# (2020) (semi-implicit Euler, half a step back on an uphill move), on the
+# forces of `normal_forces`. Its state is FIRE_* slots of one float array.
+# --------------------------------------------------------------------------
+FIRE_DT = 0         # the current step [s]
+FIRE_ALPHA = 1      # the mixing of the velocities towards the force
+FIRE_N_POSITIVE = 2  # downhill steps in a row
+N_FIRE = 3
+FIRE_N_DELAY = 5          # downhill steps before the step may grow
+FIRE_DT_GROW = 1.1
+FIRE_DT_SHRINK = 0.5
+FIRE_ALPHA_START = 0.1
+FIRE_ALPHA_SHRINK = 0.99
+
+
+@njit(cache=True)
+def fire_update(state, power, dt_max, dt_min):
+    """FIRE's step and mixing after a step whose power F.v is ``power``:
+    downhill (power > 0) for more than FIRE_N_DELAY steps in a row, the step
+    grows by FIRE_DT_GROW up to dt_max and the mixing shrinks by
+    FIRE_ALPHA_SHRINK; uphill, the step shrinks by FIRE_DT_SHRINK down to
+    dt_min and the mixing restarts. Returns True on an uphill step (the
+    caller then takes half a step back and stops the particles)."""
+    if power > 0.0:
+        state[FIRE_N_POSITIVE] += 1.0
+        if state[FIRE_N_POSITIVE] > FIRE_N_DELAY:
+            state[FIRE_DT] = min(state[FIRE_DT] * FIRE_DT_GROW, dt_max)
+            state[FIRE_ALPHA] *= FIRE_ALPHA_SHRINK
+        return False
+    state[FIRE_N_POSITIVE] = 0.0
+    state[FIRE_DT] = max(state[FIRE_DT] * FIRE_DT_SHRINK, dt_min)
+    state[FIRE_ALPHA] = FIRE_ALPHA_START
+    return True
+
+
+@njit(cache=True)
+def run_chunk_fire(n_steps, dt_max, dt_min, half_skin, particles, pairs, chunk_first, slots,
+                   platens, law, state):
+    """Up to n_steps FIRE steps on a frictionless, unbonded scene whose
+    platens stand still. A step: the forces F at x (`normal_forces`); the
+    power P = F.v; `fire_update` (uphill: x -= dt v / 2 with the new dt, v = 0);
+    v += dt F / m; v = (1 - alpha) v + alpha |v| F / |F| (norms over the whole
+    scene); x += dt v. The sums run over the particles in order, one thread,
+    so a step is the same whatever the threads of the force sums. Returns
+    (steps done, CHUNK_DONE or CHUNK_NEEDS_REBUILD): a step that moves a
+    particle more than half the skin from where the list was built ends the
+    call, the list is to be rebuilt before the next (which starts with the
+    forces, so no step needs anything of the old list)."""
+    x, v, force, x_ref, inv_mass = (particles.x, particles.v, particles.force,
+                                    particles.x_ref, particles.inv_mass)
+    n = x.shape[0]
+    limit = half_skin * half_skin
+    for s in range(n_steps):
+        normal_forces(particles, pairs, chunk_first, slots, platens, law)
+        power = 0.0
+        for p in range(n):
+            power += force[p, 0] * v[p, 0] + force[p, 1] * v[p, 1] + force[p, 2] * v[p, 2]
+        uphill = fire_update(state, power, dt_max, dt_min)
+        dt = state[FIRE_DT]
+        if uphill:
+            for p in range(n):
+                for k in range(3):
+                    x[p, k] -= 0.5 * dt * v[p, k]
+                    v[p, k] = 0.0
+        vv = 0.0
+        ff = 0.0
+        for p in range(n):
+            im = inv_mass[p]
+            for k in range(3):
+                f = force[p, k]
+                v[p, k] += dt * f * im
+                vv += v[p, k] * v[p, k]
+                ff += f * f
+        alpha = state[FIRE_ALPHA]
+        mix = alpha * math.sqrt(vv / ff) if ff > 0.0 else 0.0
+        keep = 1.0 - alpha if ff > 0.0 else 1.0
+        n_moved = 0
+        for p in range(n):
+            d2 = 0.0
+            for k in range(3):
+                v[p, k] = keep * v[p, k] + mix * force[p, k]
+                x[p, k] += dt * v[p, k]
+                d = x[p, k] - x_ref[p, k]
+                d2 += d * d
+            if not d2 <= limit:
+                n_moved += 1
+        if n_moved > 0:
+            return s + 1, CHUNK_NEEDS_REBUILD
+    return n_steps, CHUNK_DONE
+
+
+# --------------------------------------------------------------------------
 # Timing probe of the step's kernels (scripts/roofline.py)
 # --------------------------------------------------------------------------
 PROBE_INTERACTIONS = 0  # interaction_forces: bonds, contacts, the chunk sums

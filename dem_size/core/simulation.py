@@ -210,6 +210,7 @@ class Simulation:
             raise ValueError("translation_only is for a scene without bonds and with "
                              "frictionless contacts (contact_shear_ratio 0)")
         self.translation_only = bool(translation_only)
+        self._fire = None  # FIRE's state (`minimize`), kernels.FIRE_*
         self._slots, self._slots_built, self._slot_buffer = None, -1, np.zeros((0, 3))
         self.skin = 0.0
         self.time_step_skin = 0.0
@@ -801,6 +802,49 @@ class Simulation:
             if code == kernels.CHUNK_NEEDS_REBUILD:
                 self.rebuild()
                 self._drifted = True
+
+    def minimize(self, n_steps: int, dt_max_factor: float = 2.0,
+                 dt_min_factor: float = 0.02) -> None:
+        """n_steps steps of FIRE (`kernels.run_chunk_fire`) on a
+        ``translation_only`` scene whose platens stand still: the particles
+        move downhill in the contacts' elastic energy until the forces vanish,
+        as the packing generator's version 2 relaxes a packing. Its step starts
+        at ``dt`` and stays between dt_min_factor and dt_max_factor times it;
+        the first call starts from rest and FIRE's state carries over to the
+        next (`reset_minimizer` starts it again). The step count and the
+        neighbour list advance as in `run`; the checks of `check_stability`
+        run every `check_interval` steps (FIRE only takes energy out)."""
+        if not self.translation_only:
+            raise ValueError("minimize is for a translation_only scene (no bonds, no friction)")
+        if self.platen_speed != 0.0:
+            raise ValueError("minimize needs the platens at rest")
+        if self.threads is None:
+            self.threads = choose_threads(self)
+        if self._fire is None:
+            self.reset_minimizer()
+        dt_max, dt_min = dt_max_factor * self.dt, dt_min_factor * self.dt
+        remaining = int(n_steps)
+        while remaining > 0:
+            chunk = min(remaining, self.check_interval)
+            while chunk > 0:
+                done, code = self._with_threads(lambda: kernels.run_chunk_fire(
+                    chunk, dt_max, dt_min, 0.5 * self.skin, self._particles(), self._pairs(),
+                    self.chunk_first, self._normal_slots(), self._platen_state(),
+                    self._law(), self._fire))
+                self.step_count += done
+                chunk -= done
+                remaining -= done
+                if code == kernels.CHUNK_NEEDS_REBUILD:
+                    self.rebuild()
+            self.check_stability()
+        # the positions are FIRE's, with no drift pending: a `run` after it
+        # starts with the forces, from FIRE's velocities
+        self._drifted = True
+
+    def reset_minimizer(self) -> None:
+        """Start FIRE (`minimize`) again from rest, at the step ``dt``."""
+        self._fire = np.array([self.dt, kernels.FIRE_ALPHA_START, 0.0])
+        self.v[:] = 0.0
 
     def _normal_slots(self) -> kernels.NormalSlots:
         """The slots of `kernels.normal_forces` for the current neighbour list,

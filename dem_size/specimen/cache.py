@@ -30,10 +30,11 @@ def default_cache_dir() -> Path:
 
 
 def packing_key(diameter: float, height: float, grading: Grading, seed: int,
-                preparation: str = CAST) -> dict:
+                preparation: str = CAST, generator: str = GENERATOR_VERSION) -> dict:
     """Everything a packing depends on, as the cache keys it (SI units). A cast
     packing's key has no preparation (it is the key packings always had); a
-    cored one's names it, with the coring's version and margin."""
+    cored one's names it, with the coring's version and margin. The generator
+    is the version that makes it (`generate.GENERATORS`)."""
     coring = ({} if preparation == CAST else
               {"preparation": preparation, "coring_version": CORING_VERSION,
                "coring_margin_d_max": CORING_MARGIN})
@@ -41,7 +42,7 @@ def packing_key(diameter: float, height: float, grading: Grading, seed: int,
             "grading": {k: (list(v) if isinstance(v, tuple) else v)
                         for k, v in asdict(grading).items()},
             "seed": int(seed), "solid_fraction": SOLID_FRACTION,
-            "generator_version": GENERATOR_VERSION}
+            "generator_version": generator}
 
 
 def cache_paths(key: dict, cache_dir: Path | None = None) -> tuple[Path, Path]:
@@ -64,10 +65,11 @@ def usable_record(key: dict, cache_dir: Path | None = None) -> dict | None:
 
 def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
                    cache_dir: Path | None = None, threads: int | None = None,
-                   preparation: str = CAST) -> tuple[Packing, dict]:
+                   preparation: str = CAST, generator: str = GENERATOR_VERSION
+                   ) -> tuple[Packing, dict]:
     """The packing for these inputs, from the cache or made (and stored) now.
     Returns it with its record: the key, the report, and the file it is in."""
-    key = packing_key(diameter, height, grading, seed, preparation)
+    key = packing_key(diameter, height, grading, seed, preparation, generator)
     csv, meta = cache_paths(key, cache_dir)
     folder = csv.parent
     folder.mkdir(parents=True, exist_ok=True)
@@ -79,7 +81,7 @@ def cached_packing(diameter: float, height: float, grading: Grading, seed: int,
         if record is not None:
             return read_packing_csv(csv), record
         packing, report = make_packing(diameter, height, grading, seed, preparation,
-                                       threads=threads)
+                                       threads=threads, generator=generator)
         tmp = csv.with_name(f".{csv.name}.tmp-{os.getpid()}")
         write_packing_csv(packing, tmp)
         tmp.replace(csv)

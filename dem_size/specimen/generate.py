@@ -1,13 +1,16 @@
 """Dense random packings of a cylinder (MODEL.md section 2).
 
 Aggregates are sampled from their Fuller grading up to their share of the solid
-volume, mortar particles fill the rest; all are placed at random with shrunken
-radii inside the cylinder, then grown while frictionless, damped DEM runs inside
-a rigid cylindrical wall and two end planes, until they reach their sizes and
-the assembly is at rest with small overlaps. The result depends only on (D, H,
-grading, seed, GENERATOR_VERSION), not on the CPU: powers, cosines and sines
-are the C library's (`core.libm`), not NumPy's CPU-dispatched ufuncs, and so
-are the sphere masses of the packing DEM.
+volume, mortar particles fill the rest. Version 1 of the generator places them
+at random with shrunken radii inside the cylinder, then grows them while
+frictionless, damped DEM runs inside a rigid cylindrical wall and two end
+planes, until they reach their sizes and the assembly is at rest with small
+overlaps. Version 2 places them at their sizes and takes the overlaps out with
+FIRE, an energy minimiser (`Simulation.minimize`), inside the same wall and
+planes, to the same bounds; it takes about a fifth of version 1's time. The
+result depends only on (D, H, grading, seed, generator version), not on the
+CPU: powers, cosines and sines are the C library's (`core.libm`), not NumPy's
+CPU-dispatched ufuncs, and so are the sphere masses of the packing DEM.
 
 A *cored* specimen (`core_cylinder`) is cut from such a packing grown in a
 larger mould, CORING_MARGIN largest aggregates wider on every side and as much
@@ -30,7 +33,20 @@ from ..core.params import AGGREGATE, MORTAR
 from .grading import Grading
 from .packing import Packing
 
-GENERATOR_VERSION = "1"
+# the generators: "1" grows the spheres from 0.45 of their radii in 24 stages
+# of the damped DEM, then relaxes them with it; "2" places them at their radii
+# and relaxes them with FIRE (`Simulation.minimize`), checked every
+# FIRE_CHECK_STEPS steps, its step up to FIRE_DT_MAX_FACTOR times the packing
+# DEM's (BENCHMARKS.md, "A packing relaxed by FIRE"). The default, since
+# 2026-12-25, is 2: a fifth of the time, and peak stresses within the
+# packings' scatter of version 1's, on packings a little different (cores
+# 1-2 % denser, with 3 % more aggregate). Every run before was made by 1,
+# which a study names with `specimen.generator: 1` (the run ids it had)
+GENERATORS = ("1", "2")
+GENERATOR_VERSION = "2"
+FIRE_GENERATOR = "2"
+FIRE_CHECK_STEPS = 100
+FIRE_DT_MAX_FACTOR = 2.0
 SOLID_FRACTION = 0.64
 # how a specimen is made: packed in its mould (cast) or cut from a larger packing
 PREPARATIONS = ("cast", "cored")
@@ -232,8 +248,11 @@ def make_packing(diameter: float, height: float, grading: Grading, seed: int,
 def _pack(diameter: float, height: float, grading: Grading, seed: int,
           solid_fraction: float = SOLID_FRACTION,
           growth_stages: int = 24, steps_per_stage: int = 300,
-          relax_steps: int = 6000, max_removals: int = 20, threads: int | None = None
-          ) -> tuple[Packing, PackingReport]:
+          relax_steps: int = 6000, max_removals: int = 20, threads: int | None = None,
+          generator: str = GENERATOR_VERSION) -> tuple[Packing, PackingReport]:
+    if generator not in GENERATORS:
+        raise ValueError(f"generator must be one of {', '.join(GENERATORS)}, got {generator!r}")
+    fire = generator == FIRE_GENERATOR
     rng = np.random.default_rng(seed)
     cylinder = math.pi * diameter ** 2 / 4.0 * height
     solid = solid_fraction * cylinder
@@ -244,8 +263,9 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
     radius = 0.5 * np.concatenate([d_agg, d_mor])
     phase = np.concatenate([np.full(len(d_agg), AGGREGATE), np.full(len(d_mor), MORTAR)]
                            ).astype(np.int8)
-    # random centres inside the cylinder, large particles first so that they fit
-    start = 0.45
+    # random centres inside the cylinder, large particles first so that they fit;
+    # version 2 places them at their sizes, its minimiser needs no growth
+    start = 1.0 if fire else 0.45
     r0 = start * radius
     rho = np.sqrt(rng.random(len(radius))) * (diameter / 2.0 - r0)
     ang = rng.random(len(radius)) * 2.0 * math.pi
@@ -262,24 +282,33 @@ def _pack(diameter: float, height: float, grading: Grading, seed: int,
                      threads=threads, list_skin_ratio=PACKING_LIST_SKIN_RATIO,
                      translation_only=PACKING_TRANSLATION_ONLY,
                      search_skin_ratio=PACKING_SEARCH_SKIN_RATIO)
-    scales = start * power(1.0 / start, np.arange(1, growth_stages + 1) / growth_stages)
-    current = start
-    for s in scales:
-        sim.scale_radii(s / current)
-        current = s
-        sim.run(steps_per_stage)
-    sim.radius[:] = radius  # remove the round-off of the growth factors
-    sim.scale_radii(1.0)
-    # relax; where the grading cannot fit (a jammed corner, a narrow cylinder), take
-    # out the mortar particles that overlap most, a few at a time, and relax again
+    if not fire:
+        scales = start * power(1.0 / start, np.arange(1, growth_stages + 1) / growth_stages)
+        current = start
+        for s in scales:
+            sim.scale_radii(s / current)
+            current = s
+            sim.run(steps_per_stage)
+        sim.radius[:] = radius  # remove the round-off of the growth factors
+        sim.scale_radii(1.0)
+    # relax (version 1: the damped DEM; 2: FIRE, checked more often, as it
+    # converges in fewer steps); where the grading cannot fit (a jammed corner,
+    # a narrow cylinder), take out the mortar particles that overlap most, a few
+    # at a time, and relax again
+    check = FIRE_CHECK_STEPS if fire else 500
     steps = 0
     for _ in range(max_removals + 1):
         done, last = 0, math.inf
         while done < relax_steps:
-            sim.run(500)
-            done += 500
+            if fire:
+                sim.minimize(check, dt_max_factor=FIRE_DT_MAX_FACTOR)
+            else:
+                sim.run(check)
+            done += check
             if _relaxed(sim, diameter, height):
                 break
+            if done % 500:
+                continue
             mean = overlap_ratios(sim)[0]
             if mean > 0.98 * last:  # jammed: relaxing longer will not help
                 break

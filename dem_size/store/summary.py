@@ -26,13 +26,15 @@ WALL_COLUMNS = ("wall_solid_fraction", "core_solid_fraction", "wall_bonds_per_pa
 # epoch); empty for older files
 TIME_COLUMNS = ("time_packing_s", "time_bonding_s", "time_loading_s", "time_sampling_s",
                 "time_writing_s", "threads", "time_start_unix_s", "time_end_unix_s")
-COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
+COLUMNS = ("run_id", "diameter_mm", "aspect_ratio", "height_mm", "preparation", "generator",
+           "end_friction",
            "end_friction_value", "confinement_mpa", "seed",
            "status", "peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulus_gpa",
            "platen_modulus_gpa",
            "poisson_ratio", "post_peak_slope_gpa", "n_particles", "n_bonds", "steps", "wall_s",
            *WALL_COLUMNS, *TIME_COLUMNS, "error", "file")
-SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "end_friction",
+SPEC_COLUMNS = ("diameter_mm", "aspect_ratio", "height_mm", "preparation", "generator",
+                "end_friction",
                 "confinement_mpa", "seed", "transits_to_peak")
 # peak_strain is the platens' strain (their approach over the height) at the peak,
 # peak_gauge_strain the gauge's (the middle of the height, as a laboratory's
@@ -45,6 +47,8 @@ RESULT_COLUMNS = ("peak_stress_mpa", "peak_strain", "peak_gauge_strain", "modulu
                   "wall_s", *WALL_COLUMNS, *TIME_COLUMNS)
 # the preparation of a run planned or made before there was a choice
 OLD_PREPARATION = "cast"
+# the packing generator of a run planned or made before there was a choice
+OLD_GENERATOR = "1"
 
 
 _ROWS: dict[tuple, dict] = {}  # run file (path, mtime, size) -> its row
@@ -78,6 +82,8 @@ def _row_from_file(path: Path) -> dict:
            "aspect_ratio": attrs.get("aspect_ratio"),
            "height_mm": attrs.get("nominal_height_mm", attrs.get("height_mm")),
            "preparation": attrs.get("preparation", OLD_PREPARATION),
+           # (a file without it: the plan's, else OLD_GENERATOR, in `collect`)
+           "generator": str(attrs["generator"]) if "generator" in attrs else None,
            "end_friction": attrs.get("end_friction"),
            "confinement_mpa": attrs.get("confinement_mpa", 0.0),
            "seed": attrs.get("seed"), "transits_to_peak": attrs.get("transits_to_peak")}
@@ -151,6 +157,7 @@ def collect(results: str | Path) -> pd.DataFrame:
             row.update(status="missing", error="")
         row["end_friction"] = end_friction_label(row["end_friction"])
         row["preparation"] = row["preparation"] or OLD_PREPARATION
+        row["generator"] = str(row["generator"] or OLD_GENERATOR)
         if row["confinement_mpa"] is None:  # planned before there was a triaxial test
             row["confinement_mpa"] = 0.0
         rows.append(row)

@@ -1,0 +1,14 @@
+# Generator version 1 against the other (BENCHMARKS.md, "A packing relaxed by
+# FIRE"): D 50 mm, H/D 1, cast, steel platens, 5 packings, today's default concrete.
+name: fire_cast_d50_hd1_g1
+material: ../../../configs/concrete.yaml
+specimen:
+  diameter_mm: [50]
+  aspect_ratio: [1.0]
+  preparation: [cast]
+  generator: 1
+loading:
+  end_friction: [0.2]
+  transits_to_peak: 240
+replicates: 5
+first_seed: 0

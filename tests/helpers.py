@@ -95,3 +95,33 @@ def breaking_block(threads=1, chunk_particles=50, platen_rate=100.0, **kw) -> Si
     return Simulation(x, radius, phase, bonds, prm,
                       platens=Platens(zb, zt, speed=platen_rate * (zt - zb), end_friction=0.4),
                       threads=threads, chunk_particles=chunk_particles)
+
+
+def assert_packing_is_dense_contained_and_relaxed(pk, report, diameter: float, height: float,
+                                                  grading) -> np.ndarray:
+    """A packing inside its cylinder [m] (to the 0.5 % of r its walls allow),
+    its solid fraction the report's and at least 0.60, every overlap with
+    another sphere, recomputed from the particles, at most 0.5 % of the
+    smaller radius, the aggregate share near the grading's and every aggregate
+    within its sizes. Returns the overlaps (pairs by rows, -1 on the diagonal)."""
+    import pytest
+
+    r = pk.radius
+    rho = np.hypot(pk.x[:, 0], pk.x[:, 1])
+    assert np.all(rho + r <= diameter / 2 + 0.005 * r)
+    assert np.all(pk.x[:, 2] - r >= -0.005 * r)
+    assert np.all(pk.x[:, 2] + r <= height + 0.005 * r)
+    vol = 4 / 3 * math.pi * r ** 3
+    fraction = vol.sum() / (math.pi * diameter ** 2 / 4 * height)
+    assert fraction == pytest.approx(report.solid_fraction)
+    assert fraction >= 0.60
+    d = np.linalg.norm(pk.x[:, None] - pk.x[None], axis=-1)
+    overlap = (r[:, None] + r[None] - d) / np.minimum(r[:, None], r[None])
+    np.fill_diagonal(overlap, -1)
+    assert overlap.max() <= 0.005 + 1e-9
+    share = vol[pk.phase == AGGREGATE].sum() / vol.sum()
+    assert share == pytest.approx(grading.aggregate_volume_fraction, abs=0.06)
+    agg = 2 * r[pk.phase == AGGREGATE]
+    lo, hi = grading.aggregate_diameters
+    assert agg.min() >= lo - 1e-12 and agg.max() <= hi + 1e-12
+    return overlap

@@ -14,6 +14,7 @@ from dem_size.config import ConfigError, Grading
 from dem_size.config.study import load_study
 from dem_size.core import BondSet, ModelParameters, Platens, Simulation, kernels
 from dem_size.specimen.cache import packing_key
+from helpers import assert_packing_is_dense_contained_and_relaxed
 from dem_size.specimen.generate import (FIRE_GENERATOR, GENERATOR_VERSION, GENERATORS,
                                         PACKING_DT_SAFETY, PACKING_PHASES, pack_cylinder)
 
@@ -104,23 +105,9 @@ def fire_packing():
 
 def test_generator_2_packs_dense_contained_and_relaxed(fire_packing):
     pk, rep = fire_packing
-    r = pk.radius
-    rho = np.hypot(pk.x[:, 0], pk.x[:, 1])
-    assert np.all(rho + r <= D / 2 + 0.005 * r)
-    assert np.all(pk.x[:, 2] - r >= -0.005 * r)
-    assert np.all(pk.x[:, 2] + r <= H + 0.005 * r)
-    vol = 4 / 3 * math.pi * r ** 3
-    assert vol.sum() / (math.pi * D ** 2 / 4 * H) == pytest.approx(rep.solid_fraction)
-    assert rep.solid_fraction >= 0.60
-    d = np.linalg.norm(pk.x[:, None] - pk.x[None], axis=-1)
-    overlap = (r[:, None] + r[None] - d) / np.minimum(r[:, None], r[None])
-    np.fill_diagonal(overlap, -1)
-    touching = overlap > 0
-    assert overlap.max() <= 0.005 + 1e-9
-    assert overlap[touching].mean() < 1e-3
+    overlap = assert_packing_is_dense_contained_and_relaxed(pk, rep, D, H, SMALL)
+    assert overlap[overlap > 0].mean() < 1e-3  # the mean bound, recomputed
     assert rep.steps < 35200  # generator 1 takes 35,200 steps on this narrow cylinder
-    agg = 2 * r[pk.phase == 1]
-    assert agg.min() >= 3e-3 - 1e-12 and agg.max() <= 5e-3 + 1e-12
 
 
 def test_generator_2_is_deterministic_on_any_threads(fire_packing):

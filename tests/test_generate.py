@@ -9,10 +9,10 @@ from click.testing import CliRunner
 
 from dem_size.cli import main
 from dem_size.config import Grading
-from dem_size.core.params import AGGREGATE
 from dem_size.specimen.cache import ARITHMETIC, cached_packing
 from dem_size.specimen.generate import fuller_diameters, pack_cylinder, uniform_diameters
 from dem_size.specimen.packing import Packing, read_packing_csv, write_packing_csv
+from helpers import assert_packing_is_dense_contained_and_relaxed
 
 SMALL = Grading(aggregate_diameters=(3e-3, 5e-3), fuller_exponent=0.5,
                 aggregate_volume_fraction=0.3, mortar_diameters=(1.6e-3, 2.4e-3))
@@ -58,26 +58,9 @@ def test_sampled_volume_hits_the_target():
 
 def test_packing_is_dense_contained_and_nearly_overlap_free(small_packing):
     pk, rep = small_packing
-    r = pk.radius
-    rho = np.hypot(pk.x[:, 0], pk.x[:, 1])
-    # inside the cylinder, to the small elastic overlap the walls allow (0.5 % of r)
-    assert np.all(rho + r <= D / 2 + 0.005 * r)
-    assert np.all(pk.x[:, 2] - r >= -0.005 * r)
-    assert np.all(pk.x[:, 2] + r <= H + 0.005 * r)
-    vol = 4 / 3 * math.pi * r ** 3
-    fraction = vol.sum() / (math.pi * D ** 2 / 4 * H)
-    assert fraction == pytest.approx(rep.solid_fraction)
-    assert fraction >= 0.60
     assert rep.mean_overlap_ratio < 0.005
-    # overlaps recomputed by hand from the file's particles
-    d = np.linalg.norm(pk.x[:, None] - pk.x[None], axis=-1)
-    overlap = (r[:, None] + r[None] - d) / np.minimum(r[:, None], r[None])
-    np.fill_diagonal(overlap, -1)
-    assert overlap.max() <= 0.005 + 1e-9
-    share = vol[pk.phase == AGGREGATE].sum() / vol.sum()
-    assert share == pytest.approx(SMALL.aggregate_volume_fraction, abs=0.06)
-    agg = 2 * r[pk.phase == AGGREGATE]
-    assert agg.min() >= 3e-3 - 1e-12 and agg.max() <= 5e-3 + 1e-12
+    # overlaps recomputed by hand from the file's particles (tests/helpers.py)
+    assert_packing_is_dense_contained_and_relaxed(pk, rep, D, H, SMALL)
 
 
 def test_same_seed_same_packing_other_seed_other_packing(small_packing):

@@ -1,5 +1,5 @@
 # Generator version 1 against the other (BENCHMARKS.md, "A packing relaxed by
-# FIRE"): D 50 mm, H/D 2, cored, steel platens, 3 packings, today's default concrete.
+# FIRE"): D 50 mm, H/D 2, cored, steel platens, 5 packings, today's default concrete.
 name: fire_cored_d50_g1
 material: ../../../configs/concrete.yaml
 specimen:
@@ -10,5 +10,5 @@ specimen:
 loading:
   end_friction: [0.2]
   transits_to_peak: 240
-replicates: 3
+replicates: 5
 first_seed: 0

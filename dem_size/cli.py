@@ -174,6 +174,17 @@ class FiniteFloat(click.ParamType):
 
 NUMBER = FiniteFloat()
 SEED = click.IntRange(0, 2 ** 63 - 1)
+def generator_option(default: str | None, more: str = ""):
+    """--generator: the packing generator's version (`generate.GENERATORS`,
+    kept equal by tests/test_fire.py; not imported here, so that `--help`
+    starts without Numba)."""
+    return click.option("--generator", type=click.Choice(["1", "2"]), default=default,
+                        show_default=default is not None,
+                        help="the packing generator's version: 2 places the spheres at size "
+                             "and relaxes them by FIRE; 1 (every packing before 2026-12-25) "
+                             "grows them in the damped DEM, about 5 times slower" + more)
+
+
 no_limits_option = click.option(
     "--no-limits", is_flag=True,
     help="lift the limits on a run's particles (1e7) and steps (1e8) and a study's runs "
@@ -246,10 +257,7 @@ def material(material_path, overrides):
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
                                       "packing")
-@click.option("--generator", type=click.Choice(["1", "2"]), default="2", show_default=True,
-              help="the packing generator's version: 2 places the spheres at size and relaxes "
-                   "them by FIRE; 1 (every packing before 2026-12-25) grows them in the damped "
-                   "DEM, about 5 times slower")
+@generator_option("2")
 @material_options("material YAML whose grading is used")
 @click.option("--out", type=click.Path(dir_okay=False), required=True,
               help="packing CSV to write (x,y,z,radius,phase in metres)")
@@ -601,9 +609,7 @@ def export_vtk(run_file, out_dir):
 @click.option("--end-friction", default="0.2", show_default=True,
               help="platen friction of the calibration test (0.2: steel platens)")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="packing seed")
-@click.option("--generator", type=click.Choice(["1", "2"]), default="2", show_default=True,
-              help="the packing generator's version (as `pack --generator`; the default "
-                   "concrete was calibrated on version 1's packings)")
+@generator_option("2", "; the default concrete was calibrated on version 1's packings")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--max-runs", type=int, default=8, show_default=True, help="run budget")
@@ -719,8 +725,7 @@ def check_specimen_request(mat, diameter_mm: float, aspect_ratio: float, transit
 @click.option("--preparation", type=click.Choice(["cast", "cored"]), default="cast",
               show_default=True, help="cast: packed in its mould; cored: cut from a larger "
                                       "packing, its sawn ends capped (docs/model.md)")
-@click.option("--generator", type=click.Choice(["1", "2"]), default=None,
-              help="the packing generator's version (as `pack --generator`; default 2)")
+@generator_option(None, " (default 2; not with --packing FILE)")
 @click.option("--transits", type=NUMBER, default=240.0, show_default=True,
               help="P-wave transits of the specimen up to the expected peak")
 @click.option("--elastic-rate-factor", type=NUMBER, default=4.0, show_default=True,

@@ -82,8 +82,9 @@ GROWTH_STEPS, RELAX_STEPS, RELAX_EXPONENT = 24 * 300, 31000.0, -0.72
 #: mould jams and mortar spheres are taken out, 2,260 at 10,000; 1,000-1,700
 #: from 18,600 to 126,800 particles, BENCHMARKS.md "A packing relaxed by
 #: FIRE"), and the cost of its particle-step over version 1's, which
-#: `measure_throughput` times (FIRE's sums and its more frequent rebuilds: 1.5-1.6
-#: on cast D 50 and D 100 and cored D 45 and D 50 packings)
+#: `measure_throughput` times (FIRE's sums and its more frequent rebuilds:
+#: 1.5-1.9 on cast D 50 and D 100 and cored D 45-100 packings, 1.5-1.6 where
+#: both versions ran beside the same job)
 FIRE_STEPS, FIRE_EXPONENT, FIRE_MIN_STEPS, FIRE_STEP_COST = 20000.0, -0.95, 1300.0, 1.5
 
 

@@ -268,14 +268,15 @@ def warm_kernels() -> float:
 
     t0 = time.perf_counter()
     grading = Grading((2.0e-3, 2.5e-3), 0.5, 0.3, (1.6e-3, 2.0e-3))
-    packing, _ = pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1)
-    pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1, generator=FIRE_GENERATOR)
+    # a cast specimen of generator version 1 (the damped DEM's kernels) ...
+    packing, _ = pack_cylinder(8e-3, 8e-3, grading, seed=0, threads=1, generator="1")
     loading = Loading(transits_to_peak=2.0, strain_limit=3e-3)
     run_compression(packing, ModelParameters(), loading, threads=1)
-    # and a cored one, as a run takes it (from the cache's CSV) and caps it: its
-    # kernels take other argument types (6 s of compiling in the first cored run
-    # of each worker otherwise)
+    # ... and a cored one of version 2 (FIRE's), as a run takes it (from the
+    # cache's CSV) and caps it: its kernels take other argument types (6 s of
+    # compiling in the first cored run of each worker otherwise)
     with tempfile.TemporaryDirectory() as tmp:
-        cored, _ = cached_packing(8e-3, 8e-3, grading, 0, tmp, threads=1, preparation="cored")
+        cored, _ = cached_packing(8e-3, 8e-3, grading, 0, tmp, threads=1, preparation="cored",
+                                  generator=FIRE_GENERATOR)
     run_compression(cored, ModelParameters(), loading, threads=1, capped=True)
     return time.perf_counter() - t0

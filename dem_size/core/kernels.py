@@ -1685,7 +1685,6 @@ def run_chunk_normal(n_steps, drifted, dt, damping, half_skin, platen_velocity, 
 FIRE_DT = 0         # the current step [s]
 FIRE_ALPHA = 1      # the mixing of the velocities towards the force
 FIRE_N_POSITIVE = 2  # downhill steps in a row
-N_FIRE = 3
 FIRE_N_DELAY = 5          # downhill steps before the step may grow
 FIRE_DT_GROW = 1.1
 FIRE_DT_SHRINK = 0.5
